@@ -1,0 +1,80 @@
+//! The headless command line (FORMATS.md). Each subcommand lives in its own
+//! file and exists only once its pipeline does.
+//!
+//! Exit status: 0 success, 2 malformed or unusable input (one message on
+//! stderr naming the file and the place), 1 any other failure.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// Exit status for malformed input (FORMATS.md).
+pub const EXIT_BAD_INPUT: i32 = 2;
+
+/// A CLI failure: what to print and the exit status.
+#[derive(Debug)]
+pub struct CliError {
+    /// Exit status (2 for bad input).
+    pub status: i32,
+    /// The one-line message for stderr.
+    pub message: String,
+}
+
+impl CliError {
+    /// Malformed or unusable input (exit 2).
+    pub fn bad_input(message: impl std::fmt::Display) -> Self {
+        Self {
+            status: EXIT_BAD_INPUT,
+            message: message.to_string(),
+        }
+    }
+
+    /// Any other failure (exit 1).
+    pub fn failure(message: impl std::fmt::Display) -> Self {
+        Self {
+            status: 1,
+            message: message.to_string(),
+        }
+    }
+}
+
+/// Output format of a subcommand.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutputFormat {
+    /// One JSON document (FORMATS.md).
+    Json,
+    /// CSV with a header line.
+    Csv,
+}
+
+/// poselab: metrology workbench for industrial-robot pose measurement.
+///
+/// With no subcommand, opens the workbench on the demo project (or on
+/// --project FILE) wired to the virtual rig.
+#[derive(Debug, Parser)]
+#[command(name = "poselab", version, about, long_about = None)]
+pub struct Cli {
+    /// Project file to open in the workbench (default: projects/demo.ron).
+    #[arg(long, value_name = "FILE", global = false)]
+    pub project: Option<PathBuf>,
+    /// The headless subcommand; none opens the workbench.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The headless subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print the program version.
+    Version,
+}
+
+/// Runs a headless subcommand, printing its output on stdout.
+pub fn run(command: &Command) -> Result<(), CliError> {
+    match command {
+        Command::Version => {
+            println!("poselab {}", crate::VERSION);
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,452 @@
+//! The project (session) file: everything a measurement session needs to be
+//! resumed or audited, in human-readable RON.
+//!
+//! - Versioned: `format` is [`PROJECT_FORMAT_VERSION`]; a file from a newer
+//!   poselab is refused with a clear message, never half-read and
+//!   re-saved (which would silently drop what this version does not know).
+//! - Errors name the position in the file (line:column, 1-based).
+//! - Saving is atomic: the new contents go to a temporary file in the same
+//!   folder, are flushed to disk, the previous file is copied to
+//!   `<name>.bak`, and the temporary file is renamed over the original. A
+//!   crash at any point leaves either the old or the new file whole.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// The project format this poselab writes and reads.
+pub const PROJECT_FORMAT_VERSION: u32 = 1;
+
+/// Errors of loading and saving projects.
+#[derive(Debug, Error)]
+pub enum ProjectError {
+    /// The file could not be read or written.
+    #[error("{action}: {source}: {path}")]
+    Io {
+        /// What was being done.
+        action: &'static str,
+        /// The cause.
+        source: std::io::Error,
+        /// The file.
+        path: String,
+    },
+    /// The file is not valid RON for a project.
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file was written by a newer poselab.
+    #[error("{path}: project format {found} is newer than this poselab supports ({PROJECT_FORMAT_VERSION}); update poselab to open it")]
+    NewerFormat {
+        /// The file.
+        path: String,
+        /// The version found.
+        found: u32,
+    },
+    /// The project could not be serialised (a bug).
+    #[error("cannot serialise project: {0}")]
+    Serialise(String),
+}
+
+/// A reference instrument used for the certificate's traceability chain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ReferenceInstrument {
+    /// What it is ("laser interferometer").
+    pub kind: String,
+    /// Maker and model.
+    pub model: String,
+    /// Serial number.
+    pub serial: String,
+    /// Date of its last calibration (ISO 8601).
+    pub calibrated_on: String,
+    /// Its calibration certificate number.
+    pub certificate: String,
+    /// Its stated uncertainty, as written on its certificate ("±0.5 µm").
+    pub uncertainty: String,
+}
+
+/// What goes on the test certificate besides the results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct CertificateMeta {
+    /// Customer name.
+    pub customer: String,
+    /// Operator who measured.
+    pub operator: String,
+    /// Robot under test (model and serial).
+    pub robot_under_test: String,
+    /// Serial numbers of poselab's own measuring instruments (cameras, fixture).
+    pub instrument_serials: Vec<String>,
+    /// The reference instruments and their calibration dates.
+    pub reference_instruments: Vec<ReferenceInstrument>,
+    /// Free-text notes (environment, load, speed).
+    pub notes: String,
+}
+
+/// Where measurements come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum RigConnection {
+    /// The simulated rig of `sim/`, with the seed of its random processes.
+    Virtual {
+        /// Seed of every random process of the virtual rig.
+        seed: u64,
+    },
+}
+
+/// The measurement set-up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigDescription {
+    /// Where data comes from.
+    pub connection: RigConnection,
+    /// Robots on the rig, by model name ("ABB IRB 2600").
+    pub robots: Vec<String>,
+    /// Measuring systems ("laser-cross fixture", "IR stereo").
+    pub measuring_systems: Vec<String>,
+}
+
+impl Default for RigDescription {
+    fn default() -> Self {
+        Self {
+            connection: RigConnection::Virtual { seed: 1 },
+            robots: Vec::new(),
+            measuring_systems: Vec::new(),
+        }
+    }
+}
+
+/// One calibration done in the project.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationRecord {
+    /// Unique name within the project.
+    pub name: String,
+    /// What was calibrated ("stereo camera", "hand-eye", "laser-cross rig").
+    pub kind: String,
+    /// When (ISO 8601).
+    pub date: String,
+    /// The result as key/value lines for display and the certificate.
+    pub summary: Vec<(String, String)>,
+}
+
+/// One attained pose of a measurement run (ISO 9283 layout).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseSample {
+    /// Pose point index (1 = P1).
+    pub point: u32,
+    /// Cycle, from 1.
+    pub cycle: u32,
+    /// Position x (mm).
+    pub x_mm: f64,
+    /// Position y (mm).
+    pub y_mm: f64,
+    /// Position z (mm).
+    pub z_mm: f64,
+    /// Orientation a about X (deg).
+    pub a_deg: f64,
+    /// Orientation b about Y (deg).
+    pub b_deg: f64,
+    /// Orientation c about Z (deg).
+    pub c_deg: f64,
+}
+
+/// A measurement run: its raw data, saved as it comes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementRun {
+    /// Unique name within the project.
+    pub name: String,
+    /// What was measured ("ISO 9283 repeatability").
+    pub kind: String,
+    /// When it started (ISO 8601).
+    pub started: String,
+    /// The attained poses, in measurement order.
+    pub samples: Vec<PoseSample>,
+}
+
+/// A poselab project.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Project {
+    /// File format version ([`PROJECT_FORMAT_VERSION`]).
+    pub format: u32,
+    /// Display name.
+    pub name: String,
+    /// The measurement set-up.
+    pub rig: RigDescription,
+    /// Calibrations done.
+    pub calibrations: Vec<CalibrationRecord>,
+    /// Measurement runs.
+    pub runs: Vec<MeasurementRun>,
+    /// Certificate metadata.
+    pub certificate: CertificateMeta,
+}
+
+impl Default for Project {
+    fn default() -> Self {
+        Self {
+            format: PROJECT_FORMAT_VERSION,
+            name: "Untitled".into(),
+            rig: RigDescription::default(),
+            calibrations: Vec::new(),
+            runs: Vec::new(),
+            certificate: CertificateMeta::default(),
+        }
+    }
+}
+
+/// Only the version, read first so that a newer file is refused by version
+/// and not by whatever field it added.
+#[derive(Deserialize)]
+#[serde(rename = "Project")]
+struct VersionProbe {
+    format: u32,
+}
+
+impl Project {
+    /// Parses a project from RON text; `path` names it in errors.
+    pub fn from_ron(text: &str, path: &str) -> Result<Self, ProjectError> {
+        let parse_error = |e: ron::error::SpannedError| ProjectError::Parse {
+            path: path.to_string(),
+            line: e.position.line,
+            column: e.position.col,
+            message: e.code.to_string(),
+        };
+        let probe: VersionProbe = ron::from_str(text).map_err(parse_error)?;
+        if probe.format > PROJECT_FORMAT_VERSION {
+            return Err(ProjectError::NewerFormat {
+                path: path.to_string(),
+                found: probe.format,
+            });
+        }
+        ron::from_str(text).map_err(parse_error)
+    }
+
+    /// The project as RON text.
+    pub fn to_ron(&self) -> Result<String, ProjectError> {
+        let config = ron::ser::PrettyConfig::new().struct_names(true);
+        ron::ser::to_string_pretty(self, config).map_err(|e| ProjectError::Serialise(e.to_string()))
+    }
+
+    /// Loads a project file. Never writes anything.
+    pub fn load(path: &Path) -> Result<Self, ProjectError> {
+        let bytes = std::fs::read(path).map_err(|source| ProjectError::Io {
+            action: "cannot read project",
+            source,
+            path: path.display().to_string(),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let prefix = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = prefix.iter().filter(|&&b| b == b'\n').count() + 1;
+            let column = prefix.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
+            ProjectError::Parse {
+                path: path.display().to_string(),
+                line,
+                column,
+                message: "not valid UTF-8".into(),
+            }
+        })?;
+        Self::from_ron(&text, &path.display().to_string())
+    }
+
+    /// Saves atomically, keeping the previous file as `<path>.bak`.
+    pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
+        let text = self.to_ron()?;
+        let io = |action: &'static str, p: &Path| {
+            let p = p.display().to_string();
+            move |source| ProjectError::Io {
+                action,
+                source,
+                path: p,
+            }
+        };
+        let tmp = sibling(path, ".tmp");
+        {
+            let mut file =
+                std::fs::File::create(&tmp).map_err(io("cannot create temporary file", &tmp))?;
+            file.write_all(text.as_bytes())
+                .map_err(io("cannot write temporary file", &tmp))?;
+            file.sync_all()
+                .map_err(io("cannot flush temporary file", &tmp))?;
+        }
+        if path.exists() {
+            let bak = sibling(path, ".bak");
+            if let Err(e) = std::fs::copy(path, &bak) {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(io("cannot keep backup", &bak)(e));
+            }
+        }
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io("cannot replace project", path)(e)
+        })
+    }
+}
+
+/// `path` with `suffix` appended to its file name (`demo.ron` → `demo.ron.bak`).
+fn sibling(path: &Path, suffix: &str) -> PathBuf {
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    name.push(suffix);
+    path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sample_project() -> Project {
+        Project {
+            name: "Cell 4 acceptance".into(),
+            rig: RigDescription {
+                connection: RigConnection::Virtual { seed: 42 },
+                robots: vec!["ABB IRB 2600".into()],
+                measuring_systems: vec!["laser-cross fixture".into()],
+            },
+            calibrations: vec![CalibrationRecord {
+                name: "stereo-1".into(),
+                kind: "stereo camera".into(),
+                date: "2026-12-01".into(),
+                summary: vec![("rms_px".into(), "0.031".into())],
+            }],
+            runs: vec![MeasurementRun {
+                name: "run-1".into(),
+                kind: "ISO 9283 repeatability".into(),
+                started: "2026-12-02T10:00:00Z".into(),
+                samples: vec![PoseSample {
+                    point: 1,
+                    cycle: 1,
+                    x_mm: 1200.125,
+                    y_mm: -0.1 + 0.2,
+                    z_mm: 1e-17,
+                    a_deg: 179.99999999,
+                    b_deg: 0.0,
+                    c_deg: -90.0,
+                }],
+            }],
+            certificate: CertificateMeta {
+                customer: "ACME \"Drilling\" GmbH".into(),
+                operator: "J. Doe".into(),
+                reference_instruments: vec![ReferenceInstrument {
+                    kind: "laser interferometer".into(),
+                    calibrated_on: "2026-06-30".into(),
+                    ..Default::default()
+                }],
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn round_trip_is_exact_including_floats() {
+        let p = sample_project();
+        let back = Project::from_ron(&p.to_ron().unwrap(), "p.ron").unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn save_is_atomic_and_keeps_a_backup() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.ron");
+        let mut p = sample_project();
+        p.save(&path).unwrap();
+        assert!(
+            !sibling(&path, ".bak").exists(),
+            "nothing to back up on first save"
+        );
+        p.name = "second".into();
+        p.save(&path).unwrap();
+        assert_eq!(Project::load(&path).unwrap().name, "second");
+        assert_eq!(
+            Project::load(&sibling(&path, ".bak")).unwrap().name,
+            "Cell 4 acceptance"
+        );
+        assert!(!sibling(&path, ".tmp").exists());
+    }
+
+    #[test]
+    fn newer_format_is_refused_and_nothing_is_touched() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("new.ron");
+        let text = sample_project()
+            .to_ron()
+            .unwrap()
+            .replace("format: 1", "format: 7");
+        std::fs::write(&path, &text).unwrap();
+        match Project::load(&path) {
+            Err(ProjectError::NewerFormat { found: 7, .. }) => {}
+            other => panic!("expected NewerFormat, got {other:?}"),
+        }
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        // A newer file with fields this version does not know is refused by
+        // version, not by the unknown field.
+        let extra = text.replacen("name:", "future_field: 3, name:", 1);
+        assert!(matches!(
+            Project::from_ron(&extra, "x"),
+            Err(ProjectError::NewerFormat { .. })
+        ));
+    }
+
+    #[test]
+    fn corrupt_file_names_the_position() {
+        let text = sample_project().to_ron().unwrap();
+        let broken = text.replacen("robots: [", "robots: [@", 1);
+        match Project::from_ron(&broken, "p.ron") {
+            Err(ProjectError::Parse { line, column, .. }) => {
+                let expected_line = text.lines().position(|l| l.contains("robots: [")).unwrap() + 1;
+                assert_eq!(line, expected_line);
+                assert!(column > 1);
+            }
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.ron");
+        std::fs::write(&path, b"Project(\n  name: \"\xff\xfe\"").unwrap();
+        match Project::load(&path) {
+            Err(ProjectError::Parse {
+                line: 2,
+                column: 10,
+                ..
+            }) => {}
+            other => panic!("expected a UTF-8 error at 2:10, got {other:?}"),
+        }
+        assert!(matches!(
+            Project::load(&dir.path().join("missing.ron")),
+            Err(ProjectError::Io { .. })
+        ));
+    }
+
+    #[test]
+    fn shipped_demo_project_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("projects/demo.ron");
+        let p = Project::load(&path).unwrap();
+        assert_eq!(p.format, PROJECT_FORMAT_VERSION);
+        assert!(matches!(p.rig.connection, RigConnection::Virtual { .. }));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+            let text = String::from_utf8_lossy(&bytes);
+            let _ = Project::from_ron(&text, "fuzz.ron");
+        }
+
+        #[test]
+        fn mutated_valid_files_never_panic(cut in 0usize..2000, insert in "[\\[\\](),:\"a-z0-9 ]{0,8}") {
+            let text = sample_project().to_ron().unwrap();
+            let at = cut.min(text.len());
+            let at = (0..=at).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+            let mutated = format!("{}{}{}", &text[..at], insert, &text[at..]);
+            let _ = Project::from_ron(&mutated, "fuzz.ron");
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Headless GUI snapshot tests (feature `snapshots`).
