@@ -1,1 +1,201 @@
-//! Headless GUI snapshot tests (feature `snapshots`).
+//! Headless GUI tests (feature `snapshots`): the workbench rendered with
+//! egui_kittest through wgpu on a software adapter, compared with the
+//! PNGs in `tests/snapshots/` (a differing render fails; `UPDATE_SNAPSHOTS=1`
+//! rewrites them). With `POSELAB_SCREENSHOTS=1` the same renders are also
+//! written to `screenshots/` for the README.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use poselab::app::camera_view::CameraView;
+use poselab::app::command::Command;
+use poselab::app::overlay::Shape;
+use poselab::app::recent::RecentProjects;
+use poselab::app::Workbench;
+use poselab::pipeline::image::{BitDepth, GrayImage};
+use poselab::project::Project;
+
+fn manifest(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+fn demo_workbench() -> Workbench {
+    Workbench::open(Some(manifest("projects/demo.ron")), RecentProjects::in_memory())
+}
+
+fn workbench_harness(wb: Workbench, width: f32, height: f32) -> Harness<'static, Workbench> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(width, height))
+        .with_pixels_per_point(1.0)
+        .build_ui_state(|ui, wb: &mut Workbench| wb.ui(ui), wb);
+    h.run();
+    h
+}
+
+/// Snapshot-compares and, when asked, writes the README screenshot.
+fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
+    h.snapshot(name);
+    if std::env::var_os("POSELAB_SCREENSHOTS").is_some() {
+        let image = h.render().expect("render for screenshot");
+        let dir = manifest("screenshots");
+        std::fs::create_dir_all(&dir).expect("screenshots dir");
+        image.save(dir.join(format!("{name}.png"))).expect("write screenshot");
+    }
+}
+
+/// A 64x48 8-bit test card: a gradient, a bright disk and single marked
+/// pixels, so that sub-pixel overlay placement can be judged by eye.
+fn test_card() -> GrayImage {
+    let (w, h) = (64u32, 48u32);
+    let mut data = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let (dx, dy) = (x as f64 - 40.0, y as f64 - 20.0);
+            let disk = if dx * dx + dy * dy <= 64.0 { 200 } else { 0 };
+            let ramp = (x * 60 / w) as u16;
+            let marker = if (x, y) == (10, 10) || (x, y) == (11, 10) { 255 } else { 0 };
+            data.push((ramp + disk).max(marker).min(255));
+        }
+    }
+    GrayImage::from_vec(w, h, BitDepth::Eight, data).unwrap()
+}
+
+fn camera_with_overlays() -> CameraView {
+    let mut view = CameraView::default();
+    view.set_image(Arc::new(test_card()));
+    let green = egui::Color32::from_rgb(60, 220, 90);
+    let orange = egui::Color32::from_rgb(255, 160, 40);
+    // A point marker exactly on pixel (10, 10): it must sit in its middle.
+    view.overlays.point(10.0, 10.0, green);
+    view.overlays.push(
+        Shape::Ellipse {
+            center: (40.0, 20.0),
+            semi_major: 8.0,
+            semi_minor: 8.0,
+            angle_deg: 0.0,
+        },
+        orange,
+        1.5,
+    );
+    view.overlays.push(
+        Shape::Line {
+            point: (40.0, 20.0),
+            angle_deg: 30.0,
+        },
+        egui::Color32::LIGHT_BLUE,
+        1.0,
+    );
+    view.overlays.push(Shape::Segment { a: (2.0, 40.0), b: (30.0, 40.0) }, orange, 2.0);
+    view.overlays.push(Shape::Label { x: 42.0, y: 30.0, text: "T1".into() }, green, 1.0);
+    view
+}
+
+#[test]
+fn shell_with_the_demo_project() {
+    let mut h = workbench_harness(demo_workbench(), 1280.0, 760.0);
+    h.get_by_label("Demo cell (virtual rig)");
+    snapshot(&mut h, "shell_demo");
+}
+
+#[test]
+fn shell_light_theme_with_the_project_tab() {
+    let mut wb = demo_workbench();
+    wb.dark_theme = false;
+    let mut h = workbench_harness(wb, 1280.0, 760.0);
+    h.get_by_label("Project").click();
+    h.run();
+    snapshot(&mut h, "shell_light_project");
+}
+
+#[test]
+fn about_window_shows_the_version() {
+    let mut wb = demo_workbench();
+    wb.about_open = true;
+    let mut h = workbench_harness(wb, 900.0, 600.0);
+    h.get_by_label(&format!("poselab {}", poselab::VERSION));
+    snapshot(&mut h, "about");
+}
+
+#[test]
+fn camera_view_overlays_at_fit_and_32x() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(640.0, 520.0))
+        .with_pixels_per_point(1.0)
+        .build_ui_state(|ui, v: &mut CameraView| v.ui(ui), camera_with_overlays());
+    h.run();
+    let fit_zoom = h.state().zoom().unwrap();
+    assert!((fit_zoom - 10.0).abs() < 0.5, "640 wide view over 64 px: about 10x, got {fit_zoom}");
+    snapshot(&mut h, "camera_fit");
+    h.state_mut().look_at(10.0, 10.0, 32.0);
+    h.run();
+    assert_eq!(h.state().zoom(), Some(32.0));
+    snapshot(&mut h, "camera_32x");
+}
+
+#[test]
+fn closing_with_unsaved_changes_asks_to_save() {
+    let mut wb = demo_workbench();
+    wb.project.certificate.customer = "changed".into();
+    assert!(wb.has_unsaved_changes());
+    let mut h = workbench_harness(wb, 1000.0, 700.0);
+    h.state_mut().command(Command::NewProject);
+    h.run();
+    h.get_by_label("Unsaved changes");
+    h.get_by_label("Cancel").click();
+    h.run();
+    assert_eq!(h.state().project.certificate.customer, "changed", "cancel keeps the project");
+    assert!(h.query_by_label("Unsaved changes").is_none());
+}
+
+#[test]
+fn save_writes_the_file_and_clears_unsaved_changes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("p.ron");
+    let mut wb = Workbench::new(Project::default(), Some(path.clone()), RecentProjects::in_memory());
+    wb.project.name = "Saved one".into();
+    let mut h = workbench_harness(wb, 1000.0, 700.0);
+    h.state_mut().command(Command::Save);
+    h.run();
+    assert!(!h.state().has_unsaved_changes());
+    assert_eq!(Project::load(&path).unwrap().name, "Saved one");
+}
+
+#[test]
+fn corrupt_project_and_bad_images_are_reported_not_fatal() {
+    let dir = tempfile::tempdir().unwrap();
+    let corrupt = dir.path().join("corrupt.ron");
+    std::fs::write(&corrupt, "Project(format: 1, name: ").unwrap();
+    let before = std::fs::read(&corrupt).unwrap();
+    let wb = Workbench::open(Some(corrupt.clone()), RecentProjects::in_memory());
+    let status = wb.status.clone().unwrap();
+    assert!(status.is_error && status.text.contains("corrupt.ron:1:"), "{status:?}");
+    assert_eq!(std::fs::read(&corrupt).unwrap(), before, "nothing overwritten");
+
+    let mut wb = demo_workbench();
+    let garbage = dir.path().join("garbage.png");
+    std::fs::write(&garbage, b"definitely not a png").unwrap();
+    let ctx = egui::Context::default();
+    wb.execute(Command::OpenImage(garbage), &ctx);
+    wb.finish_job_blocking();
+    let status = wb.status.clone().unwrap();
+    assert!(status.is_error && status.text.contains("garbage.png"), "{status:?}");
+    assert!(wb.panels.camera.image().is_none());
+
+    // A PNG that declares 0 x 0 pixels.
+    let empty = dir.path().join("empty.png");
+    let mut png = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a, 0, 0, 0, 13];
+    png.extend_from_slice(b"IHDR\0\0\0\0\0\0\0\0\x08\0\0\0\0\0\0\0\0");
+    std::fs::write(&empty, png).unwrap();
+    wb.execute(Command::OpenImage(empty), &ctx);
+    wb.finish_job_blocking();
+    assert!(wb.status.clone().unwrap().is_error);
+    assert!(wb.panels.camera.image().is_none());
+
+    let good = dir.path().join("card.png");
+    test_card().save_png(&good).unwrap();
+    wb.execute(Command::OpenImage(good), &ctx);
+    wb.finish_job_blocking();
+    assert_eq!(wb.panels.camera.image().map(|i| i.width()), Some(64));
+}

@@ -1,7 +1,40 @@
 //! The egui/eframe workbench (feature `gui`): the only module that draws.
+//! It holds state in plain structs, draws it each frame and sends long work
+//! to [`crate::jobs`]; it never computes geometry itself.
+
+pub mod camera_view;
+pub mod command;
+pub mod menu;
+pub mod overlay;
+pub mod project_panel;
+pub mod project_tree;
+pub mod recent;
+pub mod tabs;
+pub mod view_transform;
+pub mod workbench;
+
+use std::path::PathBuf;
+
+pub use workbench::Workbench;
+
+struct WorkbenchApp(Workbench);
+
+impl eframe::App for WorkbenchApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.0.ui(ui);
+    }
+}
 
 /// Opens the workbench window on `project` (default `projects/demo.ron`).
-pub fn run(project: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    let _ = project;
-    anyhow::bail!("the workbench shell is being built")
+pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
+    let workbench = Workbench::open(project, recent::RecentProjects::from_config_dir());
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title(format!("poselab {}", crate::VERSION))
+            .with_inner_size([1400.0, 900.0])
+            .with_drag_and_drop(true),
+        ..Default::default()
+    };
+    eframe::run_native("poselab", options, Box::new(|_cc| Ok(Box::new(WorkbenchApp(workbench)))))
+        .map_err(|e| anyhow::anyhow!("cannot open the workbench window: {e}"))
 }

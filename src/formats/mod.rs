@@ -4,6 +4,7 @@
 
 pub mod csv_table;
 pub mod json;
+pub mod pose_samples_csv;
 
 use thiserror::Error;
 

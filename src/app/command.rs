@@ -1,0 +1,43 @@
+//! Intents returned by the UI code and executed once per frame by the
+//! shell (STYLE.md: panels return commands instead of reaching into state).
+
+use std::path::PathBuf;
+
+use super::tabs::Tab;
+
+/// Something the user asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// File → New.
+    NewProject,
+    /// File → Open… (file dialog).
+    OpenProjectDialog,
+    /// Open this project file.
+    OpenProject(PathBuf),
+    /// File → Save (Save As… if the project has no file yet).
+    Save,
+    /// File → Save As… (file dialog).
+    SaveAsDialog,
+    /// Save to this file.
+    SaveAs(PathBuf),
+    /// File → Open image… (file dialog).
+    OpenImageDialog,
+    /// Load this image into the camera view (in the background).
+    OpenImage(PathBuf),
+    /// File → Export → measurement runs as CSV (file dialog).
+    ExportRunsDialog,
+    /// Write the measurement runs to this CSV file.
+    ExportRuns(PathBuf),
+    /// Show or focus a tab.
+    ShowTab(Tab),
+    /// Switch between dark and light.
+    SetDarkTheme(bool),
+    /// Help → About.
+    ShowAbout,
+    /// Open the "open by path" window (for machines without file dialogs).
+    ShowOpenPath,
+    /// Cancel the running background job.
+    CancelJob,
+    /// Close the window (asks to save unsaved changes).
+    Quit,
+}

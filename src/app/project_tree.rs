@@ -1,0 +1,49 @@
+//! The project tree on the left: rig, calibrations, measurement runs.
+
+use super::command::Command;
+use super::tabs::Tab;
+use crate::project::{Project, RigConnection};
+
+/// Draws the tree; clicking an entry opens the tab that shows it.
+pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
+    egui::ScrollArea::vertical().show(ui, |ui| {
+        ui.strong(&project.name);
+        egui::CollapsingHeader::new("Rig").default_open(true).show(ui, |ui| {
+            match project.rig.connection {
+                RigConnection::Virtual { seed } => ui.label(format!("virtual rig, seed {seed}")),
+            };
+            for robot in &project.rig.robots {
+                ui.label(format!("🤖 {robot}"));
+            }
+            for system in &project.rig.measuring_systems {
+                if ui.selectable_label(false, format!("📷 {system}")).clicked() {
+                    commands.push(Command::ShowTab(Tab::Camera));
+                }
+            }
+        });
+        egui::CollapsingHeader::new(format!("Calibrations ({})", project.calibrations.len()))
+            .default_open(true)
+            .show(ui, |ui| {
+                if project.calibrations.is_empty() {
+                    ui.weak("none yet");
+                }
+                for c in &project.calibrations {
+                    ui.label(format!("{} — {} ({})", c.name, c.kind, c.date));
+                }
+            });
+        egui::CollapsingHeader::new(format!("Measurement runs ({})", project.runs.len()))
+            .default_open(true)
+            .show(ui, |ui| {
+                if project.runs.is_empty() {
+                    ui.weak("none yet");
+                }
+                for r in &project.runs {
+                    ui.label(format!("{} — {} samples", r.name, r.samples.len()));
+                }
+            });
+        ui.separator();
+        if ui.selectable_label(false, "Certificate metadata").clicked() {
+            commands.push(Command::ShowTab(Tab::Project));
+        }
+    });
+}

@@ -1,0 +1,495 @@
+//! The workbench shell: menu bar, project tree, dockable tabs, status bar,
+//! dialogs. It holds state in plain structs, draws it each frame, executes
+//! the frame's [`Command`]s, and hands long work to [`crate::jobs`].
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use egui_dock::{DockArea, DockState};
+
+use super::camera_view::CameraView;
+use super::command::Command;
+use super::recent::RecentProjects;
+use super::tabs::{Tab, Viewer};
+use crate::jobs::{Job, JobError, JobState, Progress};
+use crate::pipeline::image::GrayImage;
+use crate::project::Project;
+
+/// The project opened when none is named.
+pub const DEMO_PROJECT: &str = "projects/demo.ron";
+
+/// The state of every panel (one field per panel).
+#[derive(Default)]
+pub struct Panels {
+    /// The camera view.
+    pub camera: CameraView,
+}
+
+/// What a background job hands back to the shell.
+pub enum JobOutput {
+    /// A decoded image and where it came from.
+    Image(PathBuf, GrayImage),
+}
+
+/// A message in the status bar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusMessage {
+    /// The text.
+    pub text: String,
+    /// Whether it reports a failure.
+    pub is_error: bool,
+}
+
+/// An action waiting for the answer to "save changes?".
+#[derive(Debug, Clone, PartialEq)]
+enum Pending {
+    Command(Command),
+    Close,
+}
+
+/// The workbench.
+pub struct Workbench {
+    /// The open project.
+    pub project: Project,
+    /// Its file, if it has one.
+    pub project_path: Option<PathBuf>,
+    /// The project as last loaded or saved: unsaved changes are the
+    /// difference (derived, never a flag to forget).
+    saved: Project,
+    /// Recently opened projects.
+    pub recent: RecentProjects,
+    /// Dark (true) or light theme.
+    pub dark_theme: bool,
+    dock: DockState<Tab>,
+    /// Panel state.
+    pub panels: Panels,
+    /// The last status message.
+    pub status: Option<StatusMessage>,
+    job: Option<(String, Job<JobOutput>)>,
+    job_progress: Progress,
+    /// Whether the About window is open.
+    pub about_open: bool,
+    open_path_window: Option<String>,
+    pending: Option<Pending>,
+    close_confirmed: bool,
+    commands: Vec<Command>,
+}
+
+impl Workbench {
+    /// A workbench on `project`, loaded from `path` (if any).
+    pub fn new(project: Project, path: Option<PathBuf>, recent: RecentProjects) -> Self {
+        let mut dock = DockState::new(vec![Tab::Camera, Tab::Project]);
+        dock.set_focused_node_and_surface((egui_dock::SurfaceIndex::main(), egui_dock::NodeIndex::root()));
+        Self {
+            saved: project.clone(),
+            project,
+            project_path: path,
+            recent,
+            dark_theme: true,
+            dock,
+            panels: Panels::default(),
+            status: None,
+            job: None,
+            job_progress: Progress::default(),
+            about_open: false,
+            open_path_window: None,
+            pending: None,
+            close_confirmed: false,
+            commands: Vec::new(),
+        }
+    }
+
+    /// Opens `path`, or the demo project when `None`. A project that cannot
+    /// be read leaves an empty project and the error in the status bar.
+    pub fn open(path: Option<PathBuf>, recent: RecentProjects) -> Self {
+        let path = path.unwrap_or_else(|| PathBuf::from(DEMO_PROJECT));
+        match Project::load(&path) {
+            Ok(project) => {
+                let mut wb = Self::new(project, Some(path.clone()), recent);
+                wb.recent.add(&path);
+                wb.info(format!("Opened {}", path.display()));
+                wb
+            }
+            Err(e) => {
+                let mut wb = Self::new(Project::default(), None, recent);
+                wb.error(e.to_string());
+                wb
+            }
+        }
+    }
+
+    /// Whether the project differs from its file.
+    pub fn has_unsaved_changes(&self) -> bool {
+        self.project != self.saved
+    }
+
+    /// Queues a command for this frame.
+    pub fn command(&mut self, command: Command) {
+        self.commands.push(command);
+    }
+
+    /// The running job's name and latest progress.
+    pub fn job_progress(&self) -> Option<(&str, &Progress)> {
+        self.job.as_ref().map(|(name, _)| (name.as_str(), &self.job_progress))
+    }
+
+    fn info(&mut self, text: impl Into<String>) {
+        self.status = Some(StatusMessage {
+            text: text.into(),
+            is_error: false,
+        });
+    }
+
+    fn error(&mut self, text: impl Into<String>) {
+        self.status = Some(StatusMessage {
+            text: text.into(),
+            is_error: true,
+        });
+    }
+
+    /// Draws one frame into the root `ui` and executes its commands.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        ctx.set_theme(if self.dark_theme { egui::Theme::Dark } else { egui::Theme::Light });
+        self.poll_job();
+        self.handle_dropped_files(&ctx);
+        self.handle_close_request(&ctx);
+
+        egui::Panel::top("menu-bar").show(ui, |ui| super::menu::ui(ui, self));
+        egui::Panel::bottom("status-bar").show(ui, |ui| self.status_bar_ui(ui));
+        egui::Panel::left("project-tree")
+            .resizable(true)
+            .default_size(220.0)
+            .show(ui, |ui| super::project_tree::ui(ui, &self.project, &mut self.commands));
+        egui::CentralPanel::default().show(ui, |ui| {
+            let mut viewer = Viewer {
+                panels: &mut self.panels,
+                project: &mut self.project,
+                commands: &mut self.commands,
+            };
+            DockArea::new(&mut self.dock)
+                .show_leaf_collapse_buttons(false)
+                .show_leaf_close_all_buttons(false)
+                .show_inside(ui, &mut viewer);
+        });
+
+        self.dialogs_ui(&ctx);
+        for command in std::mem::take(&mut self.commands) {
+            self.execute(command, &ctx);
+        }
+    }
+
+    fn status_bar_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.label("● virtual rig");
+            ui.separator();
+            if let Some((name, _)) = &self.job {
+                let p = &self.job_progress;
+                ui.label(name.as_str());
+                ui.add(egui::ProgressBar::new(p.fraction).desired_width(160.0).text(p.text.as_str()));
+                if ui.small_button("Cancel").clicked() {
+                    self.commands.push(Command::CancelJob);
+                }
+            } else {
+                ui.label("idle");
+            }
+            ui.separator();
+            if self.has_unsaved_changes() {
+                ui.label("unsaved changes");
+                ui.separator();
+            }
+            if let Some(m) = &self.status {
+                let color = if m.is_error { ui.visuals().error_fg_color } else { ui.visuals().text_color() };
+                ui.colored_label(color, &m.text);
+            }
+        });
+    }
+
+    fn dialogs_ui(&mut self, ctx: &egui::Context) {
+        if self.about_open {
+            let mut open = true;
+            egui::Window::new("About poselab")
+                .open(&mut open)
+                .collapsible(false)
+                .resizable(false)
+                .show(ctx, |ui| {
+                    ui.heading(format!("poselab {}", crate::VERSION));
+                    ui.label("Metrology workbench for industrial-robot pose measurement:");
+                    ui.label("laser-cross 6-DoF repeatability (ISO 9283), IR stereo targets,");
+                    ui.label("camera and hand-eye calibration, online pose correction.");
+                    ui.add_space(4.0);
+                    ui.label("Units: mm and degrees in files; µm and arc-seconds on screen.");
+                });
+            self.about_open = open;
+        }
+        if let Some(mut text) = self.open_path_window.take() {
+            let mut keep = true;
+            egui::Window::new("Open file by path")
+                .collapsible(false)
+                .show(ctx, |ui| {
+                    ui.label("A project (.ron) or an image (.png, .tif):");
+                    ui.text_edit_singleline(&mut text);
+                    ui.horizontal(|ui| {
+                        if ui.button("Open").clicked() {
+                            let path = PathBuf::from(text.trim());
+                            self.commands.push(if is_project_file(&path) {
+                                Command::OpenProject(path)
+                            } else {
+                                Command::OpenImage(path)
+                            });
+                            keep = false;
+                        }
+                        if ui.button("Cancel").clicked() {
+                            keep = false;
+                        }
+                    });
+                });
+            if keep {
+                self.open_path_window = Some(text);
+            }
+        }
+        if let Some(pending) = self.pending.clone() {
+            let name = self.project.name.clone();
+            egui::Modal::new(egui::Id::new("save-changes")).show(ctx, |ui| {
+                ui.heading("Unsaved changes");
+                ui.label(format!("Save the changes to \"{name}\" first?"));
+                ui.horizontal(|ui| {
+                    if ui.button("Save").clicked() {
+                        self.pending = None;
+                        if self.save_current() {
+                            self.resume(pending.clone(), ctx);
+                        }
+                    }
+                    if ui.button("Discard").clicked() {
+                        self.pending = None;
+                        self.saved = self.project.clone();
+                        self.resume(pending.clone(), ctx);
+                    }
+                    if ui.button("Cancel").clicked() {
+                        self.pending = None;
+                    }
+                });
+            });
+        }
+    }
+
+    fn resume(&mut self, pending: Pending, ctx: &egui::Context) {
+        match pending {
+            Pending::Command(c) => self.execute(c, ctx),
+            Pending::Close => {
+                self.close_confirmed = true;
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+        }
+    }
+
+    fn handle_close_request(&mut self, ctx: &egui::Context) {
+        if ctx.input(|i| i.viewport().close_requested()) && !self.close_confirmed && self.has_unsaved_changes() {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.pending = Some(Pending::Close);
+        }
+    }
+
+    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().filter_map(|f| f.path.clone()).collect());
+        for path in dropped {
+            self.commands.push(if is_project_file(&path) {
+                Command::OpenProject(path)
+            } else {
+                Command::OpenImage(path)
+            });
+        }
+    }
+
+    /// Executes one command (also the test entry point).
+    pub fn execute(&mut self, command: Command, ctx: &egui::Context) {
+        let guarded = matches!(command, Command::NewProject | Command::OpenProject(_) | Command::OpenProjectDialog);
+        if guarded && self.has_unsaved_changes() {
+            self.pending = Some(Pending::Command(command));
+            return;
+        }
+        match command {
+            Command::NewProject => {
+                self.project = Project::default();
+                self.saved = self.project.clone();
+                self.project_path = None;
+                self.info("New project");
+            }
+            Command::OpenProjectDialog => {
+                if let Some(path) = pick_file("Open project", &[("poselab project", &["ron"])]) {
+                    self.execute(Command::OpenProject(path), ctx);
+                }
+            }
+            Command::OpenProject(path) => match Project::load(&path) {
+                Ok(project) => {
+                    self.saved = project.clone();
+                    self.project = project;
+                    self.recent.add(&path);
+                    self.info(format!("Opened {}", path.display()));
+                    self.project_path = Some(path);
+                }
+                Err(e) => self.error(e.to_string()),
+            },
+            Command::Save => {
+                self.save_current();
+            }
+            Command::SaveAsDialog => {
+                if let Some(path) = save_file("Save project as", "project.ron", &[("poselab project", &["ron"])]) {
+                    self.execute(Command::SaveAs(path), ctx);
+                }
+            }
+            Command::SaveAs(path) => {
+                self.project_path = Some(path);
+                self.save_current();
+            }
+            Command::OpenImageDialog => {
+                if let Some(path) = pick_file("Open image", &[("Images", &["png", "tif", "tiff"])]) {
+                    self.execute(Command::OpenImage(path), ctx);
+                }
+            }
+            Command::OpenImage(path) => {
+                let repaint = ctx.clone();
+                let name = format!("Loading {}", file_name(&path));
+                let job = Job::spawn(&name, move || repaint.request_repaint(), move |job| {
+                    job.progress(0.0, "decoding");
+                    GrayImage::load(&path)
+                        .map(|img| JobOutput::Image(path.clone(), img))
+                        .map_err(|e| JobError::Failed(format!("{e}: {}", path.display())))
+                });
+                self.start_job(name, job);
+            }
+            Command::ExportRunsDialog => {
+                if let Some(path) = save_file("Export measurement runs", "runs.csv", &[("CSV", &["csv"])]) {
+                    self.execute(Command::ExportRuns(path), ctx);
+                }
+            }
+            Command::ExportRuns(path) => {
+                let text = crate::formats::pose_samples_csv::write(&self.project.runs);
+                match std::fs::write(&path, text) {
+                    Ok(()) => self.info(format!("Exported runs to {}", path.display())),
+                    Err(e) => self.error(format!("cannot write {}: {e}", path.display())),
+                }
+            }
+            Command::ShowTab(tab) => {
+                if let Some(found) = self.dock.find_tab(&tab) {
+                    self.dock.set_active_tab(found);
+                } else {
+                    self.dock.push_to_focused_leaf(tab);
+                }
+            }
+            Command::SetDarkTheme(dark) => self.dark_theme = dark,
+            Command::ShowAbout => self.about_open = true,
+            Command::ShowOpenPath => self.open_path_window = Some(String::new()),
+            Command::CancelJob => {
+                if let Some((_, job)) = &self.job {
+                    job.cancel();
+                }
+            }
+            Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+        }
+    }
+
+    /// Saves to the project's file (asking for one if it has none);
+    /// returns whether it was saved.
+    fn save_current(&mut self) -> bool {
+        let path = match self.project_path.clone() {
+            Some(p) => p,
+            None => match save_file("Save project as", "project.ron", &[("poselab project", &["ron"])]) {
+                Some(p) => p,
+                None => {
+                    self.error("not saved: no file chosen");
+                    return false;
+                }
+            },
+        };
+        match self.project.save(&path) {
+            Ok(()) => {
+                self.saved = self.project.clone();
+                self.recent.add(&path);
+                self.info(format!("Saved {}", path.display()));
+                self.project_path = Some(path);
+                true
+            }
+            Err(e) => {
+                self.error(e.to_string());
+                false
+            }
+        }
+    }
+
+    fn start_job(&mut self, name: String, job: Job<JobOutput>) {
+        if let Some((old, running)) = &self.job {
+            running.cancel();
+            self.info(format!("{old}: superseded"));
+        }
+        self.job_progress = Progress::default();
+        self.job = Some((name, job));
+    }
+
+    fn poll_job(&mut self) {
+        let Some((name, job)) = &mut self.job else { return };
+        match job.poll() {
+            JobState::Running(p) => self.job_progress = p,
+            JobState::Finished(result) => {
+                let name = name.clone();
+                self.job = None;
+                self.job_finished(&name, result);
+            }
+            JobState::Done => self.job = None,
+        }
+    }
+
+    fn job_finished(&mut self, name: &str, result: Result<JobOutput, JobError>) {
+        match result {
+            Ok(JobOutput::Image(path, image)) => {
+                self.info(format!(
+                    "Loaded {} ({}x{}, saturation {})",
+                    path.display(),
+                    image.width(),
+                    image.height(),
+                    image.saturation()
+                ));
+                self.panels.camera.set_image(Arc::new(image));
+                self.commands.push(Command::ShowTab(Tab::Camera));
+            }
+            Err(JobError::Cancelled) => self.info(format!("{name}: cancelled")),
+            Err(e) => self.error(e.to_string()),
+        }
+    }
+
+    /// Blocks until the running job (if any) ends and hands its result to
+    /// the shell, as the frame loop would; for tests, never the UI.
+    pub fn finish_job_blocking(&mut self) {
+        if let Some((name, job)) = self.job.take() {
+            let result = job.wait();
+            self.job_finished(&name, result);
+        }
+    }
+}
+
+fn is_project_file(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ron"))
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// A native open dialog; `None` if cancelled or no dialog backend exists
+/// (then the "Open file by path" window and drag-and-drop still work).
+fn pick_file(title: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
+    let mut dialog = rfd::FileDialog::new().set_title(title);
+    for (name, ext) in filters {
+        dialog = dialog.add_filter(*name, ext);
+    }
+    dialog.pick_file()
+}
+
+/// A native save dialog; `None` if cancelled or unavailable.
+fn save_file(title: &str, default_name: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
+    let mut dialog = rfd::FileDialog::new().set_title(title).set_file_name(default_name);
+    for (name, ext) in filters {
+        dialog = dialog.add_filter(*name, ext);
+    }
+    dialog.save_file()
+}
