@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+pub mod repeatability;
+
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
 
@@ -67,6 +69,15 @@ pub struct Cli {
 pub enum Command {
     /// Print the program version.
     Version,
+    /// ISO 9283 pose repeatability (RP, RPa, RPb, RPc) of a measurement table
+    /// `point,cycle,x,y,z,a,b,c`.
+    Repeatability {
+        /// The measurement table (CSV).
+        meas: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "json")]
+        format: OutputFormat,
+    },
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -76,5 +87,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
             println!("poselab {}", crate::VERSION);
             Ok(())
         }
+        Command::Repeatability { meas, format } => repeatability::run(meas, *format),
     }
 }
