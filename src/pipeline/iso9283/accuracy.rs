@@ -9,7 +9,7 @@
 //! tool frame known); without that registration only repeatability is
 //! observable.
 //!
-//! # Equations (ISO 9283 §7.2.1, eq. 1–7)
+//! # Equations (ISO 9283:1998 §7.2.1 "pose accuracy")
 //!
 //! - AP_p = √((x̄ − x_c)² + (ȳ − y_c)² + (z̄ − z_c)²), with components
 //!   AP_x = x̄ − x_c, AP_y, AP_z;

@@ -1,4 +1,4 @@
-//! The ISO 9283 test cube and the P1–P5 cycle plan (ISO 9283:1998 §6.2,
+//! The ISO 9283 test cube and the P1–P5 cycle plan (ISO 9283:1998 clause 6 test conditions,
 //! §7.2; seed 000, "End-Effector Pose Repeatability Test").
 //!
 //! # Layout
@@ -23,7 +23,8 @@
 //!
 //! # Cube size
 //!
-//! - [`CubeSize::EdgeMm`]: a user-given edge;
+//! - [`CubeSize::EdgeMm`]: a user-given edge (only P1..P5 must be
+//!   reachable: the corners themselves are never visited);
 //! - [`CubeSize::Largest`]: the largest edge, up to a bound, for which all
 //!   eight corners and the five points are reachable at the test
 //!   orientation around the given centre (bisection on the edge; the

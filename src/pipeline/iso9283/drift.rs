@@ -2,7 +2,7 @@
 //!
 //! # Model
 //!
-//! ISO 9283:1998 §7.2.5 defines drift of pose accuracy and repeatability
+//! ISO 9283:1998 ("drift of pose characteristics") defines drift of pose accuracy and repeatability
 //! as the change of AP and RP between the start and later times of a long
 //! (typically 8 h, warming-up) test: dAP = max |AP_t=1 − AP_t|,
 //! dRP = max |RP_t=1 − RP_t|. A 5 × 30 repeatability run is short, but a

@@ -12,12 +12,12 @@
 //!
 //! Files:
 //! - [`repeatability`]: barycentre, l_j, l̄, S_l, RP, RPa/RPb/RPc
-//!   (ISO 9283 §7.2.2, eq. 8–13), with wrap-safe angle means;
+//!   (ISO 9283 §7.2.2), with wrap-safe angle means;
 //! - [`accuracy`]: pose accuracy AP, APa/APb/APc against commanded poses
 //!   (ISO 9283 §7.2.1);
 //! - [`drift`]: change of the pose characteristics over the run
-//!   (after ISO 9283 §7.2.5, "pose drift");
-//! - [`cube`]: the ISO 9283 §6.2 test cube and the P1–P5 cycle plan.
+//!   (after ISO 9283, "drift of pose characteristics");
+//! - [`cube`]: the ISO 9283 test cube (clause 6, test conditions) and the P1–P5 cycle plan.
 //!
 //! Inputs are plain data ([`Attained`]): position in mm and ZYX Euler angles
 //! a, b, c in degrees (R = Rz(c) Ry(b) Rx(a), FORMATS.md).

@@ -8,7 +8,7 @@
 //! among the attained poses, independent of where they are relative to the
 //! command (that is accuracy, see [`super::accuracy`]).
 //!
-//! # Equations (ISO 9283 §7.2.2, eq. 8–13; FORMATS.md)
+//! # Equations (ISO 9283:1998 §7.2.2 "pose repeatability"; FORMATS.md)
 //!
 //! - barycentre: x̄ = (1/n) Σ x_j, likewise ȳ, z̄;
 //! - l_j = √((x_j − x̄)² + (y_j − ȳ)² + (z_j − z̄)²);

@@ -20,6 +20,21 @@ fn seed_plan(spec: &RobotSpec) -> TestPlan {
     plan_test(&request, spec).unwrap()
 }
 
+/// Runs `plan` with `meter` observing the true flange pose.
+fn metered_run(
+    plan: &TestPlan,
+    robot: &mut VirtualRobot,
+    meter: &mut VirtualPoseMeter,
+    observer: &mut dyn RunObserver,
+) -> Result<Vec<PoseSample>, RunError> {
+    execute_run(
+        plan,
+        robot,
+        &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
+        observer,
+    )
+}
+
 /// Collects samples, optionally cancelling after `cancel_after` of them.
 struct Collect {
     samples: Vec<PoseSample>,
@@ -89,13 +104,7 @@ fn a_5x30_run_on_the_irb2600_recovers_the_true_repeatability() {
     let plan = seed_plan(&robot.config().spec);
     let mut meter = VirtualPoseMeter::seed_000(77);
     let mut observer = Collect::new(None);
-    let samples = execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-        &mut observer,
-    )
-    .unwrap();
+    let samples = metered_run(&plan, &mut robot, &mut meter, &mut observer).unwrap();
     assert_eq!(samples.len(), 150);
     let results = evaluate_run(&plan, &samples, 10).unwrap();
 
@@ -233,13 +242,7 @@ fn samples_arrive_one_by_one_and_go_into_the_project() {
         project: &mut project,
         saves: 0,
     };
-    let samples = execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-        &mut observer,
-    )
-    .unwrap();
+    let samples = metered_run(&plan, &mut robot, &mut meter, &mut observer).unwrap();
     assert_eq!(observer.saves, 150);
     assert_eq!(project.runs[0].samples, samples);
     let ron = project.to_ron().unwrap();
@@ -263,13 +266,7 @@ fn cancel_keeps_the_samples_already_delivered() {
     let plan = seed_plan(&robot.config().spec);
     let mut meter = VirtualPoseMeter::perfect();
     let mut observer = Collect::new(Some(7));
-    let e = execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-        &mut observer,
-    )
-    .unwrap_err();
+    let e = metered_run(&plan, &mut robot, &mut meter, &mut observer).unwrap_err();
     assert_eq!(
         e,
         RunError::Cancelled {
