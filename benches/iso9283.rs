@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Isometry3;
-use poselab::cli::repeatability::repeatability_output;
+use poselab::cli::repeatability::{repeatability_output, samples_to_csv};
 use poselab::cli::OutputFormat;
 use poselab::pipeline::iso9283::{plan_test, TestPlan, TestPlanRequest};
 use poselab::project::PoseSample;
@@ -61,13 +61,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| poselab::pipeline::iso9283::repeatability(black_box(&points)).expect("stats"))
     });
 
-    let mut csv = String::from("point,cycle,x,y,z,a,b,c\n");
-    for s in &samples {
-        csv.push_str(&format!(
-            "P{},{},{},{},{},{},{},{}\n",
-            s.point, s.cycle, s.x_mm, s.y_mm, s.z_mm, s.a_deg, s.b_deg, s.c_deg
-        ));
-    }
+    let csv = samples_to_csv(&samples);
     c.bench_function("iso9283/cli_json_150_rows", |b| {
         b.iter(|| repeatability_output(black_box(&csv), "m.csv", OutputFormat::Json).expect("cli"))
     });

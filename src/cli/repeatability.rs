@@ -24,6 +24,7 @@ use crate::formats::FormatError;
 use crate::pipeline::iso9283::{
     repeatability, Attained, Iso9283Error, PointRepeatability, PointSamples,
 };
+use crate::project::PoseSample;
 
 const COLUMNS: &[&str] = &["point", "cycle", "x", "y", "z", "a", "b", "c"];
 
@@ -232,6 +233,55 @@ fn locate(error: &Iso9283Error, parsed: &[(PointSamples, u64)], file: &str) -> F
     FormatError::at(file, line, column, error.to_string())
 }
 
+/// The raw samples of a run as a measurement table (`point,cycle,x,y,z,a,b,c`,
+/// points labelled P1..Pk, numbers in shortest round-trip form), which
+/// this subcommand and [`samples_from_csv`] read back exactly.
+pub fn samples_to_csv(samples: &[PoseSample]) -> String {
+    let mut out = COLUMNS.join(",");
+    out.push('\n');
+    for s in samples {
+        out.push_str(&format!(
+            "P{},{},{},{},{},{},{},{}\n",
+            s.point, s.cycle, s.x_mm, s.y_mm, s.z_mm, s.a_deg, s.b_deg, s.c_deg
+        ));
+    }
+    out
+}
+
+/// Imports a measurement table as project samples, validating all of it
+/// first (the caller writes nothing to the project unless this succeeds).
+/// Labels must be `P<n>` with n ≥ 1, because the project numbers points.
+pub fn samples_from_csv(text: &str, file: &str) -> Result<Vec<PoseSample>, FormatError> {
+    let points = parse_measurements(text, file)?;
+    let mut out = Vec::new();
+    for (p, line) in &points {
+        let number = p
+            .point
+            .strip_prefix('P')
+            .and_then(|n| n.parse::<u32>().ok())
+            .filter(|n| *n >= 1)
+            .ok_or_else(|| {
+                FormatError::at(
+                    file,
+                    Some(*line),
+                    Some("point"),
+                    format!("'{}' is not a point label P1, P2, ...", p.point),
+                )
+            })?;
+        out.extend(p.samples.iter().map(|s| PoseSample {
+            point: number,
+            cycle: s.cycle,
+            x_mm: s.position_mm.x,
+            y_mm: s.position_mm.y,
+            z_mm: s.position_mm.z,
+            a_deg: s.abc_deg.x,
+            b_deg: s.abc_deg.y,
+            c_deg: s.abc_deg.z,
+        }));
+    }
+    Ok(out)
+}
+
 /// Runs the subcommand on a file, printing the output on stdout.
 pub fn run(path: &Path, format: OutputFormat) -> Result<(), CliError> {
     let name = path.display().to_string();
@@ -316,6 +366,34 @@ mod tests {
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines[1], "P1,2,1,0,0,1,0,1,0,0,0");
         assert_eq!(lines[2], "\"P,2\",2,0,2,0,2,0,2,0,0,0");
+    }
+
+    #[test]
+    fn raw_samples_round_trip_exactly_and_bad_labels_are_refused() {
+        let samples: Vec<PoseSample> = (1..=3u32)
+            .flat_map(|p| {
+                (1..=2u32).map(move |c| PoseSample {
+                    point: p,
+                    cycle: c,
+                    x_mm: 1200.0 + 0.1 * f64::from(p) + 1e-5 / f64::from(c),
+                    y_mm: -0.1 + 0.2,
+                    z_mm: 1e-17,
+                    a_deg: 179.99999999,
+                    b_deg: -0.3,
+                    c_deg: -90.0 / f64::from(c),
+                })
+            })
+            .collect();
+        let csv = samples_to_csv(&samples);
+        assert_eq!(samples_from_csv(&csv, "r.csv").unwrap(), samples);
+        let bad = table(&["Q1,1,0,0,0,0,0,0", "Q1,2,0,0,0,0,0,0"]);
+        let e = samples_from_csv(&bad, "r.csv").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:2: point: 'Q1' is not a point label P1, P2, ..."
+        );
+        let zero = table(&["P0,1,0,0,0,0,0,0", "P0,2,0,0,0,0,0,0"]);
+        assert!(samples_from_csv(&zero, "r.csv").is_err());
     }
 
     #[test]
