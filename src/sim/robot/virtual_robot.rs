@@ -323,6 +323,10 @@ impl Robot for VirtualRobot {
     }
 }
 
+/// Reachability on the nominal model: inverse kinematics from the home
+/// joints converges within the joint limits. (A pose reachable only on a
+/// far branch, e.g. elbow down, counts as unreachable: a test plan must be
+/// reachable without a branch flip between points.)
 impl ReachCheck for RobotSpec {
     fn reachable(&self, base_from_flange: &Isometry3<f64>) -> bool {
         self.model
@@ -379,6 +383,41 @@ mod tests {
             assert!((0.85..1.15).contains(&ratio), "{}: RP {rp} mm", spec.name);
             for v in rp_abc {
                 assert!((0.001..0.008).contains(&v), "{}: {rp_abc:?} deg", spec.name);
+            }
+        }
+    }
+
+    #[test]
+    fn the_largest_iso_cube_fits_both_robots() {
+        use crate::pipeline::iso9283::{plan_test, TestPlanRequest};
+        for spec in [irb2600(), ur5e()] {
+            let request = TestPlanRequest::seed_layout(
+                spec.working_centre_mm,
+                spec.test_orientation_abc_deg,
+                spec.max_speed_mm_s,
+                spec.rated_payload_kg,
+                2000.0,
+            );
+            let plan = plan_test(&request, &spec).unwrap();
+            println!(
+                "{}: largest ISO cube edge {:.0} mm around {:?} mm",
+                spec.name,
+                plan.cube_edge_mm,
+                spec.working_centre_mm.as_slice()
+            );
+            // A useful test cube spans a good part of the reach (IRB 2600:
+            // 1.65 m, UR5e: 0.85 m) without leaving the workspace.
+            assert!(
+                plan.cube_edge_mm > 250.0 && plan.cube_edge_mm < 1500.0,
+                "{}",
+                plan.cube_edge_mm
+            );
+            for p in &plan.points {
+                let q = spec
+                    .model
+                    .inverse(&p.base_from_flange(), &spec.home_joints_rad)
+                    .unwrap();
+                assert!(spec.model.within_limits(&q), "{}", p.label);
             }
         }
     }
