@@ -127,8 +127,8 @@ fn a_5x30_run_on_the_irb2600_recovers_the_true_repeatability() {
     let mut mc_meter = VirtualPoseMeter::seed_000(78);
     println!("\nISO 9283 repeatability, virtual {} (5 × 30, seed 000 layout, cube edge {:.0} mm, {:.0} mm/s, {:.0} kg)",
         robot.model_name(), plan.cube_edge_mm, plan.speed_mm_s, plan.load_kg);
-    println!("| Point | RPl meas (mm) | RPl ref (mm) | n=30: mean ± sd (mm) | RPa meas | RPa ref | RPb meas | RPb ref | RPc meas | RPc ref | AP meas (mm) | AP ref (mm) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| Point | RPl meas (mm) | RPl ref (mm) | n=30: mean ± sd (mm) | RPa meas | RPa ref | RPb meas | RPb ref | RPc meas | RPc ref | AP meas (mm) | AP ref (mm) | seed's 95 % sphere (mm, not ISO) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut ratios = Vec::new();
     for (k, (point, measured)) in plan
         .points
@@ -195,8 +195,8 @@ fn a_5x30_run_on_the_irb2600_recovers_the_true_repeatability() {
         );
         let (m30, sd30) = mean_sd(&estimates[0]);
         println!(
-            "| {} | {:.4} | {:.4} | {:.4} ± {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            point.label, got[0], truth[0], m30, sd30, got[1], truth[1], got[2], truth[2], got[3], truth[3], ap, ap_true
+            "| {} | {:.4} | {:.4} | {:.4} ± {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            point.label, got[0], truth[0], m30, sd30, got[1], truth[1], got[2], truth[2], got[3], truth[3], ap, ap_true, measured.sphere95_mm
         );
     }
     // Pooled over the 5 points the relative error shrinks by √5: the mean
