@@ -13,6 +13,7 @@
 //! line of that point). A file with a header and no rows is valid and has
 //! nothing to evaluate: `"points":[]`, `"rp_max_mm":null`.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use nalgebra::Vector3;
@@ -34,8 +35,10 @@ const COLUMNS: &[&str] = &["point", "cycle", "x", "y", "z", "a", "b", "c"];
 pub fn parse_measurements(text: &str, file: &str) -> Result<Vec<(PointSamples, u64)>, FormatError> {
     let table = CsvTable::parse(text, file, COLUMNS, &[])?;
     let mut points: Vec<(PointSamples, u64)> = Vec::new();
+    // Hash maps keep the parse linear in the number of rows.
+    let mut index_of: HashMap<String, usize> = HashMap::new();
     // (point index, cycle) → line of its row, for duplicate messages.
-    let mut seen: Vec<Vec<(u32, u64)>> = Vec::new();
+    let mut seen: HashMap<(usize, u32), u64> = HashMap::new();
     for row in &table.rows {
         let label = table.text(row, "point")?;
         if label.is_empty() {
@@ -56,28 +59,23 @@ pub fn parse_measurements(text: &str, file: &str) -> Result<Vec<(PointSamples, u
         for (k, column) in ["x", "y", "z", "a", "b", "c"].iter().enumerate() {
             v[k] = table.number(row, column)?;
         }
-        let index = match points.iter().position(|(p, _)| p.point == label) {
-            Some(i) => i,
-            None => {
-                points.push((
-                    PointSamples {
-                        point: label.to_string(),
-                        samples: Vec::new(),
-                    },
-                    row.line,
-                ));
-                seen.push(Vec::new());
-                points.len() - 1
-            }
-        };
-        if let Some((_, first)) = seen[index].iter().find(|(c, _)| *c == cycle) {
+        let index = *index_of.entry(label.to_string()).or_insert_with(|| {
+            points.push((
+                PointSamples {
+                    point: label.to_string(),
+                    samples: Vec::new(),
+                },
+                row.line,
+            ));
+            points.len() - 1
+        });
+        if let Some(first) = seen.insert((index, cycle), row.line) {
             return Err(table.error(
                 row,
                 Some("cycle"),
                 format!("point {label} cycle {cycle} already given on line {first}"),
             ));
         }
-        seen[index].push((cycle, row.line));
         points[index].0.samples.push(Attained {
             cycle,
             position_mm: Vector3::new(v[0], v[1], v[2]),
