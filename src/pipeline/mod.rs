@@ -20,3 +20,4 @@
 pub mod geometry;
 pub mod image;
 pub mod levenberg_marquardt;
+pub mod iso9283;
