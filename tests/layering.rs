@@ -5,7 +5,9 @@
 use std::path::Path;
 
 fn scan(dir: &Path, offenders: &mut Vec<String>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
     for entry in entries.flatten() {
         let path = entry.path();
         if path.is_dir() {
@@ -15,7 +17,8 @@ fn scan(dir: &Path, offenders: &mut Vec<String>) {
             for (i, line) in text.lines().enumerate() {
                 let code = line.split("//").next().unwrap_or("");
                 for krate in ["egui", "eframe", "rfd", "egui_plot", "egui_dock"] {
-                    let used = code.contains(&format!("{krate}::")) || code.contains(&format!("use {krate}"));
+                    let used = code.contains(&format!("{krate}::"))
+                        || code.contains(&format!("use {krate}"));
                     if used {
                         offenders.push(format!("{}:{}: {}", path.display(), i + 1, line.trim()));
                     }
@@ -31,5 +34,9 @@ fn pipeline_and_sim_do_not_use_gui_crates() {
     let mut offenders = Vec::new();
     scan(&root.join("pipeline"), &mut offenders);
     scan(&root.join("sim"), &mut offenders);
-    assert!(offenders.is_empty(), "GUI crates used below the app layer:\n{}", offenders.join("\n"));
+    assert!(
+        offenders.is_empty(),
+        "GUI crates used below the app layer:\n{}",
+        offenders.join("\n")
+    );
 }

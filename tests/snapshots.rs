@@ -22,13 +22,27 @@ fn manifest(path: &str) -> PathBuf {
 }
 
 fn demo_workbench() -> Workbench {
-    Workbench::open(Some(manifest("projects/demo.ron")), RecentProjects::in_memory())
+    Workbench::open(
+        Some(manifest("projects/demo.ron")),
+        RecentProjects::in_memory(),
+    )
+}
+
+/// The same fonts as the application (see `app::fonts`); the snapshots need
+/// the system's DejaVu Sans, which `make test` installs.
+fn with_fonts(ctx: &egui::Context) {
+    assert_eq!(
+        poselab::app::fonts::install_fallback_fonts(ctx),
+        2,
+        "fonts-dejavu-core missing"
+    );
 }
 
 fn workbench_harness(wb: Workbench, width: f32, height: f32) -> Harness<'static, Workbench> {
     let mut h = Harness::builder()
         .with_size(egui::vec2(width, height))
         .with_pixels_per_point(1.0)
+        .with_context_setup(with_fonts)
         .build_ui_state(|ui, wb: &mut Workbench| wb.ui(ui), wb);
     h.run();
     h
@@ -41,7 +55,9 @@ fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
         let image = h.render().expect("render for screenshot");
         let dir = manifest("screenshots");
         std::fs::create_dir_all(&dir).expect("screenshots dir");
-        image.save(dir.join(format!("{name}.png"))).expect("write screenshot");
+        image
+            .save(dir.join(format!("{name}.png")))
+            .expect("write screenshot");
     }
 }
 
@@ -55,7 +71,11 @@ fn test_card() -> GrayImage {
             let (dx, dy) = (x as f64 - 40.0, y as f64 - 20.0);
             let disk = if dx * dx + dy * dy <= 64.0 { 200 } else { 0 };
             let ramp = (x * 60 / w) as u16;
-            let marker = if (x, y) == (10, 10) || (x, y) == (11, 10) { 255 } else { 0 };
+            let marker = if (x, y) == (10, 10) || (x, y) == (11, 10) {
+                255
+            } else {
+                0
+            };
             data.push((ramp + disk).max(marker).min(255));
         }
     }
@@ -87,8 +107,23 @@ fn camera_with_overlays() -> CameraView {
         egui::Color32::LIGHT_BLUE,
         1.0,
     );
-    view.overlays.push(Shape::Segment { a: (2.0, 40.0), b: (30.0, 40.0) }, orange, 2.0);
-    view.overlays.push(Shape::Label { x: 42.0, y: 30.0, text: "T1".into() }, green, 1.0);
+    view.overlays.push(
+        Shape::Segment {
+            a: (2.0, 40.0),
+            b: (30.0, 40.0),
+        },
+        orange,
+        2.0,
+    );
+    view.overlays.push(
+        Shape::Label {
+            x: 42.0,
+            y: 30.0,
+            text: "T1".into(),
+        },
+        green,
+        1.0,
+    );
     view
 }
 
@@ -123,10 +158,14 @@ fn camera_view_overlays_at_fit_and_32x() {
     let mut h = Harness::builder()
         .with_size(egui::vec2(640.0, 520.0))
         .with_pixels_per_point(1.0)
+        .with_context_setup(with_fonts)
         .build_ui_state(|ui, v: &mut CameraView| v.ui(ui), camera_with_overlays());
     h.run();
     let fit_zoom = h.state().zoom().unwrap();
-    assert!((fit_zoom - 10.0).abs() < 0.5, "640 wide view over 64 px: about 10x, got {fit_zoom}");
+    assert!(
+        (fit_zoom - 10.0).abs() < 0.5,
+        "640 wide view over 64 px: about 10x, got {fit_zoom}"
+    );
     snapshot(&mut h, "camera_fit");
     h.state_mut().look_at(10.0, 10.0, 32.0);
     h.run();
@@ -145,7 +184,11 @@ fn closing_with_unsaved_changes_asks_to_save() {
     h.get_by_label("Unsaved changes");
     h.get_by_label("Cancel").click();
     h.run();
-    assert_eq!(h.state().project.certificate.customer, "changed", "cancel keeps the project");
+    assert_eq!(
+        h.state().project.certificate.customer,
+        "changed",
+        "cancel keeps the project"
+    );
     assert!(h.query_by_label("Unsaved changes").is_none());
 }
 
@@ -153,7 +196,11 @@ fn closing_with_unsaved_changes_asks_to_save() {
 fn save_writes_the_file_and_clears_unsaved_changes() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("p.ron");
-    let mut wb = Workbench::new(Project::default(), Some(path.clone()), RecentProjects::in_memory());
+    let mut wb = Workbench::new(
+        Project::default(),
+        Some(path.clone()),
+        RecentProjects::in_memory(),
+    );
     wb.project.name = "Saved one".into();
     let mut h = workbench_harness(wb, 1000.0, 700.0);
     h.state_mut().command(Command::Save);
@@ -170,8 +217,15 @@ fn corrupt_project_and_bad_images_are_reported_not_fatal() {
     let before = std::fs::read(&corrupt).unwrap();
     let wb = Workbench::open(Some(corrupt.clone()), RecentProjects::in_memory());
     let status = wb.status.clone().unwrap();
-    assert!(status.is_error && status.text.contains("corrupt.ron:1:"), "{status:?}");
-    assert_eq!(std::fs::read(&corrupt).unwrap(), before, "nothing overwritten");
+    assert!(
+        status.is_error && status.text.contains("corrupt.ron:1:"),
+        "{status:?}"
+    );
+    assert_eq!(
+        std::fs::read(&corrupt).unwrap(),
+        before,
+        "nothing overwritten"
+    );
 
     let mut wb = demo_workbench();
     let garbage = dir.path().join("garbage.png");
@@ -180,7 +234,10 @@ fn corrupt_project_and_bad_images_are_reported_not_fatal() {
     wb.execute(Command::OpenImage(garbage), &ctx);
     wb.finish_job_blocking();
     let status = wb.status.clone().unwrap();
-    assert!(status.is_error && status.text.contains("garbage.png"), "{status:?}");
+    assert!(
+        status.is_error && status.text.contains("garbage.png"),
+        "{status:?}"
+    );
     assert!(wb.panels.camera.image().is_none());
 
     // A PNG that declares 0 x 0 pixels.

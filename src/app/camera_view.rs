@@ -100,9 +100,14 @@ impl CameraView {
             let gray: Vec<u8> = image
                 .data()
                 .iter()
-                .map(|&v| ((v.saturating_sub(lo)) as f32 / span * 255.0).round().min(255.0) as u8)
+                .map(|&v| {
+                    ((v.saturating_sub(lo)) as f32 / span * 255.0)
+                        .round()
+                        .min(255.0) as u8
+                })
                 .collect();
-            let color = ColorImage::from_gray([image.width() as usize, image.height() as usize], &gray);
+            let color =
+                ColorImage::from_gray([image.width() as usize, image.height() as usize], &gray);
             self.texture = Some(ctx.load_texture("camera-view", color, TextureOptions::NEAREST));
             self.texture_stale = false;
         }
@@ -114,10 +119,18 @@ impl CameraView {
         ui.horizontal(|ui| {
             let has_image = self.image.is_some();
             ui.add_enabled_ui(has_image, |ui| {
-                if ui.button("Fit").on_hover_text("Show the whole image").clicked() {
+                if ui
+                    .button("Fit")
+                    .on_hover_text("Show the whole image")
+                    .clicked()
+                {
                     self.fit_pending = true;
                 }
-                if ui.button("1:1").on_hover_text("One image pixel per screen point").clicked() {
+                if ui
+                    .button("1:1")
+                    .on_hover_text("One image pixel per screen point")
+                    .clicked()
+                {
                     self.pending_zoom = Some(1.0);
                 }
                 if ui.button("8x").clicked() {
@@ -127,7 +140,7 @@ impl CameraView {
                     self.pending_zoom = Some(32.0);
                 }
                 let before = self.display;
-                egui::ComboBox::from_id_salt("display-range")
+                egui::ComboBox::new("display-range", "Display")
                     .selected_text(match self.display {
                         DisplayRange::Full => "Full range",
                         DisplayRange::MinMax => "Min–max",
@@ -163,7 +176,7 @@ impl CameraView {
             painter.text(
                 rect.center(),
                 egui::Align2::CENTER_CENTER,
-                "No image. File → Open image…, or drop a PNG/TIFF here.",
+                "No image. File > Open image…, or drop a PNG/TIFF here.",
                 egui::FontId::proportional(15.0),
                 Color32::from_gray(170),
             );
@@ -179,7 +192,10 @@ impl CameraView {
             t = t.zoomed_about(rect.center(), zoom / t.zoom);
         }
         if let Some((x, y, zoom)) = self.pending_look.take() {
-            let centred = ViewTransform { origin: rect.center(), zoom };
+            let centred = ViewTransform {
+                origin: rect.center(),
+                zoom,
+            };
             t = centred.panned(-Vec2::new(x as f32, y as f32) * zoom);
         }
         if response.dragged() {
@@ -201,6 +217,10 @@ impl CameraView {
         if response.double_clicked() {
             t = ViewTransform::fit(rect, width, height);
         }
+        if self.transform != Some(t) {
+            // The toolbar above shows the zoom of the previous transform.
+            ui.ctx().request_repaint();
+        }
         self.transform = Some(t);
 
         let image_rect = t.image_rect(width, height);
@@ -218,7 +238,13 @@ impl CameraView {
 }
 
 /// Pixel borders at x = j − 0.5, y = i − 0.5 over the visible part.
-fn paint_pixel_grid(painter: &egui::Painter, t: &ViewTransform, clip: Rect, width: u32, height: u32) {
+fn paint_pixel_grid(
+    painter: &egui::Painter,
+    t: &ViewTransform,
+    clip: Rect,
+    width: u32,
+    height: u32,
+) {
     let stroke = Stroke::new(1.0, Color32::from_rgba_unmultiplied(128, 128, 128, 90));
     let (x0, y0) = t.to_image(clip.min);
     let (x1, y1) = t.to_image(clip.max);

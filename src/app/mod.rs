@@ -4,6 +4,7 @@
 
 pub mod camera_view;
 pub mod command;
+pub mod fonts;
 pub mod menu;
 pub mod overlay;
 pub mod project_panel;
@@ -35,6 +36,13 @@ pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
             .with_drag_and_drop(true),
         ..Default::default()
     };
-    eframe::run_native("poselab", options, Box::new(|_cc| Ok(Box::new(WorkbenchApp(workbench)))))
-        .map_err(|e| anyhow::anyhow!("cannot open the workbench window: {e}"))
+    eframe::run_native(
+        "poselab",
+        options,
+        Box::new(|cc| {
+            fonts::install_fallback_fonts(&cc.egui_ctx);
+            Ok(Box::new(WorkbenchApp(workbench)))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot open the workbench window: {e}"))
 }

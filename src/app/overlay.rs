@@ -76,7 +76,11 @@ pub struct OverlayLayer {
 impl OverlayLayer {
     /// Adds a shape.
     pub fn push(&mut self, shape: Shape, color: Color32, width: f32) {
-        self.items.push(Overlay { shape, color, width });
+        self.items.push(Overlay {
+            shape,
+            color,
+            width,
+        });
     }
 
     /// Adds a point marker.
@@ -107,7 +111,9 @@ fn paint_one(painter: &Painter, t: &ViewTransform, clip: Rect, item: &Overlay) {
             painter.line_segment([t.to_screen(a.0, a.1), t.to_screen(b.0, b.1)], stroke);
         }
         Shape::Line { point, angle_deg } => {
-            if let Some([a, b]) = clip_line(t.to_screen(point.0, point.1), angle_deg.to_radians(), clip) {
+            if let Some([a, b]) =
+                clip_line(t.to_screen(point.0, point.1), angle_deg.to_radians(), clip)
+            {
                 painter.line_segment([a, b], stroke);
             }
         }
@@ -120,7 +126,8 @@ fn paint_one(painter: &Painter, t: &ViewTransform, clip: Rect, item: &Overlay) {
             let (s, c) = angle_deg.to_radians().sin_cos();
             // Enough segments that the chord error stays below 0.1 point.
             let radius_pt = (*semi_major * t.zoom as f64).max(1.0);
-            let n = ((std::f64::consts::PI / (0.2 / radius_pt).sqrt().acos().max(1e-3)) as usize).clamp(16, 720);
+            let n = ((std::f64::consts::PI / (0.2 / radius_pt).sqrt().acos().max(1e-3)) as usize)
+                .clamp(16, 720);
             let points: Vec<Pos2> = (0..n)
                 .map(|k| {
                     let phi = k as f64 / n as f64 * std::f64::consts::TAU;

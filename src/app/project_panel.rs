@@ -10,8 +10,9 @@ pub fn ui(ui: &mut egui::Ui, project: &mut Project, commands: &mut Vec<Command>)
     egui::ScrollArea::vertical().show(ui, |ui| {
         ui.heading(&project.name);
         ui.horizontal(|ui| {
-            ui.label("Project name");
-            ui.text_edit_singleline(&mut project.name);
+            let label = ui.label("Project name");
+            ui.text_edit_singleline(&mut project.name)
+                .labelled_by(label.id);
         });
         ui.label(match project.rig.connection {
             RigConnection::Virtual { seed } => format!("Rig: virtual rig (seed {seed})"),
@@ -25,43 +26,62 @@ pub fn ui(ui: &mut egui::Ui, project: &mut Project, commands: &mut Vec<Command>)
         ui.separator();
         ui.strong("Test certificate");
         let c = &mut project.certificate;
-        egui::Grid::new("certificate-grid").num_columns(2).striped(true).show(ui, |ui| {
-            for (label, value) in [
-                ("Customer", &mut c.customer),
-                ("Operator", &mut c.operator),
-                ("Robot under test", &mut c.robot_under_test),
-            ] {
-                ui.label(label);
-                ui.text_edit_singleline(value);
+        egui::Grid::new("certificate-grid")
+            .num_columns(2)
+            .striped(true)
+            .show(ui, |ui| {
+                for (label, value) in [
+                    ("Customer", &mut c.customer),
+                    ("Operator", &mut c.operator),
+                    ("Robot under test", &mut c.robot_under_test),
+                ] {
+                    let label = ui.label(label);
+                    ui.text_edit_singleline(value).labelled_by(label.id);
+                    ui.end_row();
+                }
+                ui.label("Instrument serials");
+                ui.label(c.instrument_serials.join(", "));
                 ui.end_row();
-            }
-            ui.label("Instrument serials");
-            ui.label(c.instrument_serials.join(", "));
-            ui.end_row();
-            ui.label("Notes");
-            ui.text_edit_multiline(&mut c.notes);
-            ui.end_row();
-        });
+                let label = ui.label("Notes");
+                ui.text_edit_multiline(&mut c.notes).labelled_by(label.id);
+                ui.end_row();
+            });
         ui.add_space(6.0);
         ui.strong("Reference instruments");
         let mut remove = None;
-        egui::Grid::new("reference-grid").num_columns(6).striped(true).show(ui, |ui| {
-            for h in ["Kind", "Serial", "Calibrated on", "Certificate", "Uncertainty", ""] {
-                ui.strong(h);
-            }
-            ui.end_row();
-            for (i, r) in c.reference_instruments.iter_mut().enumerate() {
-                ui.add(egui::TextEdit::singleline(&mut r.kind).desired_width(160.0));
-                ui.add(egui::TextEdit::singleline(&mut r.serial).desired_width(110.0));
-                ui.add(egui::TextEdit::singleline(&mut r.calibrated_on).desired_width(90.0));
-                ui.add(egui::TextEdit::singleline(&mut r.certificate).desired_width(130.0));
-                ui.add(egui::TextEdit::singleline(&mut r.uncertainty).desired_width(80.0));
-                if ui.small_button("Remove").clicked() {
-                    remove = Some(i);
-                }
+        egui::Grid::new("reference-grid")
+            .num_columns(6)
+            .striped(true)
+            .show(ui, |ui| {
+                let headers: Vec<egui::Id> = [
+                    "Kind",
+                    "Serial",
+                    "Calibrated on",
+                    "Certificate",
+                    "Uncertainty",
+                ]
+                .into_iter()
+                .map(|h| ui.strong(h).id)
+                .collect();
                 ui.end_row();
-            }
-        });
+                for (i, r) in c.reference_instruments.iter_mut().enumerate() {
+                    let fields = [
+                        (&mut r.kind, 160.0),
+                        (&mut r.serial, 110.0),
+                        (&mut r.calibrated_on, 90.0),
+                        (&mut r.certificate, 130.0),
+                        (&mut r.uncertainty, 80.0),
+                    ];
+                    for ((value, width), header) in fields.into_iter().zip(&headers) {
+                        ui.add(egui::TextEdit::singleline(value).desired_width(width))
+                            .labelled_by(*header);
+                    }
+                    if ui.small_button("Remove").clicked() {
+                        remove = Some(i);
+                    }
+                    ui.end_row();
+                }
+            });
         if let Some(i) = remove {
             c.reference_instruments.remove(i);
         }

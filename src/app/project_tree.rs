@@ -8,19 +8,26 @@ use crate::project::{Project, RigConnection};
 pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
     egui::ScrollArea::vertical().show(ui, |ui| {
         ui.strong(&project.name);
-        egui::CollapsingHeader::new("Rig").default_open(true).show(ui, |ui| {
-            match project.rig.connection {
-                RigConnection::Virtual { seed } => ui.label(format!("virtual rig, seed {seed}")),
-            };
-            for robot in &project.rig.robots {
-                ui.label(format!("🤖 {robot}"));
-            }
-            for system in &project.rig.measuring_systems {
-                if ui.selectable_label(false, format!("📷 {system}")).clicked() {
-                    commands.push(Command::ShowTab(Tab::Camera));
+        egui::CollapsingHeader::new("Rig")
+            .default_open(true)
+            .show(ui, |ui| {
+                match project.rig.connection {
+                    RigConnection::Virtual { seed } => {
+                        ui.label(format!("virtual rig, seed {seed}"))
+                    }
+                };
+                for robot in &project.rig.robots {
+                    ui.label(format!("robot: {robot}"));
                 }
-            }
-        });
+                for system in &project.rig.measuring_systems {
+                    if ui
+                        .selectable_label(false, format!("measuring: {system}"))
+                        .clicked()
+                    {
+                        commands.push(Command::ShowTab(Tab::Camera));
+                    }
+                }
+            });
         egui::CollapsingHeader::new(format!("Calibrations ({})", project.calibrations.len()))
             .default_open(true)
             .show(ui, |ui| {

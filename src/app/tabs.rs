@@ -46,7 +46,7 @@ impl TabViewer for Viewer<'_> {
     }
 
     fn id(&mut self, tab: &mut Tab) -> egui::Id {
-        egui::Id::new(("tab", *tab))
+        egui::Id::unique(("tab", *tab))
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, tab: &mut Tab) {

@@ -98,7 +98,8 @@ impl ViewTransform {
     pub fn pixel_at(x: f64, y: f64, width: u32, height: u32) -> Option<(u32, u32)> {
         let col = (x + 0.5).floor();
         let row = (y + 0.5).floor();
-        (col >= 0.0 && row >= 0.0 && col < width as f64 && row < height as f64).then(|| (col as u32, row as u32))
+        (col >= 0.0 && row >= 0.0 && col < width as f64 && row < height as f64)
+            .then(|| (col as u32, row as u32))
     }
 }
 

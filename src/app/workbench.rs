@@ -78,8 +78,7 @@ pub struct Workbench {
 impl Workbench {
     /// A workbench on `project`, loaded from `path` (if any).
     pub fn new(project: Project, path: Option<PathBuf>, recent: RecentProjects) -> Self {
-        let mut dock = DockState::new(vec![Tab::Camera, Tab::Project]);
-        dock.set_focused_node_and_surface((egui_dock::SurfaceIndex::main(), egui_dock::NodeIndex::root()));
+        let dock = DockState::new(vec![Tab::Camera, Tab::Project]);
         Self {
             saved: project.clone(),
             project,
@@ -130,7 +129,9 @@ impl Workbench {
 
     /// The running job's name and latest progress.
     pub fn job_progress(&self) -> Option<(&str, &Progress)> {
-        self.job.as_ref().map(|(name, _)| (name.as_str(), &self.job_progress))
+        self.job
+            .as_ref()
+            .map(|(name, _)| (name.as_str(), &self.job_progress))
     }
 
     fn info(&mut self, text: impl Into<String>) {
@@ -150,7 +151,11 @@ impl Workbench {
     /// Draws one frame into the root `ui` and executes its commands.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
-        ctx.set_theme(if self.dark_theme { egui::Theme::Dark } else { egui::Theme::Light });
+        ctx.set_theme(if self.dark_theme {
+            egui::Theme::Dark
+        } else {
+            egui::Theme::Light
+        });
         self.poll_job();
         self.handle_dropped_files(&ctx);
         self.handle_close_request(&ctx);
@@ -160,7 +165,9 @@ impl Workbench {
         egui::Panel::left("project-tree")
             .resizable(true)
             .default_size(220.0)
-            .show(ui, |ui| super::project_tree::ui(ui, &self.project, &mut self.commands));
+            .show(ui, |ui| {
+                super::project_tree::ui(ui, &self.project, &mut self.commands)
+            });
         egui::CentralPanel::default().show(ui, |ui| {
             let mut viewer = Viewer {
                 panels: &mut self.panels,
@@ -174,19 +181,28 @@ impl Workbench {
         });
 
         self.dialogs_ui(&ctx);
-        for command in std::mem::take(&mut self.commands) {
+        let commands = std::mem::take(&mut self.commands);
+        if !commands.is_empty() {
+            // Commands change what the next frame shows (a dialog, a tab).
+            ctx.request_repaint();
+        }
+        for command in commands {
             self.execute(command, &ctx);
         }
     }
 
     fn status_bar_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            ui.label("● virtual rig");
+            ui.label("Rig: virtual rig");
             ui.separator();
             if let Some((name, _)) = &self.job {
                 let p = &self.job_progress;
                 ui.label(name.as_str());
-                ui.add(egui::ProgressBar::new(p.fraction).desired_width(160.0).text(p.text.as_str()));
+                ui.add(
+                    egui::ProgressBar::new(p.fraction)
+                        .desired_width(160.0)
+                        .text(p.text.as_str()),
+                );
                 if ui.small_button("Cancel").clicked() {
                     self.commands.push(Command::CancelJob);
                 }
@@ -199,7 +215,11 @@ impl Workbench {
                 ui.separator();
             }
             if let Some(m) = &self.status {
-                let color = if m.is_error { ui.visuals().error_fg_color } else { ui.visuals().text_color() };
+                let color = if m.is_error {
+                    ui.visuals().error_fg_color
+                } else {
+                    ui.visuals().text_color()
+                };
                 ui.colored_label(color, &m.text);
             }
         });
@@ -250,7 +270,7 @@ impl Workbench {
         }
         if let Some(pending) = self.pending.clone() {
             let name = self.project.name.clone();
-            egui::Modal::new(egui::Id::new("save-changes")).show(ctx, |ui| {
+            egui::Modal::new(egui::Id::unique("save-changes")).show(ctx, |ui| {
                 ui.heading("Unsaved changes");
                 ui.label(format!("Save the changes to \"{name}\" first?"));
                 ui.horizontal(|ui| {
@@ -284,14 +304,24 @@ impl Workbench {
     }
 
     fn handle_close_request(&mut self, ctx: &egui::Context) {
-        if ctx.input(|i| i.viewport().close_requested()) && !self.close_confirmed && self.has_unsaved_changes() {
+        if ctx.input(|i| i.viewport().close_requested())
+            && !self.close_confirmed
+            && self.has_unsaved_changes()
+        {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
             self.pending = Some(Pending::Close);
         }
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().filter_map(|f| f.path.clone()).collect());
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+                .collect()
+        });
         for path in dropped {
             self.commands.push(if is_project_file(&path) {
                 Command::OpenProject(path)
@@ -303,7 +333,10 @@ impl Workbench {
 
     /// Executes one command (also the test entry point).
     pub fn execute(&mut self, command: Command, ctx: &egui::Context) {
-        let guarded = matches!(command, Command::NewProject | Command::OpenProject(_) | Command::OpenProjectDialog);
+        let guarded = matches!(
+            command,
+            Command::NewProject | Command::OpenProject(_) | Command::OpenProjectDialog
+        );
         if guarded && self.has_unsaved_changes() {
             self.pending = Some(Pending::Command(command));
             return;
@@ -334,7 +367,11 @@ impl Workbench {
                 self.save_current();
             }
             Command::SaveAsDialog => {
-                if let Some(path) = save_file("Save project as", "project.ron", &[("poselab project", &["ron"])]) {
+                if let Some(path) = save_file(
+                    "Save project as",
+                    "project.ron",
+                    &[("poselab project", &["ron"])],
+                ) {
                     self.execute(Command::SaveAs(path), ctx);
                 }
             }
@@ -343,23 +380,30 @@ impl Workbench {
                 self.save_current();
             }
             Command::OpenImageDialog => {
-                if let Some(path) = pick_file("Open image", &[("Images", &["png", "tif", "tiff"])]) {
+                if let Some(path) = pick_file("Open image", &[("Images", &["png", "tif", "tiff"])])
+                {
                     self.execute(Command::OpenImage(path), ctx);
                 }
             }
             Command::OpenImage(path) => {
                 let repaint = ctx.clone();
                 let name = format!("Loading {}", file_name(&path));
-                let job = Job::spawn(&name, move || repaint.request_repaint(), move |job| {
-                    job.progress(0.0, "decoding");
-                    GrayImage::load(&path)
-                        .map(|img| JobOutput::Image(path.clone(), img))
-                        .map_err(|e| JobError::Failed(format!("{e}: {}", path.display())))
-                });
+                let job = Job::spawn(
+                    &name,
+                    move || repaint.request_repaint(),
+                    move |job| {
+                        job.progress(0.0, "decoding");
+                        GrayImage::load(&path)
+                            .map(|img| JobOutput::Image(path.clone(), img))
+                            .map_err(|e| JobError::Failed(format!("{e}: {}", path.display())))
+                    },
+                );
                 self.start_job(name, job);
             }
             Command::ExportRunsDialog => {
-                if let Some(path) = save_file("Export measurement runs", "runs.csv", &[("CSV", &["csv"])]) {
+                if let Some(path) =
+                    save_file("Export measurement runs", "runs.csv", &[("CSV", &["csv"])])
+                {
                     self.execute(Command::ExportRuns(path), ctx);
                 }
             }
@@ -372,7 +416,8 @@ impl Workbench {
             }
             Command::ShowTab(tab) => {
                 if let Some(found) = self.dock.find_tab(&tab) {
-                    self.dock.set_active_tab(found);
+                    // The tab was just found, so activating it cannot fail.
+                    let _ = self.dock.set_active_tab(found);
                 } else {
                     self.dock.push_to_focused_leaf(tab);
                 }
@@ -394,7 +439,11 @@ impl Workbench {
     fn save_current(&mut self) -> bool {
         let path = match self.project_path.clone() {
             Some(p) => p,
-            None => match save_file("Save project as", "project.ron", &[("poselab project", &["ron"])]) {
+            None => match save_file(
+                "Save project as",
+                "project.ron",
+                &[("poselab project", &["ron"])],
+            ) {
                 Some(p) => p,
                 None => {
                     self.error("not saved: no file chosen");
@@ -427,7 +476,9 @@ impl Workbench {
     }
 
     fn poll_job(&mut self) {
-        let Some((name, job)) = &mut self.job else { return };
+        let Some((name, job)) = &mut self.job else {
+            return;
+        };
         match job.poll() {
             JobState::Running(p) => self.job_progress = p,
             JobState::Finished(result) => {
@@ -468,11 +519,14 @@ impl Workbench {
 }
 
 fn is_project_file(path: &Path) -> bool {
-    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ron"))
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ron"))
 }
 
 fn file_name(path: &Path) -> String {
-    path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// A native open dialog; `None` if cancelled or no dialog backend exists
@@ -487,7 +541,9 @@ fn pick_file(title: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
 
 /// A native save dialog; `None` if cancelled or unavailable.
 fn save_file(title: &str, default_name: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
-    let mut dialog = rfd::FileDialog::new().set_title(title).set_file_name(default_name);
+    let mut dialog = rfd::FileDialog::new()
+        .set_title(title)
+        .set_file_name(default_name);
     for (name, ext) in filters {
         dialog = dialog.add_filter(*name, ext);
     }

@@ -19,5 +19,5 @@
 
 pub mod geometry;
 pub mod image;
-pub mod levenberg_marquardt;
 pub mod iso9283;
+pub mod levenberg_marquardt;
