@@ -2,3 +2,4 @@
 //! instruments, good enough physical models to show that the pipeline
 //! reaches the accuracy the seed papers claim. Everything here is seeded
 //! and deterministic; nothing here touches the GUI.
+pub mod stripe_render;

@@ -1,0 +1,268 @@
+//! IGCF: the seed's Improved Gaussian Curve Fitting centre of one section.
+//!
+//! Seed 000, "Image Processing and Centerline Extraction via IGCF
+//! Algorithm", step by step, as implemented here:
+//!
+//! 1. **Background.** Removed first (linear along the section, from both
+//!    window ends, see [`super::profile`]); the seed's model
+//!    `f(y) = A e^{−(y−y0)²/2σ²}` has no offset term, so it must be removed.
+//! 2. **Saturation rule** (exactly as the seed states it): "if two or more
+//!    consecutive saturated pixels are detected, all are excluded from the
+//!    fit; if only one saturated pixel is found, it is included." A sample is
+//!    excluded iff it equals the sensor maximum *and* a neighbour does too.
+//!    A lone saturated sample is kept at its clipped value: the seed's choice
+//!    (it is at most a little above the maximum, so the clipping error is
+//!    small, and dropping it would leave a hole at the very top).
+//! 3. **Coarse centre.** The middle of the longest saturated run if there is
+//!    one (the clipped core is symmetric about the true centre), otherwise
+//!    the brightest sample.
+//! 4. **Window reduction to 5–9 samples.** Walking outwards from the coarse
+//!    centre on both sides and skipping excluded samples, the nearest `k`
+//!    usable samples per side are kept, `k = min(4, available left,
+//!    available right)`, plus the centre sample if usable: 9 samples on an
+//!    unsaturated stripe (centre ± 4), 8 flank samples on a saturated one.
+//!    The same count on both sides keeps the selection balanced about the
+//!    centre, so a model error (a profile that is not quite Gaussian) biases
+//!    both sides alike. Fewer than 5 samples: the section is rejected.
+//! 5. **Gaussian fit** of the selected samples: weighted log-parabola,
+//!    refined by Levenberg–Marquardt ([`super::gauss_fit`] says why).
+//! 6. **Quality flag**: the fitted centre must lie within the selected span
+//!    and σ between 0.3 px and the window length, else the section is
+//!    rejected (and never reaches the line fit).
+
+use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
+use super::profile::{estimate_background, Profile, SectionCenter, SectionReject};
+
+/// Largest number of samples per side in the reduced window (seed: 5–9 in all).
+const MAX_PER_SIDE: usize = 4;
+
+/// Whether sample `i` falls under the saturation rule (saturated, with a
+/// saturated neighbour).
+#[inline]
+pub fn excluded_by_saturation_rule(values: &[u16], i: usize, saturation: u16) -> bool {
+    values[i] == saturation
+        && ((i > 0 && values[i - 1] == saturation)
+            || (i + 1 < values.len() && values[i + 1] == saturation))
+}
+
+/// The coarse centre (sample index, may be half-integer) and the number of
+/// samples excluded by the saturation rule.
+pub fn coarse_center(values: &[u16], z: &[f64], saturation: u16) -> (f64, u32) {
+    let mut best_run = (0usize, 0usize);
+    let mut excluded = 0u32;
+    let mut i = 0;
+    while i < values.len() {
+        if values[i] == saturation {
+            let start = i;
+            while i < values.len() && values[i] == saturation {
+                i += 1;
+            }
+            let len = i - start;
+            if len >= 2 {
+                excluded += len as u32;
+                if len > best_run.1 {
+                    best_run = (start, len);
+                }
+            }
+        } else {
+            i += 1;
+        }
+    }
+    if best_run.1 >= 2 {
+        return (
+            best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0),
+            excluded,
+        );
+    }
+    let mut arg = 0;
+    for (k, &zk) in z.iter().enumerate() {
+        if zk > z[arg] {
+            arg = k;
+        }
+    }
+    (arg as f64, excluded)
+}
+
+/// The IGCF centre of one cross-section.
+pub fn igcf_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
+    let v = profile.values;
+    let n = v.len();
+    if !(7..=512).contains(&n) {
+        return Err(SectionReject::TooShort);
+    }
+    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
+    let mut z_all = [0.0f64; 512];
+    let z_all = &mut z_all[..n];
+    for (i, zi) in z_all.iter_mut().enumerate() {
+        *zi = v[i] as f64 - bg.at(i);
+    }
+    let (c, excluded) = coarse_center(v, z_all, profile.saturation);
+    if z_all.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x)) <= 0.0 {
+        return Err(SectionReject::NoSignal);
+    }
+    let usable = |i: usize| !excluded_by_saturation_rule(v, i, profile.saturation);
+    // Nearest usable samples on each side of the coarse centre.
+    let mut left = [0usize; MAX_PER_SIDE];
+    let mut right = [0usize; MAX_PER_SIDE];
+    let (mut nl, mut nr) = (0, 0);
+    let centre_index = (c.fract() == 0.0).then_some(c as usize);
+    let mut i = c.ceil() as i64 - 1;
+    if centre_index.is_none() {
+        i = c.floor() as i64;
+    }
+    while i >= 0 && nl < MAX_PER_SIDE {
+        if usable(i as usize) {
+            left[nl] = i as usize;
+            nl += 1;
+        }
+        i -= 1;
+    }
+    let mut i = c.floor() as usize + 1;
+    while i < n && nr < MAX_PER_SIDE {
+        if usable(i) {
+            right[nr] = i;
+            nr += 1;
+        }
+        i += 1;
+    }
+    let k = nl.min(nr);
+    let mut u = [0.0f64; 2 * MAX_PER_SIDE + 1];
+    let mut z = [0.0f64; 2 * MAX_PER_SIDE + 1];
+    let mut m = 0;
+    let mut push = |idx: usize| {
+        u[m] = idx as f64 - c;
+        z[m] = z_all[idx];
+        m += 1;
+    };
+    for &idx in left[..k].iter().rev() {
+        push(idx);
+    }
+    if let Some(ci) = centre_index.filter(|&ci| usable(ci)) {
+        push(ci);
+    }
+    for &idx in &right[..k] {
+        push(idx);
+    }
+    if m < 5 {
+        return Err(SectionReject::TooFewUsable);
+    }
+    let fit = fit_selected(&u[..m], &z[..m])?;
+    let span = u[m - 1] - u[0];
+    if fit.center < u[0]
+        || fit.center > u[m - 1]
+        || fit.sigma < 0.3
+        || fit.sigma > span.max(1.0) * 4.0
+    {
+        return Err(SectionReject::BadFit);
+    }
+    Ok(SectionCenter {
+        center_px: profile.start_px as f64 + c + fit.center,
+        width_px: fit.sigma,
+        amplitude_gray: fit.amplitude,
+        used: m as u32,
+        saturated_excluded: excluded,
+    })
+}
+
+/// Log-parabola start, LM refinement; a crude start if the log-parabola fails.
+fn fit_selected(u: &[f64], z: &[f64]) -> Result<GaussFit, SectionReject> {
+    let start = log_parabola(u, z).unwrap_or_else(|| {
+        let amp = z.iter().fold(1.0f64, |a, &b| a.max(b));
+        GaussFit {
+            amplitude: amp,
+            center: 0.0,
+            sigma: 0.5 * (u[u.len() - 1] - u[0]).max(1.0),
+            sigma_center: f64::INFINITY,
+            rms: f64::INFINITY,
+            converged: false,
+        }
+    });
+    refine_lm(u, z, start, 12).ok_or(SectionReject::BadFit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pixel-sampled Gaussian profile on a sloped background, clipped.
+    fn profile(center: f64, sigma: f64, peak: f64, n: usize, sat: u16) -> Vec<u16> {
+        (0..n)
+            .map(|i| {
+                let d = i as f64 - center;
+                let v = 20.0 + 0.5 * i as f64 + peak * (-d * d / (2.0 * sigma * sigma)).exp();
+                v.round().clamp(0.0, sat as f64) as u16
+            })
+            .collect()
+    }
+
+    #[test]
+    fn saturation_rule_is_the_seeds() {
+        let v = [10, 255, 20, 255, 255, 30, 255, 255, 255];
+        let ex: Vec<bool> = (0..v.len())
+            .map(|i| excluded_by_saturation_rule(&v, i, 255))
+            .collect();
+        // A lone saturated sample is kept; runs of 2 and 3 are excluded.
+        assert_eq!(
+            ex,
+            [false, false, false, true, true, false, true, true, true]
+        );
+    }
+
+    #[test]
+    fn saturated_profile_centre_is_recovered() {
+        // Peak 400 clipped at 255, σ = 3: |d| <= 2.85 saturated (6 samples),
+        // the 8 flank samples fitted. Rounding to integers is noise of
+        // 0.29 gray rms; the sub-pixel error it causes is below 0.01 px.
+        for &c in &[20.0, 20.25, 20.5, 20.83] {
+            let v = profile(c, 3.0, 400.0, 41, 255);
+            let p = Profile {
+                values: &v,
+                start_px: 100,
+                saturation: 255,
+            };
+            let r = igcf_center(&p).unwrap();
+            assert!((r.center_px - 100.0 - c).abs() < 0.01, "{c}: {r:?}");
+            assert!(r.saturated_excluded >= 5);
+            assert_eq!(r.used, 8);
+            assert!((r.width_px - 3.0).abs() < 0.05, "{r:?}");
+        }
+    }
+
+    #[test]
+    fn unsaturated_profile_uses_nine_samples() {
+        let v = profile(15.4, 2.0, 150.0, 31, 255);
+        let r = igcf_center(&Profile {
+            values: &v,
+            start_px: 0,
+            saturation: 255,
+        })
+        .unwrap();
+        assert_eq!(r.used, 9);
+        assert!((r.center_px - 15.4).abs() < 0.01, "{r:?}");
+    }
+
+    #[test]
+    fn empty_and_flat_profiles_are_rejected() {
+        let flat = vec![30u16; 21];
+        let p = Profile {
+            values: &flat,
+            start_px: 0,
+            saturation: 255,
+        };
+        assert!(igcf_center(&p).is_err());
+        let white = vec![255u16; 21];
+        let p = Profile {
+            values: &white,
+            start_px: 0,
+            saturation: 255,
+        };
+        assert_eq!(igcf_center(&p), Err(SectionReject::NoSignal));
+        let short = [1u16, 2, 3];
+        let p = Profile {
+            values: &short,
+            start_px: 0,
+            saturation: 255,
+        };
+        assert_eq!(igcf_center(&p), Err(SectionReject::TooShort));
+    }
+}

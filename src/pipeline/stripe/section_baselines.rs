@@ -1,0 +1,182 @@
+//! Baseline section centres for an honest comparison with IGCF.
+//!
+//! Both work on the same windows with the same linear background removal as
+//! IGCF (see [`super::profile`]), so that the comparison measures the
+//! centre estimators and nothing else. Neither is tuned down: each is the
+//! careful textbook version.
+//!
+//! # Gray gravity (centroid)
+//!
+//! `y_c = Σ y_i z_i / Σ z_i` over the contiguous samples around the peak
+//! with `z_i > 0.05 z_max` (Fisher & Naidu's classic comparison calls it
+//! the centre of mass). The 5 % cut keeps background noise (whose lever
+//! arm grows with distance) out while losing < 0.1 % of the stripe's light;
+//! a saturated plateau's middle is the peak. Unbiased for any symmetric
+//! profile, clipped or not; its noise grows with the window width.
+//!
+//! # Plain Gaussian fit
+//!
+//! Levenberg–Marquardt fit of `A exp(−(y−μ)²/2σ²)` to *every* sample of the
+//! window, saturated ones included (the conventional fit the seed improves
+//! on), started from the weighted log-parabola of the samples above 5 % of
+//! the maximum. On a clipped profile the model is wrong (a flat top), which
+//! costs accuracy; on an unclipped one it is the maximum-likelihood estimate
+//! and uses more samples than IGCF's 5–9.
+
+use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
+use super::igcf::coarse_center;
+use super::profile::{estimate_background, Profile, SectionCenter, SectionReject};
+
+/// Fraction of the peak below which samples are left out (gray gravity, the
+/// Gaussian fit's start).
+const CUT_FRACTION: f64 = 0.05;
+
+fn background_free(profile: &Profile) -> Result<Vec<f64>, SectionReject> {
+    let v = profile.values;
+    if v.len() < 7 {
+        return Err(SectionReject::TooShort);
+    }
+    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
+    Ok(v.iter()
+        .enumerate()
+        .map(|(i, &x)| x as f64 - bg.at(i))
+        .collect())
+}
+
+/// The peak index: the middle of the longest saturated run, else the maximum.
+fn peak_index(profile: &Profile, z: &[f64]) -> usize {
+    let (c, _) = coarse_center(profile.values, z, profile.saturation);
+    c.round() as usize
+}
+
+/// Gray-gravity (centroid) centre of one section.
+pub fn gray_gravity_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
+    let z = background_free(profile)?;
+    let p = peak_index(profile, &z);
+    let zmax = z[p];
+    if zmax <= 0.0 {
+        return Err(SectionReject::NoSignal);
+    }
+    let cut = CUT_FRACTION * zmax;
+    let mut lo = p;
+    while lo > 0 && z[lo - 1] > cut {
+        lo -= 1;
+    }
+    let mut hi = p;
+    while hi + 1 < z.len() && z[hi + 1] > cut {
+        hi += 1;
+    }
+    if lo == 0 || hi + 1 == z.len() {
+        // The stripe runs into the window edge: the centroid would be cut.
+        return Err(SectionReject::BadFit);
+    }
+    let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+    for (i, &zi) in z.iter().enumerate().take(hi + 1).skip(lo) {
+        let x = i as f64;
+        s0 += zi;
+        s1 += zi * x;
+        s2 += zi * x * x;
+    }
+    let mean = s1 / s0;
+    Ok(SectionCenter {
+        center_px: profile.start_px as f64 + mean,
+        width_px: (s2 / s0 - mean * mean).max(0.0).sqrt(),
+        amplitude_gray: zmax,
+        used: (hi - lo + 1) as u32,
+        saturated_excluded: 0,
+    })
+}
+
+/// Plain Gaussian fit (no saturation rule) of one section.
+pub fn plain_gaussian_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
+    let z = background_free(profile)?;
+    let p = peak_index(profile, &z);
+    let zmax = z[p];
+    if zmax <= 0.0 {
+        return Err(SectionReject::NoSignal);
+    }
+    let u: Vec<f64> = (0..z.len()).map(|i| i as f64 - p as f64).collect();
+    let cut = CUT_FRACTION * zmax;
+    let (us, zs): (Vec<f64>, Vec<f64>) = u
+        .iter()
+        .zip(&z)
+        .filter(|(_, &zi)| zi > cut)
+        .map(|(&a, &b)| (a, b))
+        .unzip();
+    let start = log_parabola(&us, &zs).unwrap_or(GaussFit {
+        amplitude: zmax,
+        center: 0.0,
+        sigma: 2.0,
+        sigma_center: f64::INFINITY,
+        rms: f64::INFINITY,
+        converged: false,
+    });
+    let fit = refine_lm(&u, &z, start, 30).ok_or(SectionReject::BadFit)?;
+    let half = 0.5 * z.len() as f64;
+    if fit.center.abs() > half || fit.sigma < 0.3 || fit.sigma > z.len() as f64 {
+        return Err(SectionReject::BadFit);
+    }
+    Ok(SectionCenter {
+        center_px: profile.start_px as f64 + p as f64 + fit.center,
+        width_px: fit.sigma,
+        amplitude_gray: fit.amplitude,
+        used: z.len() as u32,
+        saturated_excluded: 0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(center: f64, sigma: f64, peak: f64, n: usize) -> Vec<u16> {
+        (0..n)
+            .map(|i| {
+                let d = i as f64 - center;
+                let v = 15.0 + 0.3 * i as f64 + peak * (-d * d / (2.0 * sigma * sigma)).exp();
+                v.round().clamp(0.0, 255.0) as u16
+            })
+            .collect()
+    }
+
+    #[test]
+    fn both_baselines_find_symmetric_centres() {
+        // Rounding noise only (0.29 gray rms): sub-0.02 px for the fit. The
+        // gray-gravity truncation at 5 % of the peak leaves one boundary
+        // sample of z ≈ 0.05 peak at d ≈ 2.45σ unmatched on the other side:
+        // a bias up to 0.05·2.45σ·peak / (√(2π)σ·peak) ≈ 0.05 px.
+        for &(c, peak) in &[(20.3, 150.0), (20.5, 400.0), (19.9, 900.0)] {
+            let v = profile(c, 2.5, peak, 41);
+            let p = Profile {
+                values: &v,
+                start_px: 7,
+                saturation: 255,
+            };
+            let g = gray_gravity_center(&p).unwrap();
+            assert!((g.center_px - 7.0 - c).abs() < 0.05, "gg {c} {peak}: {g:?}");
+            let f = plain_gaussian_center(&p).unwrap();
+            assert!(
+                (f.center_px - 7.0 - c).abs() < 0.02,
+                "gauss {c} {peak}: {f:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn flat_profile_is_rejected() {
+        let v = vec![40u16; 25];
+        let p = Profile {
+            values: &v,
+            start_px: 0,
+            saturation: 255,
+        };
+        assert!(gray_gravity_center(&p).is_err());
+        assert!(plain_gaussian_center(&p).is_err());
+        let p = Profile {
+            values: &v[..4],
+            start_px: 0,
+            saturation: 255,
+        };
+        assert_eq!(gray_gravity_center(&p), Err(SectionReject::TooShort));
+    }
+}

@@ -1,0 +1,182 @@
+//! The cross-sections of one stripe, and their centres.
+//!
+//! Seed 000: "This process is repeated for multiple cross-sections along
+//! the stripe." For the horizontal stripe every column (every
+//! `section_step_px`-th) between the stripe's ends is a section, for the
+//! vertical one every row. A section is a window centred on the coarse
+//! centreline with half-width `run width + 3 px` (at least 2x the
+//! above-threshold half-width plus 3 px: wide enough for the background
+//! estimate at its ends, narrow enough to stay clear of other light).
+//!
+//! # The crossing region
+//!
+//! Where the two stripes overlap, a section sees both, and neither profile
+//! is Gaussian. A section of the horizontal stripe at column `x` is skipped
+//! when the vertical stripe's light can reach its window: when
+//! `|x − x_v(y_h(x))| ≤ hw_v + hw_h |tan(v)| + 2 px`, with `hw` the window
+//! half-widths and `x_v(y)` the vertical coarse line; likewise for the
+//! vertical stripe's rows. So the crossing region is excluded from both
+//! line fits, as the issue demands.
+//!
+//! Sections whose window leaves the image are skipped too (a cut profile
+//! has a wrong background and a one-sided stripe).
+
+use super::igcf::igcf_center;
+use super::profile::{Profile, SectionReject};
+use super::section_baselines::{gray_gravity_center, plain_gaussian_center};
+use super::segment::CoarseStripe;
+use super::steger::steger_center;
+use super::CenterMethod;
+use crate::pipeline::image::GrayImage;
+
+/// Which image axis a section runs along.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SectionAxis {
+    /// A column window (sections of the horizontal stripe).
+    Column,
+    /// A row window (sections of the vertical stripe).
+    Row,
+}
+
+/// One section centre in image coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SectionPoint {
+    /// x (px).
+    pub x_px: f64,
+    /// y (px).
+    pub y_px: f64,
+    /// Fitted width along the section axis (px).
+    pub width_px: f64,
+    /// Samples used by the section method.
+    pub used: u32,
+    /// Samples excluded by the saturation rule.
+    pub saturated_excluded: u32,
+}
+
+/// Counts of skipped sections, for the warnings.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SectionStats {
+    /// Sections attempted.
+    pub attempted: usize,
+    /// Skipped in the crossing region.
+    pub crossing: usize,
+    /// Skipped because the window left the image.
+    pub outside: usize,
+    /// Rejected by the section method (no signal, too few usable samples, bad fit).
+    pub rejected: usize,
+}
+
+/// The window half-width for a stripe of the given above-threshold run width.
+pub fn window_half_width(run_width_px: f64) -> i64 {
+    (run_width_px + 3.0).ceil() as i64
+}
+
+/// Centres of all sections of `stripe` (the other stripe's coarse line
+/// defines the crossing region).
+pub fn section_points(
+    image: &GrayImage,
+    stripe: &CoarseStripe,
+    other: &CoarseStripe,
+    axis: SectionAxis,
+    method: CenterMethod,
+    section_step_px: u32,
+) -> (Vec<SectionPoint>, SectionStats) {
+    let (w, h) = (image.width() as i64, image.height() as i64);
+    let hw = window_half_width(stripe.run_width_px);
+    let hw_other = window_half_width(other.run_width_px);
+    let (along_len, across_len) = match axis {
+        SectionAxis::Column => (w, h),
+        SectionAxis::Row => (h, w),
+    };
+    // Along/across components: for columns along = x, across = y.
+    let split = |s: &CoarseStripe| match axis {
+        SectionAxis::Column => (s.point_x_px, s.point_y_px, s.dir_x, s.dir_y),
+        SectionAxis::Row => (s.point_y_px, s.point_x_px, s.dir_y, s.dir_x),
+    };
+    let (pa, pc, da, dc) = split(stripe);
+    let (opa, opc, oda, odc) = split(other);
+    // Other stripe as along = f(across): it runs mostly across.
+    let other_slope = oda / odc;
+    let exclusion = hw_other as f64 + hw as f64 * other_slope.abs() + 2.0;
+    let slope = dc / da;
+    let a0 = (stripe.along_min_px - 16.0).floor().max(0.0) as i64;
+    let a1 = (stripe.along_max_px + 16.0)
+        .ceil()
+        .min(along_len as f64 - 1.0) as i64;
+    let step = section_step_px.max(1) as usize;
+    let mut points = Vec::with_capacity(((a1 - a0).max(0) as usize) / step + 1);
+    let mut stats = SectionStats::default();
+    let mut buf: Vec<u16> = Vec::with_capacity(2 * hw as usize + 1);
+    let sigma_smooth = steger_sigma(stripe.run_width_px);
+    for a in (a0..=a1).step_by(step) {
+        stats.attempted += 1;
+        let c_pred = pc + slope * (a as f64 - pa);
+        let other_a = opa + other_slope * (c_pred - opc);
+        if (a as f64 - other_a).abs() <= exclusion {
+            stats.crossing += 1;
+            continue;
+        }
+        let c_mid = c_pred.round() as i64;
+        let (lo, hi) = (c_mid - hw, c_mid + hw);
+        if lo < 0 || hi >= across_len {
+            stats.outside += 1;
+            continue;
+        }
+        let result = if method == CenterMethod::Steger {
+            steger_center(image, axis, a as u32, lo, hi, sigma_smooth)
+        } else {
+            let values: &[u16] = match axis {
+                SectionAxis::Row => &image.row(a as u32)[lo as usize..=hi as usize],
+                SectionAxis::Column => {
+                    buf.clear();
+                    let data = image.data();
+                    let stride = w as usize;
+                    buf.extend((lo..=hi).map(|y| data[y as usize * stride + a as usize]));
+                    &buf
+                }
+            };
+            let profile = Profile {
+                values,
+                start_px: lo,
+                saturation: image.saturation(),
+            };
+            profile_center(&profile, method).map(|s| (a as f64, s))
+        };
+        match result {
+            Ok((along, s)) if (s.center_px - c_pred).abs() <= hw as f64 * 0.75 => {
+                let (x_px, y_px) = match axis {
+                    SectionAxis::Column => (along, s.center_px),
+                    SectionAxis::Row => (s.center_px, along),
+                };
+                points.push(SectionPoint {
+                    x_px,
+                    y_px,
+                    width_px: s.width_px,
+                    used: s.used,
+                    saturated_excluded: s.saturated_excluded,
+                });
+            }
+            _ => stats.rejected += 1,
+        }
+    }
+    (points, stats)
+}
+
+/// Steger's smoothing scale for a stripe of the given above-threshold
+/// width: σ ≥ w/√3 for a bar of half-width w (Steger 1998, eq. 13), at
+/// least 1 px.
+pub fn steger_sigma(run_width_px: f64) -> f64 {
+    (0.5 * run_width_px / 3f64.sqrt()).max(1.0)
+}
+
+fn profile_center(
+    profile: &Profile,
+    method: CenterMethod,
+) -> Result<super::profile::SectionCenter, SectionReject> {
+    match method {
+        CenterMethod::Igcf => igcf_center(profile),
+        CenterMethod::GrayGravity => gray_gravity_center(profile),
+        CenterMethod::Gaussian => plain_gaussian_center(profile),
+        CenterMethod::Steger => Err(SectionReject::BadFit),
+    }
+}
