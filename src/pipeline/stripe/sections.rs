@@ -51,6 +51,9 @@ pub struct SectionPoint {
     pub used: u32,
     /// Samples excluded by the saturation rule.
     pub saturated_excluded: u32,
+    /// The gray-gravity centre of the same section along the section axis
+    /// (px), computed for the fused method only.
+    pub gray_gravity_px: Option<f64>,
 }
 
 /// Counts of skipped sections, for the warnings.
@@ -123,7 +126,7 @@ pub fn section_points(
             continue;
         }
         let result = if method == CenterMethod::Steger {
-            steger_center(image, axis, a as u32, lo, hi, sigma_smooth)
+            steger_center(image, axis, a as u32, lo, hi, sigma_smooth).map(|(al, s)| (al, s, None))
         } else {
             let values: &[u16] = match axis {
                 SectionAxis::Row => &image.row(a as u32)[lo as usize..=hi as usize],
@@ -140,10 +143,18 @@ pub fn section_points(
                 start_px: lo,
                 saturation: image.saturation(),
             };
-            profile_center(&profile, method).map(|s| (a as f64, s))
+            let gg = (method == CenterMethod::IgcfFused)
+                .then(|| gray_gravity_center(&profile).ok())
+                .flatten()
+                .map(|g| g.center_px);
+            if method == CenterMethod::IgcfFused && gg.is_none() {
+                Err(SectionReject::BadFit)
+            } else {
+                profile_center(&profile, method).map(|s| (a as f64, s, gg))
+            }
         };
         match result {
-            Ok((along, s)) if (s.center_px - c_pred).abs() <= hw as f64 * 0.75 => {
+            Ok((along, s, gray_gravity_px)) if (s.center_px - c_pred).abs() <= hw as f64 * 0.75 => {
                 let (x_px, y_px) = match axis {
                     SectionAxis::Column => (along, s.center_px),
                     SectionAxis::Row => (s.center_px, along),
@@ -154,6 +165,7 @@ pub fn section_points(
                     width_px: s.width_px,
                     used: s.used,
                     saturated_excluded: s.saturated_excluded,
+                    gray_gravity_px,
                 });
             }
             _ => stats.rejected += 1,
@@ -174,7 +186,7 @@ fn profile_center(
     method: CenterMethod,
 ) -> Result<super::profile::SectionCenter, SectionReject> {
     match method {
-        CenterMethod::Igcf => igcf_center(profile),
+        CenterMethod::Igcf | CenterMethod::IgcfFused => igcf_center(profile),
         CenterMethod::GrayGravity => gray_gravity_center(profile),
         CenterMethod::Gaussian => plain_gaussian_center(profile),
         CenterMethod::Steger => Err(SectionReject::BadFit),
