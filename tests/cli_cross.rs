@@ -1,0 +1,97 @@
+//! Binary-level tests of `poselab cross`: exit codes and the JSON document.
+
+use std::process::Command;
+
+use poselab::pipeline::image::{BitDepth, GrayImage};
+use poselab::sim::stripe_render::{render_cross, CrossScene};
+
+fn poselab(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_poselab"))
+        .args(args)
+        .output()
+        .expect("run poselab")
+}
+
+fn scene(depth: BitDepth) -> CrossScene {
+    let mut s = CrossScene::typical(11);
+    s.sensor.width = 320;
+    s.sensor.height = 240;
+    s.center_x_px = 161.3;
+    s.center_y_px = 118.8;
+    if depth == BitDepth::Sixteen {
+        s.sensor.depth = depth;
+        s.h_peak_gray *= 257.0;
+        s.v_peak_gray *= 257.0;
+        s.sensor.background_gray *= 257.0;
+        s.sensor.noise_gray *= 257.0;
+    }
+    s
+}
+
+#[test]
+fn finds_the_cross_in_8_and_16_bit_png() {
+    let dir = tempfile::tempdir().unwrap();
+    for (depth, method) in [
+        (BitDepth::Eight, "igcf"),
+        (BitDepth::Sixteen, "steger"),
+        (BitDepth::Eight, "gray-gravity"),
+        (BitDepth::Eight, "gaussian"),
+    ] {
+        let path = dir.path().join("k0.png");
+        render_cross(&scene(depth))
+            .unwrap()
+            .save_png(&path)
+            .unwrap();
+        let p = path.to_str().unwrap();
+        let out = poselab(&["cross", p, "--format", "json", "--method", method]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["format"], 1);
+        assert_eq!(v["image"], p);
+        // ~500 sections on this small image: 1-sigma ≈ 0.003 px; 0.02 is > 5 sigma.
+        assert!(
+            (v["center"]["x"].as_f64().unwrap() - 161.3).abs() < 0.02,
+            "{method}: {v}"
+        );
+        assert!(
+            (v["center"]["y"].as_f64().unwrap() - 118.8).abs() < 0.02,
+            "{method}: {v}"
+        );
+    }
+}
+
+#[test]
+fn default_method_and_bad_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.png");
+    render_cross(&scene(BitDepth::Eight))
+        .unwrap()
+        .save_png(&good)
+        .unwrap();
+    let out = poselab(&["cross", good.to_str().unwrap(), "--format", "json"]);
+    assert_eq!(out.status.code(), Some(0));
+
+    let garbage = dir.path().join("garbage.png");
+    std::fs::write(&garbage, b"not a png").unwrap();
+    let white = dir.path().join("white.png");
+    GrayImage::filled(100, 80, BitDepth::Eight, 255)
+        .unwrap()
+        .save_png(&white)
+        .unwrap();
+    let missing = dir.path().join("missing.png");
+    for path in [&garbage, &white, &missing] {
+        let p = path.to_str().unwrap();
+        let out = poselab(&["cross", p, "--format", "json"]);
+        assert_eq!(out.status.code(), Some(2), "{p}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(p) && err.lines().count() == 1, "{err}");
+        assert!(out.stdout.is_empty());
+    }
+    let out = poselab(&["cross", good.to_str().unwrap(), "--method", "nonsense"]);
+    assert_eq!(out.status.code(), Some(2));
+}
