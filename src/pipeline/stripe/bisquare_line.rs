@@ -26,9 +26,12 @@
 //! w_i = (1 − u_i²)²  if |u_i| < 1,  else 0   (an outlier)
 //! ```
 //!
-//! 4.685 gives 95 % efficiency for Gaussian residuals. Starting from equal
+//! 4.685 gives 95 % efficiency for Gaussian residuals. The scale is
+//! re-estimated each iteration until it changes by less than 1 %, then held.
+//! Starting from equal
 //! weights, the fit and the weights are updated until the line moves by less
-//! than 1e-9 px in offset and 1e-11 rad in angle, or 50 iterations.
+//! than 1e-7 px anywhere along the points' span (and 1e-9 rad in angle), or
+//! 50 iterations.
 //!
 //! # Uncertainty
 //!
@@ -131,6 +134,17 @@ impl LineFit {
 /// should be in their order along the line (section order), which the
 /// autocorrelation correction of the uncertainty uses.
 pub fn fit_line_bisquare(points: &[(f64, f64)], c: f64) -> Result<LineFit, LineFitError> {
+    fit_line_bisquare_from(points, c, None)
+}
+
+/// [`fit_line_bisquare`] started from given weights (e.g. those of a fit of
+/// nearly the same points), which saves most iterations; `None` or weights
+/// of the wrong length start from equal weights.
+pub fn fit_line_bisquare_from(
+    points: &[(f64, f64)],
+    c: f64,
+    start_weights: Option<&[f64]>,
+) -> Result<LineFit, LineFitError> {
     if points.len() < 3 {
         return Err(LineFitError::TooFewPoints {
             count: points.len(),
@@ -143,17 +157,33 @@ pub fn fit_line_bisquare(points: &[(f64, f64)], c: f64) -> Result<LineFit, LineF
         return Err(LineFitError::NonFinite { index });
     }
     let n = points.len();
-    let mut weights = vec![1.0; n];
+    let mut weights = match start_weights {
+        Some(w) if w.len() == n && w.iter().any(|&x| x > 0.0) => w.to_vec(),
+        _ => vec![1.0; n],
+    };
     let mut residuals = vec![0.0; n];
     let mut scratch = Vec::with_capacity(n);
-    let mut line = weighted_tls(points, &weights).ok_or(LineFitError::Degenerate)?;
+    let mut line = weighted_tls(points, &weights)
+        .or_else(|| {
+            weights.iter_mut().for_each(|w| *w = 1.0);
+            weighted_tls(points, &weights)
+        })
+        .ok_or(LineFitError::Degenerate)?;
     let mut scale = 0.0;
+    let mut scale_settled = false;
     let mut iterations = 0;
     let mut converged = false;
     while iterations < 50 {
         iterations += 1;
         line.residuals(points, &mut residuals);
-        scale = mad_scale(&residuals, &mut scratch);
+        // The scale is re-estimated until it settles (changes < 1 %), then
+        // held: the MAD's two selections are most of an iteration's cost,
+        // and a fixed preliminary scale is the classical M-estimator anyway.
+        if !scale_settled {
+            let next = mad_scale(&residuals, &mut scratch);
+            scale_settled = iterations > 1 && (next - scale).abs() <= 0.01 * scale;
+            scale = next;
+        }
         if scale <= 1e-12 {
             // Exact data: every point is on the line, nothing to reweight.
             converged = true;
@@ -171,7 +201,7 @@ pub fn fit_line_bisquare(points: &[(f64, f64)], c: f64) -> Result<LineFit, LineF
         let next = weighted_tls(points, &weights).ok_or(LineFitError::Degenerate)?;
         let moved = line.distance_to(&next, points);
         line = next;
-        if moved.0 < 1e-9 && moved.1 < 1e-11 {
+        if moved.0 < 1e-7 && moved.1 < 1e-9 {
             converged = true;
             break;
         }

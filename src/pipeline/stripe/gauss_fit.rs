@@ -89,26 +89,43 @@ pub fn log_parabola(u: &[f64], z: &[f64]) -> Option<GaussFit> {
 }
 
 /// Levenberg–Marquardt refinement from `start` (stage 2). Returns `None`
-/// if the fit degenerates (σ ≤ 0, non-finite values).
+/// if the fit degenerates (σ ≤ 0, non-finite values). Converged when the
+/// centre and width move by less than 1e-5 px: Gauss–Newton converges
+/// quadratically here, so the remaining error is ~1e-10 px, and even the
+/// step itself is four orders of magnitude below a section's noise.
 pub fn refine_lm(u: &[f64], z: &[f64], start: GaussFit, max_iter: u32) -> Option<GaussFit> {
     let n = u.len();
-    if n < 4 {
+    if n < 4 || z.len() != n {
         return None;
     }
+    // The exponentials of the current parameters are kept between
+    // iterations: one pass of `exp` per accepted step.
+    let mut stack = [[0.0f64; 64]; 2];
+    let mut heap;
+    let (cur, trial): (&mut [f64], &mut [f64]) = if n <= 64 {
+        let (a, b) = stack.split_at_mut(1);
+        (&mut a[0][..n], &mut b[0][..n])
+    } else {
+        heap = vec![0.0f64; 2 * n];
+        heap.split_at_mut(n)
+    };
     let (mut a, mut mu, mut s) = (start.amplitude, start.center, start.sigma);
-    let mut lambda = 1e-3;
-    let mut cost = cost_of(u, z, a, mu, s);
+    if !(s > 0.0 && a.is_finite() && mu.is_finite() && s.is_finite()) {
+        return None;
+    }
+    let mut cost = exps_and_cost(u, z, a, mu, s, cur);
+    let mut lambda = 1e-6;
     let mut converged = false;
     let mut jtj = [[0.0f64; 3]; 3];
     for _ in 0..max_iter {
         let mut g = [0.0f64; 3];
         jtj = [[0.0f64; 3]; 3];
         let inv_s2 = 1.0 / (s * s);
-        for (&ui, &zi) in u.iter().zip(z) {
-            let d = ui - mu;
-            let e = (-0.5 * d * d * inv_s2).exp();
+        for i in 0..n {
+            let d = u[i] - mu;
+            let e = cur[i];
             let model = a * e;
-            let r = zi - model;
+            let r = z[i] - model;
             let j = [e, model * d * inv_s2, model * d * d * inv_s2 / s];
             for p in 0..3 {
                 g[p] += j[p] * r;
@@ -120,36 +137,41 @@ pub fn refine_lm(u: &[f64], z: &[f64], start: GaussFit, max_iter: u32) -> Option
         jtj[1][0] = jtj[0][1];
         jtj[2][0] = jtj[0][2];
         jtj[2][1] = jtj[1][2];
-        let mut improved = false;
-        for _ in 0..6 {
+        let mut accepted = None;
+        for _ in 0..8 {
             let mut damped = jtj;
             for (p, row) in damped.iter_mut().enumerate() {
                 row[p] *= 1.0 + lambda;
             }
-            let step = solve3(&damped, &g)?;
+            let Some(step) = solve3(&damped, &g) else {
+                lambda *= 10.0;
+                continue;
+            };
             let (na, nmu, ns) = (a + step[0], mu + step[1], s + step[2]);
-            if ns <= 0.0 || !na.is_finite() || !nmu.is_finite() || !ns.is_finite() {
+            if !(ns > 0.0 && na.is_finite() && nmu.is_finite() && ns.is_finite()) {
                 lambda *= 10.0;
                 continue;
             }
-            let next = cost_of(u, z, na, nmu, ns);
+            let next = exps_and_cost(u, z, na, nmu, ns, trial);
             if next <= cost {
-                a = na;
-                mu = nmu;
-                s = ns;
-                cost = next;
-                lambda = (lambda * 0.1).max(1e-9);
-                improved = true;
-                if step[1].abs() < 1e-7 && step[2].abs() < 1e-7 {
-                    converged = true;
-                }
+                accepted = Some((na, nmu, ns, next, step));
+                lambda = (lambda * 0.1).max(1e-12);
                 break;
             }
             lambda *= 10.0;
         }
-        if converged || !improved {
-            // No improving step exists: at the minimum to rounding.
-            converged = converged || !improved;
+        let Some((na, nmu, ns, next, step)) = accepted else {
+            // No step lowers the cost: at the minimum to rounding.
+            converged = true;
+            break;
+        };
+        a = na;
+        mu = nmu;
+        s = ns;
+        cost = next;
+        cur.copy_from_slice(trial);
+        if step[1].abs() < 1e-5 && step[2].abs() < 1e-5 {
+            converged = true;
             break;
         }
     }
@@ -166,16 +188,17 @@ pub fn refine_lm(u: &[f64], z: &[f64], start: GaussFit, max_iter: u32) -> Option
     })
 }
 
-fn cost_of(u: &[f64], z: &[f64], a: f64, mu: f64, s: f64) -> f64 {
+/// Fills `e` with `exp(−(u−μ)²/2σ²)` and returns the sum of squared residuals.
+fn exps_and_cost(u: &[f64], z: &[f64], a: f64, mu: f64, s: f64, e: &mut [f64]) -> f64 {
     let inv = 0.5 / (s * s);
-    u.iter()
-        .zip(z)
-        .map(|(&ui, &zi)| {
-            let d = ui - mu;
-            let r = zi - a * (-d * d * inv).exp();
-            r * r
-        })
-        .sum()
+    let mut cost = 0.0;
+    for i in 0..u.len() {
+        let d = u[i] - mu;
+        e[i] = (-d * d * inv).exp();
+        let r = z[i] - a * e[i];
+        cost += r * r;
+    }
+    cost
 }
 
 fn det3(m: &[[f64; 3]; 3]) -> f64 {
@@ -227,7 +250,7 @@ mod tests {
         let lp = log_parabola(&u, &z).unwrap();
         assert!((lp.center - 0.37).abs() < 1e-10 && (lp.sigma - 2.1).abs() < 1e-10);
         let lm = refine_lm(&u, &z, lp, 10).unwrap();
-        assert!((lm.center - 0.37).abs() < 1e-10 && (lm.amplitude - 180.0).abs() < 1e-8);
+        assert!((lm.center - 0.37).abs() < 1e-9 && (lm.amplitude - 180.0).abs() < 1e-6);
         assert!(lm.converged);
     }
 

@@ -31,7 +31,7 @@
 //!    rejected (and never reaches the line fit).
 
 use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
-use super::profile::{estimate_background, Profile, SectionCenter, SectionReject};
+use super::profile::{estimate_background, Background, Profile, SectionCenter, SectionReject};
 
 /// Largest number of samples per side in the reduced window (seed: 5–9 in all).
 const MAX_PER_SIDE: usize = 4;
@@ -45,61 +45,89 @@ pub fn excluded_by_saturation_rule(values: &[u16], i: usize, saturation: u16) ->
             || (i + 1 < values.len() && values[i + 1] == saturation))
 }
 
-/// The coarse centre (sample index, may be half-integer) and the number of
-/// samples excluded by the saturation rule.
-pub fn coarse_center(values: &[u16], z: &[f64], saturation: u16) -> (f64, u32) {
+/// The coarse centre (sample index, may be half-integer), the number of
+/// samples excluded by the saturation rule and the largest background-free
+/// sample `max(v_i − b(i))`.
+pub fn coarse_center(values: &[u16], bg: &Background, saturation: u16) -> (f64, u32, f64) {
     let mut best_run = (0usize, 0usize);
     let mut excluded = 0u32;
-    let mut i = 0;
-    while i < values.len() {
-        if values[i] == saturation {
-            let start = i;
-            while i < values.len() && values[i] == saturation {
-                i += 1;
-            }
-            let len = i - start;
-            if len >= 2 {
-                excluded += len as u32;
-                if len > best_run.1 {
-                    best_run = (start, len);
+    let (mut arg, mut zmax) = (0usize, f64::NEG_INFINITY);
+    let mut run_start = None;
+    for (i, &v) in values.iter().enumerate() {
+        let z = v as f64 - bg.at(i);
+        if z > zmax {
+            zmax = z;
+            arg = i;
+        }
+        if v == saturation {
+            run_start.get_or_insert(i);
+        }
+        if v != saturation || i + 1 == values.len() {
+            if let Some(start) = run_start.take() {
+                let end = if v == saturation { i + 1 } else { i };
+                let len = end - start;
+                if len >= 2 {
+                    excluded += len as u32;
+                    if len > best_run.1 {
+                        best_run = (start, len);
+                    }
                 }
             }
-        } else {
-            i += 1;
         }
     }
-    if best_run.1 >= 2 {
-        return (
-            best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0),
-            excluded,
-        );
+    let c = if best_run.1 >= 2 {
+        best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0)
+    } else {
+        arg as f64
+    };
+    (c, excluded, zmax)
+}
+
+/// What every section method needs first: the background, the coarse
+/// centre, the saturation count (computed once when two methods share a
+/// section, as the fused default does).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prepared {
+    /// The linear background.
+    pub bg: Background,
+    /// The coarse centre (sample index, may be half-integer).
+    pub center: f64,
+    /// Samples excluded by the saturation rule.
+    pub excluded: u32,
+}
+
+/// Background and coarse centre of a profile; rejects profiles shorter
+/// than 7 samples and profiles with nothing above the background.
+pub fn prepare(profile: &Profile) -> Result<Prepared, SectionReject> {
+    let v = profile.values;
+    if v.len() < 7 {
+        return Err(SectionReject::TooShort);
     }
-    let mut arg = 0;
-    for (k, &zk) in z.iter().enumerate() {
-        if zk > z[arg] {
-            arg = k;
-        }
+    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
+    let (center, excluded, zmax) = coarse_center(v, &bg, profile.saturation);
+    if zmax <= 0.0 {
+        return Err(SectionReject::NoSignal);
     }
-    (arg as f64, excluded)
+    Ok(Prepared {
+        bg,
+        center,
+        excluded,
+    })
 }
 
 /// The IGCF centre of one cross-section.
 pub fn igcf_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
+    igcf_center_prepared(profile, &prepare(profile)?)
+}
+
+/// The IGCF centre of a section already [`prepare`]d.
+pub fn igcf_center_prepared(
+    profile: &Profile,
+    prep: &Prepared,
+) -> Result<SectionCenter, SectionReject> {
     let v = profile.values;
     let n = v.len();
-    if !(7..=512).contains(&n) {
-        return Err(SectionReject::TooShort);
-    }
-    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
-    let mut z_all = [0.0f64; 512];
-    let z_all = &mut z_all[..n];
-    for (i, zi) in z_all.iter_mut().enumerate() {
-        *zi = v[i] as f64 - bg.at(i);
-    }
-    let (c, excluded) = coarse_center(v, z_all, profile.saturation);
-    if z_all.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x)) <= 0.0 {
-        return Err(SectionReject::NoSignal);
-    }
+    let (bg, c, excluded) = (prep.bg, prep.center, prep.excluded);
     let usable = |i: usize| !excluded_by_saturation_rule(v, i, profile.saturation);
     // Nearest usable samples on each side of the coarse centre.
     let mut left = [0usize; MAX_PER_SIDE];
@@ -131,7 +159,7 @@ pub fn igcf_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
     let mut m = 0;
     let mut push = |idx: usize| {
         u[m] = idx as f64 - c;
-        z[m] = z_all[idx];
+        z[m] = v[idx] as f64 - bg.at(idx);
         m += 1;
     };
     for &idx in left[..k].iter().rev() {
@@ -177,7 +205,7 @@ fn fit_selected(u: &[f64], z: &[f64]) -> Result<GaussFit, SectionReject> {
             converged: false,
         }
     });
-    refine_lm(u, z, start, 12).ok_or(SectionReject::BadFit)
+    refine_lm(u, z, start, 2).ok_or(SectionReject::BadFit)
 }
 
 #[cfg(test)]

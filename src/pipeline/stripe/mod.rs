@@ -36,7 +36,7 @@ pub mod steger;
 use thiserror::Error;
 
 use crate::pipeline::image::GrayImage;
-use bisquare_line::{fit_line_bisquare, LineFit, LineFitError, BISQUARE_C};
+use bisquare_line::{fit_line_bisquare, fit_line_bisquare_from, LineFit, LineFitError, BISQUARE_C};
 use cross_geometry::cross_from_lines;
 use sections::{section_points, SectionAxis, SectionPoint, SectionStats};
 use segment::{segment_cross, CoarseStripe, SegmentParams};
@@ -208,6 +208,9 @@ pub struct LineResult {
     pub stats: SectionStats,
     /// The coarse line of the segmentation.
     pub coarse: CoarseStripe,
+    /// IGCF-fused only: the weight of the IGCF centres in the fusion
+    /// (1 = pure IGCF, 0 = pure gray gravity).
+    pub igcf_weight: Option<f64>,
 }
 
 /// The laser cross found in an image.
@@ -235,22 +238,32 @@ pub fn find_cross(image: &GrayImage, params: &CrossParams) -> Result<CrossResult
             reason: "must be a positive number",
         });
     }
-    if params.segment.scan_step_px == 0 || params.segment.max_width_px == 0 {
+    if params.segment.scan_step_px == Some(0) || params.segment.max_width_px == 0 {
         return Err(StripeError::InvalidParameter {
             name: "segment",
             reason: "scan step and maximum width must be positive",
         });
     }
     let seg = segment_cross(image, &params.segment)?;
+    let t = seg.threshold_gray;
     let h_line = fit_stripe(
         image,
         &seg.h,
         &seg.v,
         SectionAxis::Column,
         params,
+        t,
         "horizontal",
     )?;
-    let v_line = fit_stripe(image, &seg.v, &seg.h, SectionAxis::Row, params, "vertical")?;
+    let v_line = fit_stripe(
+        image,
+        &seg.v,
+        &seg.h,
+        SectionAxis::Row,
+        params,
+        t,
+        "vertical",
+    )?;
     let geometry = cross_from_lines(&h_line.fit, &v_line.fit).ok_or(StripeError::NotACross {
         reason: "the fitted centrelines are parallel".into(),
     })?;
@@ -298,6 +311,17 @@ pub fn find_cross(image: &GrayImage, params: &CrossParams) -> Result<CrossResult
     })
 }
 
+/// The output of [`fused_points`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FusedPoints {
+    /// The fused section centres (x, y px), in section order.
+    pub points: Vec<(f64, f64)>,
+    /// The IGCF fit's bisquare weights (a warm start for the final fit).
+    pub start_weights: Vec<f64>,
+    /// The weight `w` of the IGCF centres (1 − w for gray gravity).
+    pub igcf_weight: f64,
+}
+
 /// The fused section centres of IGCF-F ("IGCF fused"), the default method.
 ///
 /// IGCF's Gaussian fit of the flanks and the gray-gravity centroid of the
@@ -324,7 +348,7 @@ pub fn fused_points(
     points: &[SectionPoint],
     axis: SectionAxis,
     c: f64,
-) -> Result<Vec<(f64, f64)>, LineFitError> {
+) -> Result<FusedPoints, LineFitError> {
     let across = |p: &SectionPoint| match axis {
         SectionAxis::Column => p.y_px,
         SectionAxis::Row => p.x_px,
@@ -339,7 +363,7 @@ pub fn fused_points(
         .map(|p| compose(p, p.gray_gravity_px.unwrap_or(across(p))))
         .collect();
     let fa = fit_line_bisquare(&a, c)?;
-    let fb = fit_line_bisquare(&b, c)?;
+    let fb = fit_line_bisquare_from(&b, c, Some(&fa.weights))?;
     let (mut caa, mut cbb, mut cab, mut n) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..points.len() {
         if fa.weights[i] > 0.0 && fb.weights[i] > 0.0 {
@@ -358,13 +382,18 @@ pub fn fused_points(
     } else {
         1.0
     };
-    Ok(points
+    let fused = points
         .iter()
         .map(|p| {
             let v = w * across(p) + (1.0 - w) * p.gray_gravity_px.unwrap_or(across(p));
             compose(p, v)
         })
-        .collect())
+        .collect();
+    Ok(FusedPoints {
+        points: fused,
+        start_weights: fa.weights,
+        igcf_weight: w,
+    })
 }
 
 fn fit_stripe(
@@ -373,6 +402,7 @@ fn fit_stripe(
     other: &CoarseStripe,
     axis: SectionAxis,
     params: &CrossParams,
+    threshold_gray: u16,
     line: &'static str,
 ) -> Result<LineResult, StripeError> {
     let (points, stats) = section_points(
@@ -382,6 +412,7 @@ fn fit_stripe(
         axis,
         params.method,
         params.section_step_px,
+        threshold_gray,
     );
     let needed = params.min_sections.max(3);
     if points.len() < needed {
@@ -391,13 +422,18 @@ fn fit_stripe(
             needed,
         });
     }
-    let xy: Vec<(f64, f64)> = if params.method == CenterMethod::IgcfFused {
-        fused_points(&points, axis, params.bisquare_c)
-            .map_err(|source| StripeError::LineFit { line, source })?
+    let (xy, start, igcf_weight) = if params.method == CenterMethod::IgcfFused {
+        let f = fused_points(&points, axis, params.bisquare_c)
+            .map_err(|source| StripeError::LineFit { line, source })?;
+        (f.points, Some(f.start_weights), Some(f.igcf_weight))
     } else {
-        points.iter().map(|p| (p.x_px, p.y_px)).collect()
+        (
+            points.iter().map(|p| (p.x_px, p.y_px)).collect(),
+            None,
+            None,
+        )
     };
-    let fit = fit_line_bisquare(&xy, params.bisquare_c)
+    let fit = fit_line_bisquare_from(&xy, params.bisquare_c, start.as_deref())
         .map_err(|source| StripeError::LineFit { line, source })?;
     let mut fit = match axis {
         SectionAxis::Column => fit.oriented(1.0, 0.0),
@@ -435,6 +471,7 @@ fn fit_stripe(
         points: fitted,
         stats,
         coarse: *stripe,
+        igcf_weight,
     })
 }
 

@@ -24,55 +24,65 @@
 //! and uses more samples than IGCF's 5–9.
 
 use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
-use super::igcf::coarse_center;
+use super::igcf::{coarse_center, prepare, Prepared};
 use super::profile::{estimate_background, Profile, SectionCenter, SectionReject};
 
 /// Fraction of the peak below which samples are left out (gray gravity, the
 /// Gaussian fit's start).
 const CUT_FRACTION: f64 = 0.05;
 
-fn background_free(profile: &Profile) -> Result<Vec<f64>, SectionReject> {
+/// The background-free samples and the peak index (the middle of the
+/// longest saturated run, else the maximum).
+fn background_free(profile: &Profile) -> Result<(Vec<f64>, usize), SectionReject> {
     let v = profile.values;
     if v.len() < 7 {
         return Err(SectionReject::TooShort);
     }
     let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
-    Ok(v.iter()
+    let (c, _, _) = coarse_center(v, &bg, profile.saturation);
+    let z = v
+        .iter()
         .enumerate()
         .map(|(i, &x)| x as f64 - bg.at(i))
-        .collect())
+        .collect();
+    Ok((z, c.round() as usize))
 }
 
-/// The peak index: the middle of the longest saturated run, else the maximum.
-fn peak_index(profile: &Profile, z: &[f64]) -> usize {
-    let (c, _) = coarse_center(profile.values, z, profile.saturation);
-    c.round() as usize
-}
-
-/// Gray-gravity (centroid) centre of one section.
+/// Gray-gravity (centroid) centre of one section (no allocation: it runs
+/// in the default method's inner loop).
 pub fn gray_gravity_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
-    let z = background_free(profile)?;
-    let p = peak_index(profile, &z);
-    let zmax = z[p];
+    gray_gravity_prepared(profile, &prepare(profile)?)
+}
+
+/// The gray-gravity centre of a section already [`prepare`]d.
+pub fn gray_gravity_prepared(
+    profile: &Profile,
+    prep: &Prepared,
+) -> Result<SectionCenter, SectionReject> {
+    let v = profile.values;
+    let bg = prep.bg;
+    let p = prep.center.round() as usize;
+    let z = |i: usize| v[i] as f64 - bg.at(i);
+    let zmax = z(p);
     if zmax <= 0.0 {
         return Err(SectionReject::NoSignal);
     }
     let cut = CUT_FRACTION * zmax;
     let mut lo = p;
-    while lo > 0 && z[lo - 1] > cut {
+    while lo > 0 && z(lo - 1) > cut {
         lo -= 1;
     }
     let mut hi = p;
-    while hi + 1 < z.len() && z[hi + 1] > cut {
+    while hi + 1 < v.len() && z(hi + 1) > cut {
         hi += 1;
     }
-    if lo == 0 || hi + 1 == z.len() {
+    if lo == 0 || hi + 1 == v.len() {
         // The stripe runs into the window edge: the centroid would be cut.
         return Err(SectionReject::BadFit);
     }
     let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
-    for (i, &zi) in z.iter().enumerate().take(hi + 1).skip(lo) {
-        let x = i as f64;
+    for i in lo..=hi {
+        let (x, zi) = (i as f64, z(i));
         s0 += zi;
         s1 += zi * x;
         s2 += zi * x * x;
@@ -89,8 +99,7 @@ pub fn gray_gravity_center(profile: &Profile) -> Result<SectionCenter, SectionRe
 
 /// Plain Gaussian fit (no saturation rule) of one section.
 pub fn plain_gaussian_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
-    let z = background_free(profile)?;
-    let p = peak_index(profile, &z);
+    let (z, p) = background_free(profile)?;
     let zmax = z[p];
     if zmax <= 0.0 {
         return Err(SectionReject::NoSignal);

@@ -21,13 +21,16 @@
 //! Sections whose window leaves the image are skipped too (a cut profile
 //! has a wrong background and a one-sided stripe).
 
-use super::igcf::igcf_center;
+use super::igcf::{igcf_center, igcf_center_prepared, prepare};
 use super::profile::{Profile, SectionReject};
-use super::section_baselines::{gray_gravity_center, plain_gaussian_center};
+use super::section_baselines::{gray_gravity_center, gray_gravity_prepared, plain_gaussian_center};
 use super::segment::CoarseStripe;
-use super::steger::steger_center;
+use super::steger::{steger_center, StegerKernels};
 use super::CenterMethod;
 use crate::pipeline::image::GrayImage;
+
+/// The largest default scan step of the segmentation (px).
+const MAX_SCAN_STEP_PX: f64 = 32.0;
 
 /// Which image axis a section runs along.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,7 +78,8 @@ pub fn window_half_width(run_width_px: f64) -> i64 {
 }
 
 /// Centres of all sections of `stripe` (the other stripe's coarse line
-/// defines the crossing region).
+/// defines the crossing region). Sections whose samples all stay below
+/// `threshold_gray` (beyond the stripe's end) are rejected unfitted.
 pub fn section_points(
     image: &GrayImage,
     stripe: &CoarseStripe,
@@ -83,6 +87,7 @@ pub fn section_points(
     axis: SectionAxis,
     method: CenterMethod,
     section_step_px: u32,
+    threshold_gray: u16,
 ) -> (Vec<SectionPoint>, SectionStats) {
     let (w, h) = (image.width() as i64, image.height() as i64);
     let hw = window_half_width(stripe.run_width_px);
@@ -102,15 +107,17 @@ pub fn section_points(
     let other_slope = oda / odc;
     let exclusion = hw_other as f64 + hw as f64 * other_slope.abs() + 2.0;
     let slope = dc / da;
-    let a0 = (stripe.along_min_px - 16.0).floor().max(0.0) as i64;
-    let a1 = (stripe.along_max_px + 16.0)
+    // The stripe may reach up to one scan step beyond its outermost candidate.
+    let a0 = (stripe.along_min_px - MAX_SCAN_STEP_PX).floor().max(0.0) as i64;
+    let a1 = (stripe.along_max_px + MAX_SCAN_STEP_PX)
         .ceil()
         .min(along_len as f64 - 1.0) as i64;
     let step = section_step_px.max(1) as usize;
     let mut points = Vec::with_capacity(((a1 - a0).max(0) as usize) / step + 1);
     let mut stats = SectionStats::default();
     let mut buf: Vec<u16> = Vec::with_capacity(2 * hw as usize + 1);
-    let sigma_smooth = steger_sigma(stripe.run_width_px);
+    let kernels = (method == CenterMethod::Steger)
+        .then(|| StegerKernels::new(steger_sigma(stripe.run_width_px)));
     for a in (a0..=a1).step_by(step) {
         stats.attempted += 1;
         let c_pred = pc + slope * (a as f64 - pa);
@@ -125,8 +132,8 @@ pub fn section_points(
             stats.outside += 1;
             continue;
         }
-        let result = if method == CenterMethod::Steger {
-            steger_center(image, axis, a as u32, lo, hi, sigma_smooth).map(|(al, s)| (al, s, None))
+        let result = if let Some(k) = &kernels {
+            steger_center(image, axis, a as u32, lo, hi, k).map(|(al, s)| (al, s, None))
         } else {
             let values: &[u16] = match axis {
                 SectionAxis::Row => &image.row(a as u32)[lo as usize..=hi as usize],
@@ -138,19 +145,25 @@ pub fn section_points(
                     &buf
                 }
             };
+            if values.iter().all(|&v| v < threshold_gray) {
+                // Beyond the stripe's end: nothing above the threshold.
+                stats.rejected += 1;
+                continue;
+            }
             let profile = Profile {
                 values,
                 start_px: lo,
                 saturation: image.saturation(),
             };
-            let gg = (method == CenterMethod::IgcfFused)
-                .then(|| gray_gravity_center(&profile).ok())
-                .flatten()
-                .map(|g| g.center_px);
-            if method == CenterMethod::IgcfFused && gg.is_none() {
-                Err(SectionReject::BadFit)
+            if method == CenterMethod::IgcfFused {
+                // Both estimators on one preparation of the profile.
+                prepare(&profile).and_then(|prep| {
+                    let gg = gray_gravity_prepared(&profile, &prep)?;
+                    let s = igcf_center_prepared(&profile, &prep)?;
+                    Ok((a as f64, s, Some(gg.center_px)))
+                })
             } else {
-                profile_center(&profile, method).map(|s| (a as f64, s, gg))
+                profile_center(&profile, method).map(|s| (a as f64, s, None))
             }
         };
         match result {

@@ -7,8 +7,8 @@
 //! whole binary image, which is what makes a 1280x960 frame cost
 //! microseconds instead of milliseconds:
 //!
-//! 1. **Scan lines**: every `scan_step_px`-th row and column (16 by default:
-//!    about 12 % of the pixels).
+//! 1. **Scan lines**: every `scan_step_px`-th row and column (32 for a
+//!    1280x960 image: about 6 % of the pixels).
 //! 2. **Threshold**: Otsu's (1979) between-class-variance maximum on the
 //!    scan-line histogram (256 bins, 16-bit images binned by 257), raised if
 //!    needed to six robust sigmas above the median (MAD/0.6745) so that the
@@ -44,8 +44,9 @@ use crate::pipeline::image::{BitDepth, GrayImage};
 pub struct SegmentParams {
     /// Fixed binary threshold (gray); `None` = Otsu.
     pub threshold_gray: Option<u16>,
-    /// Spacing of the scan rows and columns (px).
-    pub scan_step_px: u32,
+    /// Spacing of the scan rows and columns (px); `None` = min(width,
+    /// height)/30 clamped to 4..=32 (32 for 1280x960: 30 rows, 40 columns).
+    pub scan_step_px: Option<u32>,
     /// Longest run still taken as a crossing of a stripe (px).
     pub max_width_px: u32,
     /// Gaps up to this length inside a run are closed (px).
@@ -58,7 +59,7 @@ impl Default for SegmentParams {
     fn default() -> Self {
         Self {
             threshold_gray: None,
-            scan_step_px: 16,
+            scan_step_px: None,
             max_width_px: 80,
             close_gap_px: 2,
             open_min_px: 2,
@@ -111,12 +112,19 @@ pub fn segment_cross(
     params: &SegmentParams,
 ) -> Result<Segmentation, StripeError> {
     let (w, h) = (image.width(), image.height());
-    let step = params.scan_step_px.max(1);
+    let step = params
+        .scan_step_px
+        .unwrap_or((w.min(h) / 30).clamp(4, 32))
+        .max(1);
     let scan_rows: Vec<u32> = (step / 2..h).step_by(step as usize).collect();
     let scan_cols: Vec<u32> = (step / 2..w).step_by(step as usize).collect();
-    let mut columns: Vec<u16> = Vec::with_capacity(scan_cols.len() * h as usize);
-    for &x in &scan_cols {
-        columns.extend((0..h).map(|y| image.data()[(y * w + x) as usize]));
+    // Gathered row by row (sequential memory), stored column-major.
+    let mut columns: Vec<u16> = vec![0; scan_cols.len() * h as usize];
+    for y in 0..h {
+        let row = image.row(y);
+        for (k, &x) in scan_cols.iter().enumerate() {
+            columns[k * h as usize + y as usize] = row[x as usize];
+        }
     }
     let threshold = match params.threshold_gray {
         Some(t) => t,
@@ -256,10 +264,12 @@ fn otsu_threshold(image: &GrayImage, rows: &[u32], columns: &[u16]) -> Result<u1
     };
     let mut hist = [0u64; 256];
     let mut add = |v: u16| hist[(v >> shift) as usize] += 1;
+    // Every second scan-line sample: ~38k samples for 1280x960, plenty
+    // for a 256-bin histogram.
     for &y in rows {
-        image.row(y).iter().for_each(|&v| add(v));
+        image.row(y).iter().step_by(2).for_each(|&v| add(v));
     }
-    columns.iter().for_each(|&v| add(v));
+    columns.iter().step_by(2).for_each(|&v| add(v));
     let total: u64 = hist.iter().sum();
     let lo = hist.iter().position(|&c| c > 0).unwrap_or(0);
     let hi = hist.iter().rposition(|&c| c > 0).unwrap_or(0);

@@ -33,16 +33,20 @@ use super::profile::{SectionCenter, SectionReject};
 use super::sections::SectionAxis;
 use crate::pipeline::image::GrayImage;
 
-/// Sampled and normalised Gaussian derivative kernels of radius `r`.
-struct Kernels {
+/// Sampled and normalised Gaussian derivative kernels of radius `r`
+/// (built once per stripe).
+#[derive(Debug, Clone)]
+pub struct StegerKernels {
+    sigma: f64,
     r: i64,
     g0: Vec<f64>,
     g1: Vec<f64>,
     g2: Vec<f64>,
 }
 
-impl Kernels {
-    fn new(sigma: f64) -> Self {
+impl StegerKernels {
+    /// The kernels for smoothing scale `sigma` (px).
+    pub fn new(sigma: f64) -> Self {
         let r = (3.5 * sigma).ceil() as i64;
         let s2 = sigma * sigma;
         let base: Vec<f64> = (-r..=r)
@@ -66,7 +70,13 @@ impl Kernels {
             .map(|(i, g)| 0.5 * (i * i) as f64 * g)
             .sum();
         g2.iter_mut().for_each(|v| *v /= m2);
-        Self { r, g0, g1, g2 }
+        Self {
+            sigma,
+            r,
+            g0,
+            g1,
+            g2,
+        }
     }
 }
 
@@ -80,9 +90,8 @@ pub fn steger_center(
     along: u32,
     lo: i64,
     hi: i64,
-    sigma_smooth_px: f64,
+    k: &StegerKernels,
 ) -> Result<(f64, SectionCenter), SectionReject> {
-    let k = Kernels::new(sigma_smooth_px);
     let r = k.r;
     let (w, h) = (image.width() as i64, image.height() as i64);
     let (along_len, across_len) = match axis {
@@ -156,7 +165,7 @@ pub fn steger_center(
         pa,
         SectionCenter {
             center_px: pc,
-            width_px: sigma_smooth_px,
+            width_px: k.sigma,
             amplitude_gray: -lambda,
             used: (hi - lo + 1) as u32,
             saturated_excluded: 0,
@@ -171,7 +180,7 @@ mod tests {
 
     #[test]
     fn kernels_are_exact_on_polynomials() {
-        let k = Kernels::new(1.7);
+        let k = StegerKernels::new(1.7);
         let r = k.r;
         let on = |g: &[f64], f: &dyn Fn(f64) -> f64| -> f64 {
             (-r..=r).zip(g).map(|(i, w)| w * f(i as f64)).sum()
@@ -196,9 +205,25 @@ mod tests {
             })
             .collect();
         let img = GrayImage::from_vec(w, h, BitDepth::Eight, data).unwrap();
-        let (along, s) = steger_center(&img, SectionAxis::Column, 20, 10, 30, 1.5).unwrap();
+        let (along, s) = steger_center(
+            &img,
+            SectionAxis::Column,
+            20,
+            10,
+            30,
+            &StegerKernels::new(1.5),
+        )
+        .unwrap();
         assert!((s.center_px - 20.3).abs() < 0.01, "{s:?}");
         assert!((along - 20.0).abs() < 1e-9);
-        assert!(steger_center(&img, SectionAxis::Column, 1, 10, 30, 1.5).is_err());
+        assert!(steger_center(
+            &img,
+            SectionAxis::Column,
+            1,
+            10,
+            30,
+            &StegerKernels::new(1.5)
+        )
+        .is_err());
     }
 }
