@@ -6,6 +6,38 @@
 //! centre (±20 px about the image centre), tilt (±5°) and a
 //! non-perpendicularity of ±0.3°, all drawn from a seeded generator, and
 //! compares the found centre and tilt with the scene's exact truth.
+//!
+//! # Measured (10 images per row; centre RMS px / tilt RMS deg / mean reported 1σ px)
+//!
+//! | condition | igcf-fused (default) | igcf (seed) | gray gravity | plain Gaussian | Steger |
+//! |---|---|---|---|---|---|
+//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0009 | 0.0008 / 0.00008 / 0.0009 | 0.0017 / 0.00023 / 0.0017 | 0.0010 / 0.00012 / 0.0014 | 0.0013 / 0.00007 / 0.0030 |
+//! | unsaturated σ=3 peak 200 | 0.0015 / 0.00017 / 0.0014 | 0.0015 / 0.00016 / 0.0014 | 0.0025 / 0.00039 / 0.0026 | 0.0016 / 0.00019 / 0.0013 | 0.0019 / 0.00013 / 0.0022 |
+//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0013 / 0.00009 / 0.0013 | 0.0007 / 0.00009 / 0.0012 | 0.0008 / 0.00009 / 0.0020 |
+//! | saturated σ=5 peak 400 | 0.0014 / 0.00016 / 0.0012 | 0.0014 / 0.00015 / 0.0012 | 0.0033 / 0.00035 / 0.0024 | 0.0022 / 0.00024 / 0.0017 | 0.0029 / 0.00010 / 0.0023 |
+//! | saturated + gradient 0.1/px | 0.0024 / 0.00020 / 0.0016 | 0.0024 / 0.00020 / 0.0016 | 0.0049 / 0.00041 / 0.0036 | 0.0053 / 0.00032 / 0.0028 | 0.0082 / 0.00011 / 0.0052 |
+//! | saturated + speckle 0.25 | 0.0179 / 0.00092 / 0.0229 | 0.0227 / 0.00168 / 0.0279 | 0.0178 / 0.00092 / 0.0228 | 0.0219 / 0.00160 / 0.0300 | 0.0252 / 0.00194 / 0.0422 |
+//!
+//! Where IGCF wins and where it does not:
+//! - **Centre, saturated and noise-limited**: IGCF (and the fused default,
+//!   which then weights IGCF ≈ 1) is best, by 1.3–2x over plain Gaussian,
+//!   gray gravity and Steger; the margin grows with the width (σ = 5) and
+//!   with a background gradient (Steger has no background model and loses
+//!   most there). At σ = 1.5 IGCF and the plain Gaussian tie.
+//! - **Unsaturated**: IGCF ties with the plain Gaussian fit (both fit a
+//!   Gaussian to unclipped data; IGCF's 9 samples carry almost all the
+//!   information), and beats gray gravity.
+//! - **Tilt**: Steger's tilt is as good as or slightly better than IGCF's
+//!   (0.00007–0.00011° against 0.00008–0.00020°); all methods are 10x
+//!   below the 0.002° goal.
+//! - **Speckle** (multiplicative, 25 % contrast, 3 px grain): the error is
+//!   the speckle's, ~20x the noise-limited one, and the centroid, which
+//!   averages the speckle over the whole profile, is better than every
+//!   Gaussian fit of the flanks (seed IGCF 0.023 px vs 0.018 px). This is
+//!   why the default fuses the two: its data-driven weight moves to the
+//!   centroid (w ≈ 0) and it matches gray gravity there while keeping
+//!   IGCF's accuracy elsewhere. No method reaches 0.01 px under speckle
+//!   this strong; the reported 1σ (0.023 px) says so honestly.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

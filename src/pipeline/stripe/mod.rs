@@ -7,7 +7,7 @@
 //! ```text
 //! image ─ segment (scan-line threshold, 1-D morphology, H/V separation, coarse lines)
 //!       ─ sections (every column of H, every row of V, crossing region excluded)
-//!       ─ section centres (IGCF | gray gravity | plain Gaussian | Steger)
+//!       ─ section centres (IGCF-fused (default) | IGCF | gray gravity | plain Gaussian | Steger)
 //!       ─ bisquare orthogonal line fit per stripe (outliers flagged)
 //!       ─ cross: intersection, tilt = mean angle, perpendicularity, 1-sigma
 //! ```
@@ -15,6 +15,14 @@
 //! Each step is one file: [`segment`], [`sections`], [`igcf`] (with
 //! [`gauss_fit`] and [`profile`]), [`section_baselines`], [`steger`],
 //! [`bisquare_line`], [`cross_geometry`]. [`find_cross`] runs them all.
+//!
+//! The default, **IGCF-fused**, is our improvement of the seed's IGCF: the
+//! IGCF centre and the gray-gravity centre of every section, combined with
+//! the minimum-variance weight estimated from the image's own line
+//! residuals ([`fused_points`]). It equals IGCF where sensor noise limits
+//! (saturated or not) and the centroid where laser speckle does; the
+//! measured comparison with every baseline is in the `accuracy` test module
+//! (`cargo test accuracy -- --nocapture`).
 //!
 //! Nothing here makes a full-image pass: the segmentation reads scan
 //! lines, the sections read windows along the coarse lines. A 1280x960
@@ -540,6 +548,47 @@ mod tests {
                     "{method:?}: {p:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn extreme_tilts_widths_and_peaks() {
+        // The issue's ranges: tilt ±10°, σ 1.5–5 px, peak 120–400, a centre
+        // far from the image centre and 3° off perpendicular. 1280x960 at
+        // noise 3: the centre's 1-sigma is <= 0.003 px in all of these (the
+        // dim σ = 1.5 stripe being the worst); 0.015 px is 5 sigma.
+        let cases = [
+            (10.0, 1.5, 120.0),
+            (-10.0, 5.0, 400.0),
+            (7.0, 3.0, 250.0),
+            (-4.0, 1.5, 400.0),
+        ];
+        for (k, &(tilt, sigma, peak)) in cases.iter().enumerate() {
+            let mut scene = CrossScene::typical(20 + k as u64);
+            scene.center_x_px = 300.7;
+            scene.center_y_px = 650.2;
+            scene.h_angle_deg = tilt;
+            scene.v_angle_deg = tilt + 3.0;
+            scene.h_sigma_px = sigma;
+            scene.v_sigma_px = sigma;
+            scene.h_peak_gray = peak;
+            scene.v_peak_gray = peak;
+            let t = scene.truth();
+            let img = render_cross(&scene).unwrap();
+            let r = find_cross(&img, &CrossParams::default()).unwrap();
+            let g = r.geometry;
+            let what = format!(
+                "tilt {tilt} sigma {sigma} peak {peak}: {g:?} {:?}",
+                r.warnings
+            );
+            assert!((g.center_x_px - t.center_x_px).abs() < 0.015, "{what}");
+            assert!((g.center_y_px - t.center_y_px).abs() < 0.015, "{what}");
+            assert!((g.tilt_deg - t.tilt_deg).abs() < 0.003, "{what}");
+            assert!((g.perpendicularity_deg - 3.0).abs() < 0.006, "{what}");
+            assert!(
+                r.h_line.points_used > 1000 && r.v_line.points_used > 700,
+                "{what}"
+            );
         }
     }
 
