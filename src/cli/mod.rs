@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 pub mod repeatability;
+pub mod cross;
 
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -78,6 +79,8 @@ pub enum Command {
         #[arg(long, value_enum, default_value = "json")]
         format: OutputFormat,
     },
+    /// Find the laser cross in an image: centre, tilt, per-line angles (FORMATS.md `cross`).
+    Cross(cross::CrossArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -88,5 +91,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
             Ok(())
         }
         Command::Repeatability { meas, format } => repeatability::run(meas, *format),
+        Command::Cross(args) => cross::run(args),
     }
 }

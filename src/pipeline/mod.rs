@@ -21,3 +21,4 @@ pub mod geometry;
 pub mod image;
 pub mod iso9283;
 pub mod levenberg_marquardt;
+pub mod stripe;

@@ -5,3 +5,4 @@
 
 pub mod pose_meter;
 pub mod robot;
+pub mod stripe_render;

@@ -1,0 +1,205 @@
+//! Accuracy study of the cross pipeline on the synthetic renderer, every
+//! method on the same images (`cargo test accuracy -- --nocapture` prints
+//! the table).
+//!
+//! Each condition renders `SEEDS` 1280x960 8-bit crosses with random
+//! centre (±20 px about the image centre), tilt (±5°) and a
+//! non-perpendicularity of ±0.3°, all drawn from a seeded generator, and
+//! compares the found centre and tilt with the scene's exact truth.
+//!
+//! # Measured (10 images per row; centre RMS px / tilt RMS deg / mean reported 1σ px)
+//!
+//! | condition | igcf-fused (default) | igcf (seed) | gray gravity | plain Gaussian | Steger |
+//! |---|---|---|---|---|---|
+//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0009 | 0.0008 / 0.00008 / 0.0009 | 0.0017 / 0.00023 / 0.0017 | 0.0010 / 0.00012 / 0.0014 | 0.0013 / 0.00007 / 0.0030 |
+//! | unsaturated σ=3 peak 200 | 0.0015 / 0.00017 / 0.0014 | 0.0015 / 0.00016 / 0.0014 | 0.0025 / 0.00039 / 0.0026 | 0.0016 / 0.00019 / 0.0013 | 0.0019 / 0.00013 / 0.0022 |
+//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0013 / 0.00009 / 0.0013 | 0.0007 / 0.00009 / 0.0012 | 0.0008 / 0.00009 / 0.0020 |
+//! | saturated σ=5 peak 400 | 0.0014 / 0.00016 / 0.0012 | 0.0014 / 0.00015 / 0.0012 | 0.0033 / 0.00035 / 0.0024 | 0.0022 / 0.00024 / 0.0017 | 0.0029 / 0.00010 / 0.0023 |
+//! | saturated + gradient 0.1/px | 0.0024 / 0.00020 / 0.0016 | 0.0024 / 0.00020 / 0.0016 | 0.0049 / 0.00041 / 0.0036 | 0.0053 / 0.00032 / 0.0028 | 0.0082 / 0.00011 / 0.0052 |
+//! | saturated + speckle 0.25 | 0.0179 / 0.00092 / 0.0229 | 0.0227 / 0.00168 / 0.0279 | 0.0178 / 0.00092 / 0.0228 | 0.0219 / 0.00160 / 0.0300 | 0.0252 / 0.00194 / 0.0422 |
+//!
+//! Where IGCF wins and where it does not:
+//! - **Centre, saturated and noise-limited**: IGCF (and the fused default,
+//!   which then weights IGCF ≈ 1) is best, by 1.3–2x over plain Gaussian,
+//!   gray gravity and Steger; the margin grows with the width (σ = 5) and
+//!   with a background gradient (Steger has no background model and loses
+//!   most there). At σ = 1.5 IGCF and the plain Gaussian tie.
+//! - **Unsaturated**: IGCF ties with the plain Gaussian fit (both fit a
+//!   Gaussian to unclipped data; IGCF's 9 samples carry almost all the
+//!   information), and beats gray gravity.
+//! - **Tilt**: Steger's tilt is as good as or slightly better than IGCF's
+//!   (0.00007–0.00011° against 0.00008–0.00020°); all methods are 10x
+//!   below the 0.002° goal.
+//! - **Speckle** (multiplicative, 25 % contrast, 3 px grain): the error is
+//!   the speckle's, ~20x the noise-limited one, and the centroid, which
+//!   averages the speckle over the whole profile, is better than every
+//!   Gaussian fit of the flanks (seed IGCF 0.023 px vs 0.018 px). This is
+//!   why the default fuses the two: its data-driven weight moves to the
+//!   centroid (w ≈ 0) and it matches gray gravity there while keeping
+//!   IGCF's accuracy elsewhere. No method reaches 0.01 px under speckle
+//!   this strong; the reported 1σ (0.023 px) says so honestly.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+use crate::sim::stripe_render::{render_cross, CrossScene};
+
+const SEEDS: u64 = 10;
+
+/// One study condition.
+struct Condition {
+    name: &'static str,
+    sigma_px: f64,
+    peak_gray: f64,
+    gradient: f64,
+    speckle: f64,
+}
+
+const CONDITIONS: [Condition; 6] = [
+    Condition {
+        name: "saturated s=3 peak 400",
+        sigma_px: 3.0,
+        peak_gray: 400.0,
+        gradient: 0.01,
+        speckle: 0.0,
+    },
+    Condition {
+        name: "unsaturated s=3 peak 200",
+        sigma_px: 3.0,
+        peak_gray: 200.0,
+        gradient: 0.01,
+        speckle: 0.0,
+    },
+    Condition {
+        name: "saturated s=1.5 peak 300",
+        sigma_px: 1.5,
+        peak_gray: 300.0,
+        gradient: 0.01,
+        speckle: 0.0,
+    },
+    Condition {
+        name: "saturated s=5 peak 400",
+        sigma_px: 5.0,
+        peak_gray: 400.0,
+        gradient: 0.01,
+        speckle: 0.0,
+    },
+    Condition {
+        name: "saturated + gradient 0.1/px",
+        sigma_px: 3.0,
+        peak_gray: 400.0,
+        gradient: 0.1,
+        speckle: 0.0,
+    },
+    Condition {
+        name: "saturated + speckle 0.25",
+        sigma_px: 3.0,
+        peak_gray: 400.0,
+        gradient: 0.01,
+        speckle: 0.25,
+    },
+];
+
+/// (centre rms px, tilt rms deg, mean reported centre sigma px) per method.
+type Row = Vec<(f64, f64, f64)>;
+
+fn scene_for(cond: &Condition, seed: u64) -> CrossScene {
+    let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+    let mut scene = CrossScene::typical(seed);
+    scene.center_x_px = 640.0 + rng.random_range(-20.0..20.0);
+    scene.center_y_px = 480.0 + rng.random_range(-20.0..20.0);
+    scene.h_angle_deg = rng.random_range(-5.0..5.0);
+    scene.v_angle_deg = scene.h_angle_deg + rng.random_range(-0.3..0.3);
+    scene.h_sigma_px = cond.sigma_px;
+    scene.v_sigma_px = cond.sigma_px;
+    scene.h_peak_gray = cond.peak_gray;
+    scene.v_peak_gray = cond.peak_gray;
+    scene.sensor.gradient_x_gray_per_px = cond.gradient;
+    scene.sensor.gradient_y_gray_per_px = -0.7 * cond.gradient;
+    scene.sensor.speckle_contrast = cond.speckle;
+    scene.sensor.speckle_grain_px = 3.0;
+    scene.sensor.noise_gray = 3.0;
+    scene
+}
+
+fn study(cond: &Condition, methods: &[CenterMethod]) -> Row {
+    let mut acc = vec![(0.0, 0.0, 0.0); methods.len()];
+    for seed in 0..SEEDS {
+        let scene = scene_for(cond, seed);
+        let truth = scene.truth();
+        let img = render_cross(&scene).unwrap();
+        for (k, &method) in methods.iter().enumerate() {
+            let params = CrossParams {
+                method,
+                ..Default::default()
+            };
+            let r = find_cross(&img, &params).unwrap();
+            let g = r.geometry;
+            let dx = g.center_x_px - truth.center_x_px;
+            let dy = g.center_y_px - truth.center_y_px;
+            let dt = g.tilt_deg - truth.tilt_deg;
+            acc[k].0 += dx * dx + dy * dy;
+            acc[k].1 += dt * dt;
+            acc[k].2 += g.sigma_center_x_px.hypot(g.sigma_center_y_px);
+        }
+    }
+    let n = SEEDS as f64;
+    acc.iter()
+        .map(|a| ((a.0 / n).sqrt(), (a.1 / n).sqrt(), a.2 / n))
+        .collect()
+}
+
+#[test]
+fn comparison_table() {
+    // The goal of issue #4: centre RMS <= 0.01 px and tilt RMS <= 0.002° at
+    // noise 3 with saturated cores, for the default method; and the default
+    // beats every baseline on the saturated stripe. With 10 images of
+    // ~2100 sections each, the RMS values themselves scatter by about
+    // 1/sqrt(2·10) = 22 % relative, so the comparison asserts a margin of
+    // 10 % only where the table shows a clear gap (saturated σ = 3 and 5,
+    // background gradient) and "not worse than the best baseline + 25 %"
+    // elsewhere.
+    let methods = CenterMethod::ALL;
+    let clear_gap = [
+        "saturated s=3 peak 400",
+        "saturated s=5 peak 400",
+        "saturated + gradient 0.1/px",
+    ];
+    println!(
+        "\n| condition (noise 3 gray, 8 bit) | {} |",
+        methods
+            .map(|m| format!("{} centre px / tilt deg / reported 1σ px", m.name()))
+            .join(" | ")
+    );
+    println!("|---|{}", "---|".repeat(methods.len()));
+    for cond in &CONDITIONS {
+        let row = study(cond, &methods);
+        let cells: Vec<String> = row
+            .iter()
+            .map(|(c, t, s)| format!("{c:.4} / {t:.5} / {s:.4}"))
+            .collect();
+        println!("| {} | {} |", cond.name, cells.join(" | "));
+        let default = row[0];
+        if cond.speckle == 0.0 {
+            assert!(
+                default.0 <= 0.01 && default.1 <= 0.002,
+                "{}: {default:?}",
+                cond.name
+            );
+        }
+        let best_baseline = row[2..].iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+        if clear_gap.contains(&cond.name) {
+            assert!(default.0 < 0.9 * best_baseline, "{}: {row:?}", cond.name);
+        } else {
+            assert!(default.0 <= 1.25 * best_baseline, "{}: {row:?}", cond.name);
+        }
+        // The reported 1-sigma is honest: within a factor 2 of the RMS
+        // error (the RMS of 10 samples is itself uncertain by ~22 %).
+        assert!(
+            default.2 < 2.0 * default.0 + 0.001 && default.0 < 2.0 * default.2 + 0.001,
+            "{}: {default:?}",
+            cond.name
+        );
+    }
+}
