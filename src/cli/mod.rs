@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+pub mod targets;
+
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
 
@@ -67,6 +69,8 @@ pub struct Cli {
 pub enum Command {
     /// Print the program version.
     Version,
+    /// Find every circular target in a grayscale image (FORMATS.md).
+    Targets(targets::TargetsArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -76,5 +80,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
             println!("poselab {}", crate::VERSION);
             Ok(())
         }
+        Command::Targets(args) => targets::run(args),
     }
 }

@@ -19,3 +19,4 @@
 
 pub mod geometry;
 pub mod image;
+pub mod targets;

@@ -1,0 +1,723 @@
+//! Detection of bright circular targets: threshold, a strided scan for blob
+//! seeds, a full-resolution fill of each blob, filters, and a region of
+//! interest (ROI) with a margin for the sub-pixel methods.
+//!
+//! # Why strided
+//!
+//! Retro-reflective targets cover well under 1 % of a 2048x1536 frame, so the
+//! cost of detection is the cost of *looking* at the background. Only every
+//! `scan_stride`-th row is scanned (in 32-sample chunks whose maximum is
+//! checked first, which the compiler vectorises); above-threshold runs of
+//! consecutive scanned rows that overlap are joined (union-find over runs).
+//! Each group is then filled at full resolution (8-connected) inside a local
+//! window, so the fill touches the blob and nothing else. A blob lower than
+//! the stride can be missed; with the default stride 2 that is a blob of one
+//! row, far below the minimum area.
+//!
+//! # Threshold
+//!
+//! Otsu's threshold (maximal between-class variance) on a histogram of every
+//! 4th sample of every 4th row, in 256 bins (16-bit images are binned by
+//! their top 8 bits), or a fixed user threshold. A flat image (all samples
+//! in one bin, e.g. fully saturated) has no threshold and no targets.
+//!
+//! # Filters and partial targets
+//!
+//! Blobs outside [`DetectionParams::min_area_px`]..=`max_area_px`, with too
+//! small a minor/major axis ratio (from the second moments), or a peak less
+//! than `min_contrast` above the local background are dropped. The local
+//! background and noise are the median and the MAD·1.4826 of the ROI's
+//! one-pixel border ring. Blobs touching the image border, or whose ROI
+//! would leave the image, are kept with [`PartialReason::Border`]; blobs
+//! whose pixel area is less than `min_fill_ratio` of the area of their
+//! moment ellipse (π·a·b with a, b = 2√λ of the second-moment matrix, exact
+//! for a filled ellipse) are kept with [`PartialReason::Merged`]: two
+//! touching equal discs have a fill ratio of 0.89 (0.94 when they overlap by
+//! a pixel), a digitised blurred ellipse with
+//! semi-axes ≥ 3 px has 0.97–1.0. Partial targets are reported, never
+//! fitted as if they were whole.
+
+use super::TargetError;
+use crate::pipeline::image::{BitDepth, GrayImage};
+
+/// How the detection threshold is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Threshold {
+    /// Otsu's threshold on a subsampled histogram.
+    Otsu,
+    /// A fixed sample value: pixels strictly above it are foreground.
+    Fixed(u16),
+}
+
+/// Parameters of [`detect_targets`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DetectionParams {
+    /// The threshold rule.
+    pub threshold: Threshold,
+    /// Smallest blob (pixels above threshold) kept.
+    pub min_area_px: u32,
+    /// Largest blob kept.
+    pub max_area_px: u32,
+    /// Smallest minor/major axis ratio (from second moments) kept.
+    pub min_axis_ratio: f64,
+    /// Below this pixel-area / moment-ellipse-area ratio a blob is reported
+    /// as merged (partial).
+    pub min_fill_ratio: f64,
+    /// Smallest peak above the local background (gray levels).
+    pub min_contrast: f64,
+    /// Margin added around the blob's bounding box to form the ROI (px);
+    /// it must hold the blurred edge (≥ 3 PSF sigmas).
+    pub margin_px: u32,
+    /// Rows skipped by the seed scan (1 = every row).
+    pub scan_stride: u32,
+}
+
+impl Default for DetectionParams {
+    fn default() -> Self {
+        Self {
+            threshold: Threshold::Otsu,
+            min_area_px: 12,
+            max_area_px: 200_000,
+            min_axis_ratio: 0.3,
+            min_fill_ratio: 0.95,
+            min_contrast: 10.0,
+            margin_px: 5,
+            scan_stride: 2,
+        }
+    }
+}
+
+impl DetectionParams {
+    /// Checks the parameters for values that cannot work.
+    pub fn validate(&self) -> Result<(), TargetError> {
+        let bad = |name: &'static str, reason: &str| {
+            Err(TargetError::InvalidParameter {
+                name,
+                reason: reason.to_string(),
+            })
+        };
+        if self.scan_stride == 0 || self.scan_stride > 16 {
+            return bad("scan_stride", "must be 1..=16");
+        }
+        if self.min_area_px > self.max_area_px {
+            return bad("min_area_px", "exceeds max_area_px");
+        }
+        if !(0.0..=1.0).contains(&self.min_axis_ratio) {
+            return bad("min_axis_ratio", "must be in [0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.min_fill_ratio) {
+            return bad("min_fill_ratio", "must be in [0, 1]");
+        }
+        if !self.min_contrast.is_finite() || self.min_contrast < 0.0 {
+            return bad("min_contrast", "must be finite and >= 0");
+        }
+        if self.margin_px < 2 || self.margin_px > 64 {
+            return bad(
+                "margin_px",
+                "must be 2..=64 (the gradient needs a 2-pixel frame)",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Why a blob is reported but not fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum PartialReason {
+    /// The blob or its ROI touches the image border.
+    Border,
+    /// The blob is not elliptic enough: probably two merged targets.
+    Merged,
+}
+
+/// A rectangle of pixels in image coordinates: columns x0..x0+width,
+/// rows y0..y0+height.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Roi {
+    /// Left column.
+    pub x0: u32,
+    /// Top row.
+    pub y0: u32,
+    /// Width (px).
+    pub width: u32,
+    /// Height (px).
+    pub height: u32,
+}
+
+/// A detected blob: its pixel statistics and the ROI the methods work in.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Blob {
+    /// Index in detection order (row-major by first scanned pixel).
+    pub id: usize,
+    /// Pixels above the threshold.
+    pub area_px: u32,
+    /// Bounding box of the blob's pixels.
+    pub bbox: Roi,
+    /// The bounding box plus the margin, clipped to the image.
+    pub roi: Roi,
+    /// Binary centroid x of the thresholded pixels (px).
+    pub x: f64,
+    /// Binary centroid y (px).
+    pub y: f64,
+    /// Semi-major axis of the pixel set from its second moments (px).
+    pub semi_major: f64,
+    /// Semi-minor axis from the second moments (px).
+    pub semi_minor: f64,
+    /// Major axis direction in (−90, 90] degrees.
+    pub angle_deg: f64,
+    /// Brightest sample of the blob.
+    pub peak: u16,
+    /// Local background: median of the ROI's border ring.
+    pub background: f64,
+    /// Local noise: MAD·1.4826 of the border ring (gray levels).
+    pub noise_sigma: f64,
+    /// Set if the blob is reported but must not be fitted.
+    pub partial: Option<PartialReason>,
+}
+
+/// Scratch buffers reused across blobs and calls (no allocation per target).
+#[derive(Debug, Default, Clone)]
+pub struct DetectionScratch {
+    runs: Vec<Run>,
+    parent: Vec<u32>,
+    visited: Vec<u8>,
+    stack: Vec<(u32, u32)>,
+    ring: Vec<u16>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    y: u32,
+    x0: u32,
+    x1: u32,
+}
+
+/// Finds every bright blob of the image (see the module essay).
+pub fn detect_targets(
+    image: &GrayImage,
+    params: &DetectionParams,
+) -> Result<Vec<Blob>, TargetError> {
+    let mut scratch = DetectionScratch::default();
+    detect_targets_with(image, params, &mut scratch)
+}
+
+/// [`detect_targets`] with caller-owned scratch buffers (for repeated calls).
+pub fn detect_targets_with(
+    image: &GrayImage,
+    params: &DetectionParams,
+    scratch: &mut DetectionScratch,
+) -> Result<Vec<Blob>, TargetError> {
+    params.validate()?;
+    let threshold = match params.threshold {
+        Threshold::Fixed(t) => t,
+        Threshold::Otsu => match otsu_threshold(image) {
+            Some(t) => t,
+            None => return Ok(Vec::new()),
+        },
+    };
+    if threshold >= image.saturation() {
+        return Ok(Vec::new());
+    }
+    scan_runs(image, threshold, params.scan_stride, scratch);
+    let groups = group_runs(params.scan_stride, scratch);
+    let mut blobs: Vec<Blob> = Vec::new();
+    for (seed, bbox) in groups {
+        if let Some(mut blob) = fill_blob(image, threshold, seed, bbox, params, scratch) {
+            let duplicate = blobs
+                .iter()
+                .any(|b| b.bbox == blob.bbox && b.area_px == blob.area_px);
+            if !duplicate {
+                blob.id = blobs.len();
+                blobs.push(blob);
+            }
+        }
+    }
+    Ok(blobs)
+}
+
+/// Otsu's threshold on a subsampled 256-bin histogram, in sample units;
+/// `None` for a flat image.
+pub fn otsu_threshold(image: &GrayImage) -> Option<u16> {
+    let shift = match image.depth() {
+        BitDepth::Eight => 0,
+        BitDepth::Sixteen => 8,
+    };
+    let mut hist = [0u64; 256];
+    let step = 4usize;
+    for y in (0..image.height()).step_by(step) {
+        for &v in image.row(y).iter().step_by(step) {
+            hist[(v >> shift) as usize] += 1;
+        }
+    }
+    let total: u64 = hist.iter().sum();
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| i as f64 * h as f64)
+        .sum();
+    let (mut w0, mut sum0) = (0u64, 0.0f64);
+    let mut best: Option<(f64, usize)> = None;
+    for (t, &h) in hist.iter().enumerate() {
+        w0 += h;
+        sum0 += t as f64 * h as f64;
+        let w1 = total - w0;
+        if w0 == 0 || w1 == 0 {
+            continue;
+        }
+        let m0 = sum0 / w0 as f64;
+        let m1 = (sum_all - sum0) / w1 as f64;
+        let between = w0 as f64 * w1 as f64 * (m0 - m1) * (m0 - m1);
+        if best.is_none_or(|(b, _)| between > b) {
+            best = Some((between, t));
+        }
+    }
+    // Foreground is strictly above the threshold: bin t and below is
+    // background; for 16 bits that is every value up to the bin's top.
+    best.map(|(_, t)| (((t as u32 + 1) << shift) - 1) as u16)
+}
+
+fn scan_runs(image: &GrayImage, threshold: u16, stride: u32, scratch: &mut DetectionScratch) {
+    scratch.runs.clear();
+    const CHUNK: usize = 32;
+    for y in (0..image.height()).step_by(stride as usize) {
+        let row = image.row(y);
+        let mut open: Option<u32> = None;
+        for (c, chunk) in row.chunks(CHUNK).enumerate() {
+            let max = chunk.iter().copied().fold(0u16, u16::max);
+            if max <= threshold && open.is_none() {
+                continue;
+            }
+            for (i, &v) in chunk.iter().enumerate() {
+                let x = (c * CHUNK + i) as u32;
+                match (v > threshold, open) {
+                    (true, None) => open = Some(x),
+                    (false, Some(x0)) => {
+                        scratch.runs.push(Run { y, x0, x1: x - 1 });
+                        open = None;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        if let Some(x0) = open {
+            scratch.runs.push(Run {
+                y,
+                x0,
+                x1: image.width() - 1,
+            });
+        }
+    }
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        parent[i as usize] = parent[parent[i as usize] as usize];
+        i = parent[i as usize];
+    }
+    i
+}
+
+/// Joins overlapping runs of consecutive scanned rows; returns a seed pixel
+/// and the run bounding box (x0, y0, x1, y1) of each group.
+fn group_runs(stride: u32, scratch: &mut DetectionScratch) -> Vec<((u32, u32), [u32; 4])> {
+    let runs = &scratch.runs;
+    let parent = &mut scratch.parent;
+    parent.clear();
+    parent.extend(0..runs.len() as u32);
+    let mut prev_start = 0usize;
+    let mut cur_start = 0usize;
+    for i in 0..runs.len() {
+        if i > 0 && runs[i].y != runs[i - 1].y {
+            prev_start = cur_start;
+            cur_start = i;
+        }
+        let r = runs[i];
+        // Runs of the previous scanned row (8-connected through the gap).
+        for (j, &p) in runs.iter().enumerate().take(cur_start).skip(prev_start) {
+            if p.y + stride != r.y {
+                continue;
+            }
+            if p.x0 <= r.x1 + 1 && r.x0 <= p.x1 + 1 {
+                let (a, b) = (find(parent, i as u32), find(parent, j as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut groups: Vec<((u32, u32), [u32; 4])> = Vec::new();
+    let mut index_of_root: Vec<u32> = vec![u32::MAX; runs.len()];
+    for (i, &r) in runs.iter().enumerate() {
+        let root = find(parent, i as u32) as usize;
+        if index_of_root[root] == u32::MAX {
+            index_of_root[root] = groups.len() as u32;
+            groups.push(((r.x0, r.y), [r.x0, r.y, r.x1, r.y]));
+        } else {
+            let g = &mut groups[index_of_root[root] as usize].1;
+            g[0] = g[0].min(r.x0);
+            g[2] = g[2].max(r.x1);
+            g[3] = g[3].max(r.y);
+        }
+    }
+    groups
+}
+
+/// Pixel statistics of a filled blob.
+#[derive(Default)]
+struct Fill {
+    area: u64,
+    sx: f64,
+    sy: f64,
+    sxx: f64,
+    sxy: f64,
+    syy: f64,
+    bbox: [u32; 4],
+    peak: u16,
+    hit_window: bool,
+}
+
+fn fill_blob(
+    image: &GrayImage,
+    threshold: u16,
+    seed: (u32, u32),
+    run_bbox: [u32; 4],
+    params: &DetectionParams,
+    scratch: &mut DetectionScratch,
+) -> Option<Blob> {
+    let (w, h) = (image.width() as i64, image.height() as i64);
+    let s = params.scan_stride as i64;
+    let mut pad_x = s + (run_bbox[3] - run_bbox[1]) as i64 / 2 + 2;
+    let mut pad_y = s + 1;
+    let mut fill = Fill::default();
+    for _attempt in 0..4 {
+        let wx0 = (run_bbox[0] as i64 - pad_x).max(0);
+        let wy0 = (run_bbox[1] as i64 - pad_y).max(0);
+        let wx1 = (run_bbox[2] as i64 + pad_x).min(w - 1);
+        let wy1 = (run_bbox[3] as i64 + pad_y).min(h - 1);
+        fill = flood(image, threshold, seed, [wx0, wy0, wx1, wy1], scratch);
+        if !fill.hit_window || fill.area > params.max_area_px as u64 {
+            break;
+        }
+        pad_x *= 3;
+        pad_y = pad_y * 3 + (run_bbox[3] - run_bbox[1]) as i64;
+    }
+    if fill.area < params.min_area_px as u64 || fill.area > params.max_area_px as u64 {
+        return None;
+    }
+    let n = fill.area as f64;
+    let (mx, my) = (fill.sx / n, fill.sy / n);
+    // Central second moments of the pixel set; each pixel is a unit square,
+    // which adds 1/12 to the variance along x and y.
+    let cxx = fill.sxx / n - mx * mx + 1.0 / 12.0;
+    let cyy = fill.syy / n - my * my + 1.0 / 12.0;
+    let cxy = fill.sxy / n - mx * my;
+    let (semi_major, semi_minor, angle_deg) = moment_axes(cxx, cxy, cyy);
+    if semi_major <= 0.0 || semi_minor / semi_major < params.min_axis_ratio {
+        return None;
+    }
+    let m = params.margin_px as i64;
+    let [bx0, by0, bx1, by1] = fill.bbox;
+    let rx0 = bx0 as i64 - m;
+    let ry0 = by0 as i64 - m;
+    let rx1 = bx1 as i64 + m;
+    let ry1 = by1 as i64 + m;
+    let clipped = rx0 < 0 || ry0 < 0 || rx1 >= w || ry1 >= h;
+    let roi = Roi {
+        x0: rx0.max(0) as u32,
+        y0: ry0.max(0) as u32,
+        width: (rx1.min(w - 1) - rx0.max(0) + 1) as u32,
+        height: (ry1.min(h - 1) - ry0.max(0) + 1) as u32,
+    };
+    let (background, noise_sigma) = ring_statistics(image, roi, &mut scratch.ring);
+    if (fill.peak as f64) - background < params.min_contrast {
+        return None;
+    }
+    let fill_ratio = n / (std::f64::consts::PI * semi_major * semi_minor);
+    let partial = if clipped || fill.hit_window {
+        Some(PartialReason::Border)
+    } else if fill_ratio < params.min_fill_ratio {
+        Some(PartialReason::Merged)
+    } else {
+        None
+    };
+    Some(Blob {
+        id: 0,
+        area_px: fill.area as u32,
+        bbox: Roi {
+            x0: bx0,
+            y0: by0,
+            width: bx1 - bx0 + 1,
+            height: by1 - by0 + 1,
+        },
+        roi,
+        x: mx,
+        y: my,
+        semi_major,
+        semi_minor,
+        angle_deg,
+        peak: fill.peak,
+        background,
+        noise_sigma,
+        partial,
+    })
+}
+
+/// Semi-axes (2√λ, exact for a uniform ellipse) and the major-axis angle of
+/// a second-moment matrix [cxx cxy; cxy cyy].
+pub fn moment_axes(cxx: f64, cxy: f64, cyy: f64) -> (f64, f64, f64) {
+    let half_tr = 0.5 * (cxx + cyy);
+    let d = (0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy).sqrt();
+    let l1 = (half_tr + d).max(0.0);
+    let l2 = (half_tr - d).max(0.0);
+    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    (
+        2.0 * l1.sqrt(),
+        2.0 * l2.sqrt(),
+        super::conic::normalise_angle_deg(angle.to_degrees()),
+    )
+}
+
+/// 8-connected fill from `seed` inside the window [x0, y0, x1, y1]
+/// (inclusive).
+fn flood(
+    image: &GrayImage,
+    threshold: u16,
+    seed: (u32, u32),
+    win: [i64; 4],
+    scratch: &mut DetectionScratch,
+) -> Fill {
+    let [wx0, wy0, wx1, wy1] = win;
+    let ww = (wx1 - wx0 + 1) as usize;
+    let wh = (wy1 - wy0 + 1) as usize;
+    scratch.visited.clear();
+    scratch.visited.resize(ww * wh, 0);
+    scratch.stack.clear();
+    let mut fill = Fill {
+        bbox: [u32::MAX, u32::MAX, 0, 0],
+        ..Fill::default()
+    };
+    let (iw, ih) = (image.width() as i64, image.height() as i64);
+    let data = image.data();
+    let stride = image.width() as usize;
+    let local = |x: u32, y: u32| (y as i64 - wy0) as usize * ww + (x as i64 - wx0) as usize;
+    scratch.visited[local(seed.0, seed.1)] = 1;
+    scratch.stack.push(seed);
+    while let Some((x, y)) = scratch.stack.pop() {
+        let v = data[y as usize * stride + x as usize];
+        let (fx, fy) = (x as f64, y as f64);
+        fill.area += 1;
+        fill.sx += fx;
+        fill.sy += fy;
+        fill.sxx += fx * fx;
+        fill.sxy += fx * fy;
+        fill.syy += fy * fy;
+        fill.peak = fill.peak.max(v);
+        fill.bbox = [
+            fill.bbox[0].min(x),
+            fill.bbox[1].min(y),
+            fill.bbox[2].max(x),
+            fill.bbox[3].max(y),
+        ];
+        for dy in -1i64..=1 {
+            for dx in -1i64..=1 {
+                let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                if (dx == 0 && dy == 0) || nx < 0 || ny < 0 || nx >= iw || ny >= ih {
+                    continue;
+                }
+                if nx < wx0 || nx > wx1 || ny < wy0 || ny > wy1 {
+                    if data[ny as usize * stride + nx as usize] > threshold {
+                        fill.hit_window = true;
+                    }
+                    continue;
+                }
+                let li = local(nx as u32, ny as u32);
+                if scratch.visited[li] == 0 && data[ny as usize * stride + nx as usize] > threshold
+                {
+                    scratch.visited[li] = 1;
+                    scratch.stack.push((nx as u32, ny as u32));
+                }
+            }
+        }
+    }
+    fill
+}
+
+/// Median and MAD·1.4826 of the one-pixel border ring of `roi`.
+fn ring_statistics(image: &GrayImage, roi: Roi, ring: &mut Vec<u16>) -> (f64, f64) {
+    ring.clear();
+    let (x1, y1) = (roi.x0 + roi.width - 1, roi.y0 + roi.height - 1);
+    ring.extend_from_slice(&image.row(roi.y0)[roi.x0 as usize..=x1 as usize]);
+    if y1 > roi.y0 {
+        ring.extend_from_slice(&image.row(y1)[roi.x0 as usize..=x1 as usize]);
+    }
+    for y in roi.y0 + 1..y1 {
+        let row = image.row(y);
+        ring.push(row[roi.x0 as usize]);
+        if x1 > roi.x0 {
+            ring.push(row[x1 as usize]);
+        }
+    }
+    let mid = ring.len() / 2;
+    let median = *ring.select_nth_unstable(mid).1 as f64;
+    // Reuse the buffer for absolute deviations, in half-gray units so that
+    // they stay integers.
+    for v in ring.iter_mut() {
+        *v = ((*v as f64 - median).abs() * 2.0).min(u16::MAX as f64) as u16;
+    }
+    let mad = *ring.select_nth_unstable(mid).1 as f64 / 2.0;
+    (median, 1.4826 * mad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::ellipse_render::{render_targets, EllipseSpec, RenderParams};
+
+    fn spec(x: f64, y: f64, a: f64, b: f64) -> EllipseSpec {
+        EllipseSpec {
+            x,
+            y,
+            semi_major: a,
+            semi_minor: b,
+            angle_deg: 20.0,
+        }
+    }
+
+    #[test]
+    fn finds_every_target_and_flags_border_and_merged_ones() {
+        let targets = vec![
+            spec(40.3, 30.7, 8.0, 6.0),
+            spec(120.5, 80.2, 12.0, 11.0),
+            spec(60.0, 110.0, 4.0, 3.5),
+            // Touching the left border.
+            spec(2.0, 70.0, 6.0, 6.0),
+            // Two merged discs.
+            spec(160.0, 30.0, 6.0, 6.0),
+            spec(171.0, 30.0, 6.0, 6.0),
+        ];
+        let params = RenderParams {
+            noise_sigma: 2.0,
+            ..RenderParams::default()
+        };
+        let img = render_targets(200, 140, &targets, &params, 3).unwrap();
+        let blobs = detect_targets(&img, &DetectionParams::default()).unwrap();
+        assert_eq!(blobs.len(), 5, "{blobs:#?}");
+        let near = |x: f64, y: f64| {
+            blobs
+                .iter()
+                .find(|b| (b.x - x).abs() < 1.0 && (b.y - y).abs() < 1.0)
+        };
+        for t in &targets[..3] {
+            let b = near(t.x, t.y).unwrap_or_else(|| panic!("no blob at {t:?}"));
+            assert_eq!(b.partial, None);
+            // Thresholded at about half the contrast, the blob's moment axes
+            // are the ellipse's within a pixel.
+            assert!((b.semi_major - t.semi_major).abs() < 1.0, "{b:?}");
+            assert!((b.background - params.background).abs() < 2.0);
+            assert!(
+                b.noise_sigma > 1.0 && b.noise_sigma < 3.5,
+                "{}",
+                b.noise_sigma
+            );
+        }
+        assert!(blobs
+            .iter()
+            .any(|b| b.partial == Some(PartialReason::Border)));
+        assert!(blobs
+            .iter()
+            .any(|b| b.partial == Some(PartialReason::Merged) && (b.x - 165.5).abs() < 1.0));
+    }
+
+    #[test]
+    fn flat_saturated_and_empty_images_have_no_targets() {
+        for (depth, v) in [
+            (BitDepth::Eight, 255),
+            (BitDepth::Sixteen, 65535),
+            (BitDepth::Eight, 0),
+        ] {
+            let img = GrayImage::filled(64, 48, depth, v).unwrap();
+            assert!(detect_targets(&img, &DetectionParams::default())
+                .unwrap()
+                .is_empty());
+        }
+        let img = GrayImage::filled(1, 1, BitDepth::Eight, 9).unwrap();
+        assert!(detect_targets(&img, &DetectionParams::default())
+            .unwrap()
+            .is_empty());
+    }
+
+    #[test]
+    fn one_pixel_blob_is_dropped_by_the_area_filter() {
+        let mut img = GrayImage::filled(32, 32, BitDepth::Eight, 10).unwrap();
+        img.data_mut()[16 * 32 + 16] = 250;
+        let blobs = detect_targets(&img, &DetectionParams::default()).unwrap();
+        assert!(blobs.is_empty());
+        let params = DetectionParams {
+            min_area_px: 1,
+            scan_stride: 1,
+            ..DetectionParams::default()
+        };
+        let blobs = detect_targets(&img, &params).unwrap();
+        assert_eq!(blobs.len(), 1);
+        assert_eq!(blobs[0].area_px, 1);
+    }
+
+    #[test]
+    fn sixteen_bit_images_work() {
+        let params = RenderParams {
+            depth: BitDepth::Sixteen,
+            background: 5000.0,
+            amplitude: 50000.0,
+            noise_sigma: 300.0,
+            ..RenderParams::default()
+        };
+        let img = render_targets(80, 80, &[spec(40.2, 39.6, 9.0, 7.0)], &params, 1).unwrap();
+        let blobs = detect_targets(&img, &DetectionParams::default()).unwrap();
+        assert_eq!(blobs.len(), 1);
+        assert!((blobs[0].x - 40.2).abs() < 0.3 && (blobs[0].y - 39.6).abs() < 0.3);
+    }
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        let img = GrayImage::filled(8, 8, BitDepth::Eight, 0).unwrap();
+        for p in [
+            DetectionParams {
+                scan_stride: 0,
+                ..DetectionParams::default()
+            },
+            DetectionParams {
+                min_area_px: 10,
+                max_area_px: 5,
+                ..DetectionParams::default()
+            },
+            DetectionParams {
+                min_contrast: f64::NAN,
+                ..DetectionParams::default()
+            },
+            DetectionParams {
+                margin_px: 1,
+                ..DetectionParams::default()
+            },
+        ] {
+            assert!(matches!(
+                detect_targets(&img, &p),
+                Err(TargetError::InvalidParameter { .. })
+            ));
+        }
+    }
+
+    #[test]
+    fn otsu_splits_a_bimodal_histogram() {
+        let mut data = vec![20u16; 64 * 64];
+        for v in data.iter_mut().take(64 * 16) {
+            *v = 200;
+        }
+        let img = GrayImage::from_vec(64, 64, BitDepth::Eight, data).unwrap();
+        let t = otsu_threshold(&img).unwrap();
+        assert!((20..200).contains(&t), "{t}");
+        assert_eq!(
+            otsu_threshold(&GrayImage::filled(9, 9, BitDepth::Eight, 7).unwrap()),
+            None
+        );
+    }
+}

@@ -1,0 +1,423 @@
+//! Circular target localisation (seed 001 §1.2 and §2, eq. 1–13, Table I):
+//! detection of bright retro-reflective targets and six ways of measuring
+//! each one's centre to a small fraction of a pixel.
+//!
+//! # Pipeline
+//!
+//! 1. [`detect_targets`] (`detection.rs`): threshold, strided scan, blob
+//!    fill, filters, ROI with margin, local background and noise; blobs at
+//!    the border or merged with a neighbour are flagged partial.
+//! 2. For each whole blob, one [`Method`], working only inside its ROI:
+//!    * `centroid` — gray-weighted centroid, background subtracted (eq. 13,
+//!      `centroid.rs`);
+//!    * `binary-centroid` — mean of the pixels above half contrast
+//!      (`binary_centroid.rs`);
+//!    * `point` — Fitzgibbon's direct ellipse fit (eq. 4–7) in the
+//!      Halíř–Flusser form on Hartley-normalised sub-pixel Canny edge points
+//!      (`fitzgibbon.rs`, `edges.rs`);
+//!    * `corrected-point` — the same after Heikkilä's curvature correction
+//!      of the edge points (`heikkila.rs`);
+//!    * `line` — Ouellet's dual ellipse from the gradients of all edge
+//!      pixels (eq. 8–10, `ouellet.rs`);
+//!    * `point-line` — Pătrăucean's stacked point and gradient equations
+//!      (eq. 11–12, `patraucean.rs`).
+//! 3. A [`TargetReport`]: one [`Target`] per blob with centre, axes, angle,
+//!    area, 1-sigma centre uncertainty from the method's residuals
+//!    (`uncertainty.rs`) and the partial flag; per-target failures become
+//!    warnings, not an aborted frame.
+//!
+//! Conic ↔ ellipse conversions and the rejection of non-ellipses live in
+//! `conic.rs`.
+//!
+//! # What is measured
+//!
+//! The centre of the target's *image ellipse*. Under perspective the image
+//! of a circle's centre is not the ellipse's centre (DESIGN.md); that
+//! correction belongs to the stereo pipeline, which knows the camera.
+//!
+//! # Speed
+//!
+//! Detection looks at every second row once; everything else happens in the
+//! ROIs with buffers owned by a reusable [`TargetWorkspace`], so a frame
+//! allocates a handful of vectors, never one per target.
+
+pub mod binary_centroid;
+pub mod centroid;
+pub mod conic;
+pub mod detection;
+pub mod edges;
+pub mod fitzgibbon;
+pub mod gradient;
+pub mod heikkila;
+pub mod ouellet;
+pub mod patraucean;
+pub mod uncertainty;
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Matrix2;
+use thiserror::Error;
+
+pub use conic::{ConicError, Ellipse};
+pub use detection::{detect_targets, Blob, DetectionParams, PartialReason, Roi, Threshold};
+pub use edges::{EdgeParams, EdgePoint};
+
+use crate::pipeline::image::GrayImage;
+
+/// Errors of target localisation as a whole (a frame).
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum TargetError {
+    /// A parameter is outside its domain.
+    #[error("invalid target parameter {name}: {reason}")]
+    InvalidParameter {
+        /// The parameter's name.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A method name that is not one of FORMATS.md's.
+    #[error("unknown target method '{0}' (expected one of centroid, binary-centroid, point, corrected-point, line, point-line)")]
+    UnknownMethod(String),
+}
+
+/// Why one target could not be fitted.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum FitError {
+    /// Not enough edge points or gradient pixels.
+    #[error("too few points ({found}, need {needed})")]
+    TooFewPoints {
+        /// Points available.
+        found: usize,
+        /// Points needed.
+        needed: usize,
+    },
+    /// The data cannot determine a conic (collinear, singular system).
+    #[error("degenerate data: {0}")]
+    Degenerate(&'static str),
+    /// The solver found no ellipse.
+    #[error("not an ellipse: {0}")]
+    NotAnEllipse(&'static str),
+    /// The fitted conic is not a real ellipse.
+    #[error(transparent)]
+    Conic(#[from] ConicError),
+}
+
+/// The localisation methods, by their FORMATS.md names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Method {
+    /// Gray-weighted centroid (eq. 13).
+    Centroid,
+    /// Binary centroid.
+    BinaryCentroid,
+    /// Fitzgibbon point ellipse (eq. 4–7).
+    Point,
+    /// Heikkilä-corrected points, then Fitzgibbon.
+    CorrectedPoint,
+    /// Ouellet line (dual) ellipse (eq. 8–10).
+    Line,
+    /// Pătrăucean point-line ellipse (eq. 11–12).
+    PointLine,
+}
+
+impl Method {
+    /// Every method, in FORMATS.md order.
+    pub const ALL: [Method; 6] = [
+        Method::Centroid,
+        Method::BinaryCentroid,
+        Method::Point,
+        Method::CorrectedPoint,
+        Method::Line,
+        Method::PointLine,
+    ];
+
+    /// The FORMATS.md name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Centroid => "centroid",
+            Method::BinaryCentroid => "binary-centroid",
+            Method::Point => "point",
+            Method::CorrectedPoint => "corrected-point",
+            Method::Line => "line",
+            Method::PointLine => "point-line",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = TargetError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| TargetError::UnknownMethod(s.to_string()))
+    }
+}
+
+/// Parameters of the sub-pixel methods.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FitParams {
+    /// Canny hysteresis thresholds (point, corrected-point, point-line).
+    pub edges: EdgeParams,
+    /// Line method: pixels with |∇I| below this fraction of the ROI's
+    /// maximum are left out.
+    pub line_min_fraction: f32,
+}
+
+impl Default for FitParams {
+    fn default() -> Self {
+        Self {
+            edges: EdgeParams::default(),
+            line_min_fraction: 0.1,
+        }
+    }
+}
+
+impl FitParams {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), TargetError> {
+        let e = &self.edges;
+        if !(e.low > 0.0 && e.low <= e.high && e.high <= 1.0) {
+            return Err(TargetError::InvalidParameter {
+                name: "edges",
+                reason: "need 0 < low <= high <= 1".into(),
+            });
+        }
+        if !(self.line_min_fraction >= 0.0 && self.line_min_fraction < 1.0) {
+            return Err(TargetError::InvalidParameter {
+                name: "line_min_fraction",
+                reason: "must be in [0, 1)".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// All parameters of [`locate_targets`].
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Params {
+    /// Detection.
+    pub detection: DetectionParams,
+    /// Sub-pixel fitting.
+    pub fit: FitParams,
+}
+
+/// One method's result for one target before it becomes a [`Target`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct EllipseFit {
+    /// The ellipse (image pixels).
+    pub ellipse: Ellipse,
+    /// Centre covariance (px²), if the method estimates one.
+    pub centre_cov_px2: Option<Matrix2<f64>>,
+    /// Edge points, gradient pixels or pixels used.
+    pub points_used: usize,
+}
+
+/// A located target.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Target {
+    /// The blob's index in the frame's detection order.
+    pub id: usize,
+    /// Centre column (px).
+    pub x: f64,
+    /// Centre row (px).
+    pub y: f64,
+    /// Semi-major axis (px).
+    pub semi_major: f64,
+    /// Semi-minor axis (px).
+    pub semi_minor: f64,
+    /// Major-axis direction in (−90, 90] degrees.
+    pub angle_deg: f64,
+    /// Pixels of the blob above the detection threshold.
+    pub area_px: u32,
+    /// 1-sigma centre uncertainty sqrt((σx² + σy²)/2) (px), if estimated.
+    pub sigma_px: Option<f64>,
+    /// Centre covariance [σxx², σxy, σyy²] (px²), if estimated.
+    pub centre_cov_px2: Option<[f64; 3]>,
+    /// Edge points / gradient pixels / pixels the method used.
+    pub points_used: usize,
+    /// Set for targets at the border or merged with a neighbour: their
+    /// values are the blob's binary moments, not a fit.
+    pub partial: Option<PartialReason>,
+}
+
+/// The targets of one frame by one method.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TargetReport {
+    /// The method used.
+    pub method: Method,
+    /// Image width (px).
+    pub width: u32,
+    /// Image height (px).
+    pub height: u32,
+    /// The targets, in detection order (ids may skip failed fits).
+    pub targets: Vec<Target>,
+    /// Targets that could not be fitted, one line each.
+    pub warnings: Vec<String>,
+}
+
+/// Reusable scratch buffers for [`locate_targets_with`].
+#[derive(Debug, Clone, Default)]
+pub struct TargetWorkspace {
+    detection: detection::DetectionScratch,
+    field: gradient::GradientField,
+    edges: Vec<EdgePoint>,
+    edge_scratch: edges::EdgeScratch,
+}
+
+/// Detects every target and locates it with `method`.
+pub fn locate_targets(
+    image: &GrayImage,
+    method: Method,
+    params: &Params,
+) -> Result<TargetReport, TargetError> {
+    locate_targets_with(image, method, params, &mut TargetWorkspace::default())
+}
+
+/// [`locate_targets`] with a caller-owned workspace (no allocation per
+/// target; reuse it across frames).
+pub fn locate_targets_with(
+    image: &GrayImage,
+    method: Method,
+    params: &Params,
+    ws: &mut TargetWorkspace,
+) -> Result<TargetReport, TargetError> {
+    params.fit.validate()?;
+    let blobs = detection::detect_targets_with(image, &params.detection, &mut ws.detection)?;
+    Ok(locate_blobs(image, &blobs, method, &params.fit, ws))
+}
+
+/// Every method on the same detected blobs (the method comparison of the
+/// seed's study), in [`Method::ALL`] order.
+pub fn locate_all_methods(
+    image: &GrayImage,
+    params: &Params,
+) -> Result<Vec<TargetReport>, TargetError> {
+    params.fit.validate()?;
+    let mut ws = TargetWorkspace::default();
+    let blobs = detection::detect_targets_with(image, &params.detection, &mut ws.detection)?;
+    Ok(Method::ALL
+        .iter()
+        .map(|&m| locate_blobs(image, &blobs, m, &params.fit, &mut ws))
+        .collect())
+}
+
+/// Locates already detected blobs with `method`.
+pub fn locate_blobs(
+    image: &GrayImage,
+    blobs: &[Blob],
+    method: Method,
+    params: &FitParams,
+    ws: &mut TargetWorkspace,
+) -> TargetReport {
+    let mut targets = Vec::with_capacity(blobs.len());
+    let mut warnings = Vec::new();
+    for blob in blobs {
+        match fit_blob(image, blob, method, params, ws) {
+            Ok(t) => targets.push(t),
+            Err(e) => warnings.push(format!(
+                "target {} near ({:.1}, {:.1}): {method} fit failed: {e}",
+                blob.id, blob.x, blob.y
+            )),
+        }
+    }
+    TargetReport {
+        method,
+        width: image.width(),
+        height: image.height(),
+        targets,
+        warnings,
+    }
+}
+
+/// Locates one blob with `method` (partial blobs keep their binary moments
+/// and are not fitted).
+pub fn fit_blob(
+    image: &GrayImage,
+    blob: &Blob,
+    method: Method,
+    params: &FitParams,
+    ws: &mut TargetWorkspace,
+) -> Result<Target, FitError> {
+    if blob.partial.is_some() {
+        return Ok(Target {
+            id: blob.id,
+            x: blob.x,
+            y: blob.y,
+            semi_major: blob.semi_major,
+            semi_minor: blob.semi_minor,
+            angle_deg: blob.angle_deg,
+            area_px: blob.area_px,
+            sigma_px: None,
+            centre_cov_px2: None,
+            points_used: blob.area_px as usize,
+            partial: blob.partial,
+        });
+    }
+    let fit = match method {
+        Method::Centroid => {
+            centroid::gray_centroid(image, blob.roi, blob.background, blob.noise_sigma)?
+        }
+        Method::BinaryCentroid => {
+            binary_centroid::binary_centroid(image, blob.roi, blob.background, blob.peak as f64)?
+        }
+        Method::Line => {
+            ws.field.compute(image, blob.roi);
+            ouellet::fit_line_ellipse(&ws.field, params.line_min_fraction)?
+        }
+        Method::Point | Method::CorrectedPoint | Method::PointLine => {
+            ws.field.compute(image, blob.roi);
+            edges::canny_edges(
+                &ws.field,
+                &params.edges,
+                &mut ws.edge_scratch,
+                &mut ws.edges,
+            );
+            match method {
+                Method::Point => fitzgibbon::fit_point_ellipse(&ws.edges)?,
+                Method::CorrectedPoint => {
+                    let first = fitzgibbon::fit_point_ellipse(&ws.edges)?;
+                    heikkila::correct_edge_points(&ws.field, &first.ellipse, &mut ws.edges);
+                    fitzgibbon::fit_point_ellipse(&ws.edges)?
+                }
+                _ => patraucean::fit_point_line_ellipse(&ws.edges)?,
+            }
+        }
+    };
+    let e = fit.ellipse;
+    // A fit whose centre left the blob's ROI is not this target.
+    let roi = blob.roi;
+    let inside = e.x >= roi.x0 as f64
+        && e.y >= roi.y0 as f64
+        && e.x <= (roi.x0 + roi.width) as f64
+        && e.y <= (roi.y0 + roi.height) as f64;
+    if !inside {
+        return Err(FitError::NotAnEllipse(
+            "fitted centre outside the target's ROI",
+        ));
+    }
+    let cov = fit.centre_cov_px2;
+    Ok(Target {
+        id: blob.id,
+        x: e.x,
+        y: e.y,
+        semi_major: e.semi_major,
+        semi_minor: e.semi_minor,
+        angle_deg: e.angle_deg,
+        area_px: blob.area_px,
+        sigma_px: cov.map(|c| uncertainty::sigma_of(&c)),
+        centre_cov_px2: cov.map(|c| [c[(0, 0)], c[(0, 1)], c[(1, 1)]]),
+        points_used: fit.points_used,
+        partial: None,
+    })
+}
+
+#[cfg(test)]
+mod accuracy_tests;
