@@ -232,8 +232,21 @@ pub fn fit_point_ellipse(points: &[EdgePoint]) -> Result<EllipseFit, FitError> {
         let (u, v) = norm.apply(p.x, p.y);
         sc.add(&point_row(u, v), 1.0);
     }
-    finish_constrained_fit(&sc, &norm)
+    let mut fit = finish_constrained_fit(&sc, &norm)?;
+    fit.centre_cov_px2 = fit
+        .centre_cov_px2
+        .map(|c| c * EDGE_CORRELATION_VARIANCE_FACTOR);
+    Ok(fit)
 }
+
+/// Variance factor for the residual-based centre covariance of edge-point
+/// fits. Neighbouring sub-pixel edge points share samples through the 3x3
+/// Sobel support and the 3-sample parabola, so only about half of the
+/// residuals are independent; the Monte-Carlo study
+/// (`accuracy_tests::uncertainty_tracks_the_real_error`) measured
+/// predicted/real ratios of 0.62 and 0.53 without the factor, 0.88 and 0.75
+/// with it.
+pub const EDGE_CORRELATION_VARIANCE_FACTOR: f64 = 2.0;
 
 /// Solves a constrained fit of the scatter matrix `sc` (built in the
 /// normalised frame `norm`), maps it to pixels and attaches the centre

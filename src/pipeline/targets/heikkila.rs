@@ -131,6 +131,10 @@ mod tests {
         let after = (second.semi_major - 5.0).abs();
         assert!(before > 0.1, "uncorrected bias {before}");
         assert!(after < 0.5 * before, "before {before} after {after}");
-        assert!((second.x - 20.2).abs() < 0.01 && (second.y - 19.7).abs() < 0.01);
+        // The correction is point-symmetric: the centre must not move.
+        assert!(
+            (second.x - first.x).abs() < 1e-3 && (second.y - first.y).abs() < 1e-3,
+            "{first:?} {second:?}"
+        );
     }
 }

@@ -20,7 +20,7 @@
 //!    * `line` — Ouellet's dual ellipse from the gradients of all edge
 //!      pixels (eq. 8–10, `ouellet.rs`);
 //!    * `point-line` — Pătrăucean's stacked point and gradient equations
-//!      (eq. 11–12, `patraucean.rs`).
+//!      (eq. 11–12) written for every edge-region pixel (`patraucean.rs`).
 //! 3. A [`TargetReport`]: one [`Target`] per blob with centre, axes, angle,
 //!    area, 1-sigma centre uncertainty from the method's residuals
 //!    (`uncertainty.rs`) and the partial flag; per-target failures become
@@ -270,6 +270,7 @@ pub struct TargetWorkspace {
     field: gradient::GradientField,
     edges: Vec<EdgePoint>,
     edge_scratch: edges::EdgeScratch,
+    propagation: uncertainty::NoisePropagation,
 }
 
 /// Detects every target and locates it with `method`.
@@ -370,9 +371,23 @@ pub fn fit_blob(
         }
         Method::Line => {
             ws.field.compute(image, blob.roi);
-            ouellet::fit_line_ellipse(&ws.field, params.line_min_fraction)?
+            ouellet::fit_line_ellipse(
+                &ws.field,
+                params.line_min_fraction,
+                blob.noise_sigma,
+                &mut ws.propagation,
+            )?
         }
-        Method::Point | Method::CorrectedPoint | Method::PointLine => {
+        Method::PointLine => {
+            ws.field.compute(image, blob.roi);
+            patraucean::fit_point_line_region(
+                &ws.field,
+                params.line_min_fraction,
+                blob.noise_sigma,
+                &mut ws.propagation,
+            )?
+        }
+        Method::Point | Method::CorrectedPoint => {
             ws.field.compute(image, blob.roi);
             edges::canny_edges(
                 &ws.field,
@@ -380,14 +395,12 @@ pub fn fit_blob(
                 &mut ws.edge_scratch,
                 &mut ws.edges,
             );
-            match method {
-                Method::Point => fitzgibbon::fit_point_ellipse(&ws.edges)?,
-                Method::CorrectedPoint => {
-                    let first = fitzgibbon::fit_point_ellipse(&ws.edges)?;
-                    heikkila::correct_edge_points(&ws.field, &first.ellipse, &mut ws.edges);
-                    fitzgibbon::fit_point_ellipse(&ws.edges)?
-                }
-                _ => patraucean::fit_point_line_ellipse(&ws.edges)?,
+            let first = fitzgibbon::fit_point_ellipse(&ws.edges)?;
+            if method == Method::Point {
+                first
+            } else {
+                heikkila::correct_edge_points(&ws.field, &first.ellipse, &mut ws.edges);
+                fitzgibbon::fit_point_ellipse(&ws.edges)?
             }
         }
     };

@@ -30,9 +30,15 @@
 //!
 //! the weight being the inverse variance of the line's angle (δθ ≈ σ_g/‖g‖).
 //! The centre of a dual conic is C* (0, 0, 1)ᵀ = (D/2, E/2, F)ᵀ, i.e.
-//! (x0, y0) = (D/2, E/2) — linear in the unknowns, so its covariance is
-//! exactly ¼ of the (D, E) block of σ²(AᵀWA)⁻¹ with σ² = Σ w r²/(n − 5):
-//! Ouellet's centre uncertainty, for free.
+//! (x0, y0) = (D/2, E/2) — linear in the unknowns. Ouellet estimates its
+//! covariance as ¼ of the (D, E) block of σ²(AᵀWA)⁻¹ with
+//! σ² = Σ w r²/(n − 5); on blurred targets that overestimated the real
+//! error elevenfold in our study, because the residuals are dominated by
+//! the (centre-neutral) misfit of the pixels beside the edge. The
+//! covariance is therefore propagated from the pixel noise instead: the
+//! derivative of the solution with respect to each pixel's gradient
+//! direction and weight, pushed through the Sobel operator
+//! (`uncertainty::NoisePropagation`).
 //!
 //! The seed's eq. (10) writes the point-line tangency rows with x_1, y_1 in
 //! every row; it means x_i, y_i (see `patraucean.rs`, which uses them).
@@ -44,16 +50,24 @@
 //! from it is √2; the unit normals are unchanged by that similarity, c_i is
 //! computed in the new frame, and the centre maps back as m + c'/s.
 
-use nalgebra::{Matrix2, Matrix3, Matrix5, Vector5};
+use nalgebra::{Matrix3, Matrix5, Vector5};
 
 use super::conic::Conic;
 use super::fitzgibbon::{Normalisation, Scatter};
 use super::gradient::GradientField;
+use super::uncertainty::NoisePropagation;
 use super::{EllipseFit, FitError};
 
 /// Fits the line ellipse to the ROI pixels whose gradient magnitude is at
 /// least `min_fraction` of the ROI's maximum.
-pub fn fit_line_ellipse(field: &GradientField, min_fraction: f32) -> Result<EllipseFit, FitError> {
+/// The centre covariance is propagated from pixel noise `noise_sigma`
+/// (gray levels) with `prop` (see `uncertainty.rs`).
+pub fn fit_line_ellipse(
+    field: &GradientField,
+    min_fraction: f32,
+    noise_sigma: f64,
+    prop: &mut NoisePropagation,
+) -> Result<EllipseFit, FitError> {
     let Some(roi) = field.roi else {
         return Err(FitError::TooFewPoints {
             found: 0,
@@ -129,8 +143,6 @@ pub fn fit_line_ellipse(field: &GradientField, min_fraction: f32) -> Result<Elli
     ))?;
     let p = chol.solve(&atb);
     let inv = chol.inverse();
-    // Weighted residual sum of squares: ‖Ap − b‖² = bᵀb − 2pᵀAᵀb + pᵀAᵀAp.
-    let rss = (s[(5, 5)] - 2.0 * p.dot(&atb) + (p.transpose() * ata * p)[(0, 0)]).max(0.0);
     let dual = Matrix3::new(
         p[0],
         p[1] / 2.0,
@@ -149,12 +161,55 @@ pub fn fit_line_ellipse(field: &GradientField, min_fraction: f32) -> Result<Elli
     // rather than the round trip through the inverse.
     ellipse.x = mx + p[3] / 2.0 / norm.scale + roi.x0 as f64;
     ellipse.y = my + p[4] / 2.0 / norm.scale + roi.y0 as f64;
-    let sigma2 = rss / (n - 5) as f64;
-    let cov = Matrix2::new(inv[(3, 3)], inv[(3, 4)], inv[(4, 3)], inv[(4, 4)]) * (0.25 * sigma2)
-        / (norm.scale * norm.scale);
+    let theta = [p[0], p[1], p[2], p[3], p[4], 1.0];
+    // δp = −H⁻¹[δSθ̃]₀..₅ and c = m + (p₃, p₄)/(2s): the centre's response
+    // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s).
+    let g = |v: &[f64; 6]| -> [f64; 2] {
+        let mut out = [0.0; 2];
+        for (o, row) in out.iter_mut().zip([3usize, 4]) {
+            *o = -(0..5).map(|j| inv[(row, j)] * v[j]).sum::<f64>() / (2.0 * norm.scale);
+        }
+        out
+    };
+    prop.reset(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let k = y * w + x;
+            let m = field.mag[k];
+            if m < cut || m <= 0.0 {
+                continue;
+            }
+            let m = m as f64;
+            let (a, b) = (field.gx[k] as f64 / m, field.gy[k] as f64 / m);
+            let (u, v) = norm.apply(x as f64, y as f64);
+            let c = -(a * u + b * v);
+            let r = [a * a, a * b, b * b, a * c, b * c, c * c];
+            // d/dφ of the row for n = (cos φ, sin φ).
+            let (da, db, dc) = (-b, a, b * u - a * v);
+            let dr = [
+                2.0 * a * da,
+                da * b + a * db,
+                2.0 * b * db,
+                da * c + a * dc,
+                db * c + b * dc,
+                2.0 * c * dc,
+            ];
+            let e: f64 = r.iter().zip(&theta).map(|(x, t)| x * t).sum();
+            let de: f64 = dr.iter().zip(&theta).map(|(x, t)| x * t).sum();
+            // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
+            // δm = n·δg, δφ = t·δg/m with t = (−b, a).
+            let (wt, dw) = (m * m, 2.0 * m);
+            let vm: [f64; 6] = std::array::from_fn(|i| dw * e * r[i]);
+            let vphi: [f64; 6] = std::array::from_fn(|i| wt * (e * dr[i] + de * r[i]) / m);
+            let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * a - vphi[i] * b);
+            let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * b + vphi[i] * a);
+            prop.add(x, y, g(&vx), g(&vy));
+        }
+    }
+    let cov = prop.covariance(noise_sigma);
     Ok(EllipseFit {
         ellipse,
-        centre_cov_px2: cov.iter().all(|v| v.is_finite()).then_some(cov),
+        centre_cov_px2: cov,
         points_used: n,
     })
 }

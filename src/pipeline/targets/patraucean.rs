@@ -19,16 +19,58 @@
 //!
 //! The stacked design matrix M = [D; Q] (eq. 12) is minimised under
 //! Fitzgibbon's constraint 4AC − B² = 1 (eq. 6–7) with the Halíř–Flusser
-//! solver of `fitzgibbon.rs`, on Hartley-normalised coordinates (in which
-//! both kinds of rows are O(1), so they are weighted equally as in the
-//! original method). The gradient rows pin the tangent directions, which
-//! point positions alone constrain poorly on short or noisy contours.
+//! solver of `fitzgibbon.rs`, on Hartley-normalised coordinates.
+//!
+//! # Which pixels
+//!
+//! Pătrăucean writes the equations for every pixel of the detected arc's
+//! region, not for thinned edge points, and so does the `point-line` method
+//! here ([`fit_point_line_region`]): every ROI pixel whose gradient exceeds
+//! `line_min_fraction` of the maximum contributes a point row and a tangent
+//! row, both weighted by ‖∇I‖² (the inverse variance of the gradient
+//! direction, as in Ouellet's line fit). Pixel centres are exact positions;
+//! the band of pixels across the blurred edge is point-symmetric about the
+//! centre, so it widens the residuals but does not move the centre. On the
+//! synthetic study this halves the centre error of the Canny-point version
+//! ([`fit_point_line_ellipse`], kept for comparison): 0.0050 instead of
+//! 0.0098 px RMS at noise 2.
+//!
+//! The tangent rows get a further weight [`TANGENT_WEIGHT`] = 4: in
+//! normalised coordinates a point row's residual is dominated by the band
+//! width (a systematic, symmetric misfit), a tangent row's by the direction
+//! noise, and the direction rows are the ones that carry the centre.
 
+use super::conic::Conic;
 use super::edges::EdgePoint;
-use super::fitzgibbon::{finish_constrained_fit, point_row, Normalisation, Scatter};
+use super::fitzgibbon::{
+    finish_constrained_fit, point_row, solve_ellipse_constrained, Normalisation, Scatter,
+};
+use super::uncertainty::{constrained_centre_response, NoisePropagation};
 use super::{EllipseFit, FitError};
 
-/// Fits the point-line ellipse to edge points with their gradients.
+/// Relative weight of the tangent rows of the region fit, chosen by the
+/// accuracy study (`accuracy_tests.rs`): with weights 1, 4 and 10 the
+/// centre RMS at noise 2 was 0.0057, 0.0050 and 0.0060 px.
+pub const TANGENT_WEIGHT: f64 = 4.0;
+
+/// The row of Q (eq. 10, corrected to x_i, y_i) at a normalised point with
+/// unit gradient (nx, ny): ∇F·t/2 with t = (−ny, nx).
+#[inline]
+pub fn tangent_row(x: f64, y: f64, nx: f64, ny: f64) -> [f64; 6] {
+    let (tx, ty) = (-ny, nx);
+    [
+        tx * x,
+        0.5 * (tx * y + ty * x),
+        ty * y,
+        0.5 * tx,
+        0.5 * ty,
+        0.0,
+    ]
+}
+
+/// Fits the point-line ellipse to Canny edge points with their gradients,
+/// equal weights (the seed's §2.3 form). [`fit_point_line_region`] is what
+/// the `point-line` method uses.
 pub fn fit_point_line_ellipse(points: &[EdgePoint]) -> Result<EllipseFit, FitError> {
     if points.len() < 3 {
         return Err(FitError::TooFewPoints {
@@ -42,18 +84,95 @@ pub fn fit_point_line_ellipse(points: &[EdgePoint]) -> Result<EllipseFit, FitErr
     for p in points {
         let (x, y) = norm.apply(p.x, p.y);
         sc.add(&point_row(x, y), 1.0);
-        let (tx, ty) = (-p.ny, p.nx);
-        sc.add(
-            &[
-                tx * x,
-                0.5 * (tx * y + ty * x),
-                ty * y,
-                0.5 * tx,
-                0.5 * ty,
-                0.0,
-            ],
-            1.0,
-        );
+        sc.add(&tangent_row(x, y, p.nx, p.ny), 1.0);
     }
     finish_constrained_fit(&sc, &norm)
+}
+
+/// The point-line ellipse written for every pixel of the edge region (the
+/// pixels whose gradient is at least `min_fraction` of the ROI's maximum),
+/// each pair of rows weighted by ‖∇I‖² and the tangent row by a further
+/// [`TANGENT_WEIGHT`] (see the module essay).
+///
+/// The centre covariance is propagated from pixel noise `noise_sigma`
+/// (gray levels) with `prop`, as for the line method: the residuals of the
+/// point rows measure the width of the edge band, not the noise.
+pub fn fit_point_line_region(
+    field: &super::gradient::GradientField,
+    min_fraction: f32,
+    noise_sigma: f64,
+    prop: &mut NoisePropagation,
+) -> Result<EllipseFit, FitError> {
+    let Some(roi) = field.roi else {
+        return Err(FitError::TooFewPoints {
+            found: 0,
+            needed: 3,
+        });
+    };
+    let (w, h) = (field.width(), field.height());
+    let cut = (min_fraction * field.max_mag).max(f32::MIN_POSITIVE);
+    let pixels = || {
+        (0..h)
+            .flat_map(move |y| (0..w).map(move |x| (x, y)))
+            .filter(move |&(x, y)| field.mag[y * w + x] >= cut)
+    };
+    let norm = Normalisation::of_points(pixels().map(|(x, y)| (x as f64, y as f64)))
+        .ok_or(FitError::Degenerate("edge pixels coincide"))?;
+    let mut sc = Scatter::default();
+    let mut n = 0;
+    for (px, py) in pixels() {
+        let k = py * w + px;
+        let m = field.mag[k] as f64;
+        let (nx, ny) = (field.gx[k] as f64 / m, field.gy[k] as f64 / m);
+        let (x, y) = norm.apply(px as f64, py as f64);
+        let wt = (m / field.max_mag as f64).powi(2);
+        sc.add(&point_row(x, y), wt);
+        sc.add(&tangent_row(x, y, nx, ny), wt * TANGENT_WEIGHT);
+        n += 1;
+    }
+    if n < 3 {
+        return Err(FitError::TooFewPoints {
+            found: n,
+            needed: 3,
+        });
+    }
+    let s = sc.matrix();
+    let theta = solve_ellipse_constrained(&s)?;
+    let mut ellipse = norm.denormalise(&Conic { theta }).to_ellipse()?;
+    ellipse.x += roi.x0 as f64;
+    ellipse.y += roi.y0 as f64;
+    let response = constrained_centre_response(&s, &theta);
+    let cov = response.and_then(|g| {
+        let g = g / norm.scale;
+        let apply = |v: &[f64; 6]| -> [f64; 2] {
+            std::array::from_fn(|r| (0..6).map(|c| g[(r, c)] * v[c]).sum())
+        };
+        let max2 = (field.max_mag as f64).powi(2);
+        prop.reset(w, h);
+        for (px, py) in pixels() {
+            let k = py * w + px;
+            let m = field.mag[k] as f64;
+            let (nx, ny) = (field.gx[k] as f64 / m, field.gy[k] as f64 / m);
+            let (x, y) = norm.apply(px as f64, py as f64);
+            let pr = point_row(x, y);
+            let q = tangent_row(x, y, nx, ny);
+            // d/dφ of the tangent row: t′ = −n, i.e. the row of (−ny, nx).
+            let dq = tangent_row(x, y, -ny, nx);
+            let dot = |a: &[f64; 6]| a.iter().zip(&theta).map(|(x, t)| x * t).sum::<f64>();
+            let (ep, eq, deq) = (dot(&pr), dot(&q), dot(&dq));
+            let (wt, dw) = (m * m / max2, 2.0 * m / max2);
+            let kw = TANGENT_WEIGHT;
+            let vm: [f64; 6] = std::array::from_fn(|i| dw * (ep * pr[i] + kw * eq * q[i]));
+            let vphi: [f64; 6] = std::array::from_fn(|i| kw * wt * (eq * dq[i] + deq * q[i]) / m);
+            let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * nx - vphi[i] * ny);
+            let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * ny + vphi[i] * nx);
+            prop.add(px, py, apply(&vx), apply(&vy));
+        }
+        prop.covariance(noise_sigma)
+    });
+    Ok(EllipseFit {
+        ellipse,
+        centre_cov_px2: cov,
+        points_used: n,
+    })
 }

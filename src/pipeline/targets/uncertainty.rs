@@ -178,3 +178,98 @@ mod tests {
         assert!(sigma_of(&cov) > 0.0);
     }
 }
+
+/// First-order propagation of independent pixel noise to the centre of a
+/// gradient-based fit (line, point-line), through the Sobel operator.
+///
+/// A fit that uses the gradients g_i of many pixels has centre sensitivities
+/// a_i^x = ∂c/∂g_x,i and a_i^y = ∂c/∂g_y,i (2-vectors, supplied by the
+/// method). Sobel makes every g_i a linear combination of the 3x3 samples
+/// around pixel i, so the sensitivity to a sample I_k is
+/// d_k = Σ_i (a_i^x K_x(k − i) + a_i^y K_y(k − i))/8, and with independent
+/// noise σ_n per sample Σc = σ_n² Σ_k d_k d_kᵀ. Unlike a residual-based
+/// estimate this is not inflated by the systematic (centre-neutral) misfit
+/// of the pixels beside the edge, and it counts the correlation that the
+/// shared 3x3 neighbourhoods create.
+#[derive(Debug, Clone, Default)]
+pub struct NoisePropagation {
+    width: usize,
+    height: usize,
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+}
+
+impl NoisePropagation {
+    /// Clears the accumulator for a `width` x `height` ROI.
+    pub fn reset(&mut self, width: usize, height: usize) {
+        self.width = width;
+        self.height = height;
+        for buf in [&mut self.dx, &mut self.dy] {
+            buf.clear();
+            buf.resize(width * height, 0.0);
+        }
+    }
+
+    /// Adds the sensitivities of the centre to the gradient of local pixel
+    /// (x, y), which must have its full 3x3 neighbourhood in the ROI.
+    #[inline]
+    pub fn add(&mut self, x: usize, y: usize, ax: [f64; 2], ay: [f64; 2]) {
+        if x == 0 || y == 0 || x + 1 >= self.width || y + 1 >= self.height {
+            return;
+        }
+        for dy in 0..3 {
+            for dx in 0..3 {
+                // Sobel/8 coefficients of sample (x + dx − 1, y + dy − 1).
+                let kx = (dx as f64 - 1.0) * if dy == 1 { 2.0 } else { 1.0 } / 8.0;
+                let ky = (dy as f64 - 1.0) * if dx == 1 { 2.0 } else { 1.0 } / 8.0;
+                if kx == 0.0 && ky == 0.0 {
+                    continue;
+                }
+                let k = (y + dy - 1) * self.width + (x + dx - 1);
+                self.dx[k] += ax[0] * kx + ay[0] * ky;
+                self.dy[k] += ax[1] * kx + ay[1] * ky;
+            }
+        }
+    }
+
+    /// Σc for noise `noise_sigma` per sample (gray levels).
+    pub fn covariance(&self, noise_sigma: f64) -> Option<Matrix2<f64>> {
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for (a, b) in self.dx.iter().zip(&self.dy) {
+            sxx += a * a;
+            sxy += a * b;
+            syy += b * b;
+        }
+        let v = noise_sigma * noise_sigma;
+        let cov = Matrix2::new(sxx, sxy, sxy, syy) * v;
+        cov.iter().all(|x| x.is_finite()).then_some(cov)
+    }
+}
+
+/// The centre's first-order response G (2x6) to a perturbation δ(Sθ) of
+/// a constrained fit min θᵀSθ, θᵀNθ = const (Fitzgibbon's N): from the
+/// bordered system [S − λN, −Nθ; −(Nθ)ᵀ, 0][δθ; δλ] = [−δSθ; 0],
+/// δc = J δθ = −J P δSθ with P the top-left block of its inverse.
+pub fn constrained_centre_response(
+    s: &Matrix6<f64>,
+    theta: &[f64; 6],
+) -> Option<SMatrix<f64, 2, 6>> {
+    let t = nalgebra::Vector6::from_column_slice(theta);
+    let mut n = Matrix6::zeros();
+    n[(0, 2)] = 2.0;
+    n[(2, 0)] = 2.0;
+    n[(1, 1)] = -1.0;
+    let nt = n * t;
+    let lambda = (t.transpose() * s * t)[(0, 0)] / (t.dot(&nt));
+    let mut k = SMatrix::<f64, 7, 7>::zeros();
+    k.fixed_view_mut::<6, 6>(0, 0).copy_from(&(s - n * lambda));
+    for i in 0..6 {
+        k[(i, 6)] = -nt[i];
+        k[(6, i)] = -nt[i];
+    }
+    let inv = k.try_inverse()?;
+    let p: Matrix6<f64> = inv.fixed_view::<6, 6>(0, 0).into();
+    let jac = centre_jacobian(theta)?;
+    let j = SMatrix::<f64, 2, 6>::from_fn(|r, c| jac[r][c]);
+    Some(-(j * p))
+}

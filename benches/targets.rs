@@ -1,0 +1,56 @@
+//! Speed of target localisation (issue 3): every method on one target of
+//! ~14 px radius (ROI gradient and edges included), and the whole
+//! 2048x1536 demo frame (30 targets, noise 2) detected and fitted.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use poselab::pipeline::targets::{
+    detect_targets, fit_blob, locate_targets_with, Method, Params, TargetWorkspace,
+};
+use poselab::sim::ellipse_render::{demo_target_frame, render_targets, EllipseSpec, RenderParams};
+
+fn per_target(c: &mut Criterion) {
+    let spec = EllipseSpec {
+        x: 40.3,
+        y: 39.7,
+        semi_major: 14.0,
+        semi_minor: 12.5,
+        angle_deg: 20.0,
+    };
+    let params = RenderParams {
+        noise_sigma: 2.0,
+        ..RenderParams::default()
+    };
+    let img = render_targets(80, 80, &[spec], &params, 1).expect("render");
+    let p = Params::default();
+    let blobs = detect_targets(&img, &p.detection).expect("detect");
+    let blob = &blobs[0];
+    let mut ws = TargetWorkspace::default();
+    let mut group = c.benchmark_group("target_14px");
+    group.throughput(Throughput::Elements(1));
+    for m in Method::ALL {
+        group.bench_with_input(BenchmarkId::from_parameter(m.name()), &m, |b, &m| {
+            b.iter(|| fit_blob(&img, blob, m, &p.fit, &mut ws).expect("fit"))
+        });
+    }
+    group.finish();
+}
+
+fn whole_frame(c: &mut Criterion) {
+    let (img, truth) = demo_target_frame(1).expect("demo frame");
+    let p = Params::default();
+    let mut ws = TargetWorkspace::default();
+    let mut group = c.benchmark_group("frame_2048x1536_30_targets");
+    group.throughput(Throughput::Elements(truth.len() as u64));
+    group.bench_function("detection", |b| {
+        b.iter(|| detect_targets(&img, &p.detection).expect("detect"))
+    });
+    for m in Method::ALL {
+        group.bench_with_input(BenchmarkId::from_parameter(m.name()), &m, |b, &m| {
+            b.iter(|| locate_targets_with(&img, m, &p, &mut ws).expect("locate"))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, per_target, whole_frame);
+criterion_main!(benches);
