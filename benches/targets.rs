@@ -3,6 +3,7 @@
 //! 2048x1536 demo frame (30 targets, noise 2) detected and fitted.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use poselab::pipeline::targets::detection::otsu_threshold;
 use poselab::pipeline::targets::{
     detect_targets, fit_blob, locate_targets_with, Method, Params, TargetWorkspace,
 };
@@ -43,6 +44,14 @@ fn whole_frame(c: &mut Criterion) {
     group.throughput(Throughput::Elements(truth.len() as u64));
     group.bench_function("detection", |b| {
         b.iter(|| detect_targets(&img, &p.detection).expect("detect"))
+    });
+    group.bench_function("otsu_threshold", |b| b.iter(|| otsu_threshold(&img)));
+    let fixed = poselab::pipeline::targets::DetectionParams {
+        threshold: poselab::pipeline::targets::Threshold::Fixed(100),
+        ..p.detection.clone()
+    };
+    group.bench_function("detection_fixed_threshold", |b| {
+        b.iter(|| detect_targets(&img, &fixed).expect("detect"))
     });
     for m in Method::ALL {
         group.bench_with_input(BenchmarkId::from_parameter(m.name()), &m, |b, &m| {

@@ -119,6 +119,20 @@ fn accuracy_table_per_method_and_noise() {
             assert_eq!(s.failures, 0, "a target was not located");
         }
     }
+    // Small targets (semi-axes 3–5 px): printed for the record; no goal.
+    println!("semi-axes 3-5 px:");
+    let small: Vec<Vec<Stats>> = noises
+        .iter()
+        .enumerate()
+        .map(|(k, &noise)| study(200 + k as u64, trials, (3.0, 5.0), noise))
+        .collect();
+    for (i, m) in Method::ALL.iter().enumerate() {
+        print!("{:<16}", m.name());
+        for row in &small {
+            print!("  {:>10.4}", row[i].rms());
+        }
+        println!();
+    }
     let col = |noise: f64| noises.iter().position(|&n| n == noise).unwrap();
     let at2 = &table[col(2.0)];
     let idx = |m: Method| Method::ALL.iter().position(|&x| x == m).unwrap();
@@ -253,5 +267,32 @@ fn bad_input_gives_clear_results() {
     for m in Method::ALL {
         assert_eq!(m.name().parse::<Method>(), Ok(m));
         assert_eq!(m.to_string(), m.name());
+    }
+}
+
+#[test]
+fn demo_frame_every_target_found_and_located() {
+    // The workbench's 2048x1536 frame (noise 2, semi-axes 6–18 px): all 30
+    // targets detected, none partial, and the gradient methods' centre RMS
+    // within the 0.01 px (the study above gives ~0.005).
+    let (img, truth) = crate::sim::ellipse_render::demo_target_frame(1).unwrap();
+    let reports = locate_all_methods(&img, &Params::default()).unwrap();
+    println!("\nDemo frame, 30 targets: centre RMS per axis (px)");
+    for r in &reports {
+        assert_eq!(r.targets.len(), 30, "{}: {:?}", r.method, r.warnings);
+        let mut sq = 0.0;
+        for t in &r.targets {
+            assert!(t.partial.is_none());
+            let nearest = truth
+                .iter()
+                .map(|s| 0.5 * ((t.x - s.x).powi(2) + (t.y - s.y).powi(2)))
+                .fold(f64::INFINITY, f64::min);
+            sq += nearest;
+        }
+        let rms = (sq / 30.0).sqrt();
+        println!("{:<16} {rms:.4}", r.method.name());
+        if matches!(r.method, Method::Line | Method::PointLine) {
+            assert!(rms < 0.01, "{}: {rms}", r.method);
+        }
     }
 }

@@ -11,13 +11,13 @@
 //! consecutive scanned rows that overlap are joined (union-find over runs).
 //! Each group is then filled at full resolution (8-connected) inside a local
 //! window, so the fill touches the blob and nothing else. A blob lower than
-//! the stride can be missed; with the default stride 2 that is a blob of one
-//! row, far below the minimum area.
+//! the stride can be missed; with the default stride 4 that is a blob of
+//! at most 3 rows (a semi-minor axis under 2 px), below the methods' range.
 //!
 //! # Threshold
 //!
-//! Otsu's threshold (maximal between-class variance) on a histogram of every
-//! 4th sample of every 4th row, in 256 bins (16-bit images are binned by
+//! Otsu's threshold (maximal between-class variance) on a histogram of
+//! about 64k samples (every k-th sample of every k-th row), in 256 bins (16-bit images are binned by
 //! their top 8 bits), or a fixed user threshold. A flat image (all samples
 //! in one bin, e.g. fully saturated) has no threshold and no targets.
 //!
@@ -82,7 +82,7 @@ impl Default for DetectionParams {
             min_fill_ratio: 0.95,
             min_contrast: 10.0,
             margin_px: 5,
-            scan_stride: 2,
+            scan_stride: 4,
         }
     }
 }
@@ -243,7 +243,10 @@ pub fn otsu_threshold(image: &GrayImage) -> Option<u16> {
         BitDepth::Sixteen => 8,
     };
     let mut hist = [0u64; 256];
-    let step = 4usize;
+    // About 64k samples whatever the image size (every sample of a small
+    // image, every 6th of every 6th row of a 2048x1536 frame).
+    let pixels = image.width() as f64 * image.height() as f64;
+    let step = ((pixels / 65536.0).sqrt().floor() as usize).clamp(1, 16);
     for y in (0..image.height()).step_by(step) {
         for &v in image.row(y).iter().step_by(step) {
             hist[(v >> shift) as usize] += 1;

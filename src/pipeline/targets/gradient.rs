@@ -16,6 +16,21 @@
 use super::detection::Roi;
 use crate::pipeline::image::GrayImage;
 
+/// A pixel with a significant gradient, in ROI-local coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GradPixel {
+    /// Local column.
+    pub x: f64,
+    /// Local row.
+    pub y: f64,
+    /// Unit gradient x.
+    pub nx: f64,
+    /// Unit gradient y.
+    pub ny: f64,
+    /// |∇I| (gray/px).
+    pub mag: f64,
+}
+
 /// Gradient components and magnitude of one ROI, row-major, local indices.
 #[derive(Debug, Clone, Default)]
 pub struct GradientField {
@@ -69,6 +84,27 @@ impl GradientField {
                 if m > self.max_mag {
                     self.max_mag = m;
                 }
+            }
+        }
+    }
+
+    /// Collects the pixels whose magnitude is at least `min_fraction` of the
+    /// ROI's maximum (and non-zero) into `out` (cleared first), with their
+    /// unit gradients: the input of the line and point-line fits.
+    pub fn strong_pixels(&self, min_fraction: f32, out: &mut Vec<GradPixel>) {
+        out.clear();
+        let w = self.width();
+        let cut = (min_fraction * self.max_mag).max(f32::MIN_POSITIVE);
+        for (k, &m) in self.mag.iter().enumerate() {
+            if m >= cut {
+                let inv = 1.0 / m as f64;
+                out.push(GradPixel {
+                    x: (k % w) as f64,
+                    y: (k / w) as f64,
+                    nx: self.gx[k] as f64 * inv,
+                    ny: self.gy[k] as f64 * inv,
+                    mag: m as f64,
+                });
             }
         }
     }

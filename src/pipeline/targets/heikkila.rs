@@ -33,10 +33,16 @@ use super::edges::EdgePoint;
 use super::gradient::GradientField;
 
 /// Moves `points` outwards by σ_e²κ/2 (see the module essay), using a first
-/// fit `first` for the curvature and the field for the blur.
-pub fn correct_edge_points(field: &GradientField, first: &Ellipse, points: &mut [EdgePoint]) {
+/// fit `first` for the curvature and the field for the blur; `scratch` is
+/// reused between calls.
+pub fn correct_edge_points(
+    field: &GradientField,
+    first: &Ellipse,
+    points: &mut [EdgePoint],
+    scratch: &mut Vec<f64>,
+) {
     let Some(roi) = field.roi else { return };
-    let blur2 = effective_blur_sq(field, roi.x0 as f64, roi.y0 as f64, points);
+    let blur2 = effective_blur_sq(field, roi.x0 as f64, roi.y0 as f64, points, scratch);
     let Some(blur2) = blur2 else { return };
     let (s, c) = first.angle_deg.to_radians().sin_cos();
     let (a, b) = (first.semi_major, first.semi_minor);
@@ -58,8 +64,14 @@ pub fn correct_edge_points(field: &GradientField, first: &Ellipse, points: &mut 
 }
 
 /// Median of −m0/m'' over the edge points (px²), if any is usable.
-fn effective_blur_sq(field: &GradientField, x0: f64, y0: f64, points: &[EdgePoint]) -> Option<f64> {
-    let mut values: Vec<f64> = Vec::with_capacity(points.len());
+fn effective_blur_sq(
+    field: &GradientField,
+    x0: f64,
+    y0: f64,
+    points: &[EdgePoint],
+    values: &mut Vec<f64>,
+) -> Option<f64> {
+    values.clear();
     for p in points {
         // Back to the pixel the point came from (the shift is < 0.5 px).
         let (lx, ly) = ((p.x - x0) as f32, (p.y - y0) as f32);
@@ -125,7 +137,7 @@ mod tests {
             &mut pts,
         );
         let first = fit_point_ellipse(&pts).unwrap().ellipse;
-        correct_edge_points(&field, &first, &mut pts);
+        correct_edge_points(&field, &first, &mut pts, &mut Vec::new());
         let second = fit_point_ellipse(&pts).unwrap().ellipse;
         let before = (first.semi_major - 5.0).abs();
         let after = (second.semi_major - 5.0).abs();

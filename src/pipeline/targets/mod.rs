@@ -166,9 +166,12 @@ impl FromStr for Method {
 pub struct FitParams {
     /// Canny hysteresis thresholds (point, corrected-point, point-line).
     pub edges: EdgeParams,
-    /// Line method: pixels with |∇I| below this fraction of the ROI's
-    /// maximum are left out.
+    /// Line and point-line methods: pixels with |∇I| below this fraction of
+    /// the ROI's maximum are left out.
     pub line_min_fraction: f32,
+    /// Compute the line and point-line methods' centre covariance (noise
+    /// propagation, about as costly as the fit itself).
+    pub centre_uncertainty: bool,
 }
 
 impl Default for FitParams {
@@ -176,6 +179,7 @@ impl Default for FitParams {
         Self {
             edges: EdgeParams::default(),
             line_min_fraction: 0.1,
+            centre_uncertainty: true,
         }
     }
 }
@@ -271,6 +275,8 @@ pub struct TargetWorkspace {
     edges: Vec<EdgePoint>,
     edge_scratch: edges::EdgeScratch,
     propagation: uncertainty::NoisePropagation,
+    values: Vec<f64>,
+    strong: Vec<gradient::GradPixel>,
 }
 
 /// Detects every target and locates it with `method`.
@@ -369,23 +375,16 @@ pub fn fit_blob(
         Method::BinaryCentroid => {
             binary_centroid::binary_centroid(image, blob.roi, blob.background, blob.peak as f64)?
         }
-        Method::Line => {
+        Method::Line | Method::PointLine => {
             ws.field.compute(image, blob.roi);
-            ouellet::fit_line_ellipse(
-                &ws.field,
-                params.line_min_fraction,
-                blob.noise_sigma,
-                &mut ws.propagation,
-            )?
-        }
-        Method::PointLine => {
-            ws.field.compute(image, blob.roi);
-            patraucean::fit_point_line_region(
-                &ws.field,
-                params.line_min_fraction,
-                blob.noise_sigma,
-                &mut ws.propagation,
-            )?
+            ws.field
+                .strong_pixels(params.line_min_fraction, &mut ws.strong);
+            let noise = params.centre_uncertainty.then_some(blob.noise_sigma);
+            if method == Method::Line {
+                ouellet::fit_line_ellipse(&ws.strong, blob.roi, noise, &mut ws.propagation)?
+            } else {
+                patraucean::fit_point_line_region(&ws.strong, blob.roi, noise, &mut ws.propagation)?
+            }
         }
         Method::Point | Method::CorrectedPoint => {
             ws.field.compute(image, blob.roi);
@@ -399,7 +398,12 @@ pub fn fit_blob(
             if method == Method::Point {
                 first
             } else {
-                heikkila::correct_edge_points(&ws.field, &first.ellipse, &mut ws.edges);
+                heikkila::correct_edge_points(
+                    &ws.field,
+                    &first.ellipse,
+                    &mut ws.edges,
+                    &mut ws.values,
+                );
                 fitzgibbon::fit_point_ellipse(&ws.edges)?
             }
         }

@@ -53,65 +53,42 @@
 use nalgebra::{Matrix3, Matrix5, Vector5};
 
 use super::conic::Conic;
+use super::detection::Roi;
 use super::fitzgibbon::{Normalisation, Scatter};
-use super::gradient::GradientField;
+use super::gradient::GradPixel;
 use super::uncertainty::NoisePropagation;
 use super::{EllipseFit, FitError};
 
-/// Fits the line ellipse to the ROI pixels whose gradient magnitude is at
-/// least `min_fraction` of the ROI's maximum.
-/// The centre covariance is propagated from pixel noise `noise_sigma`
-/// (gray levels) with `prop` (see `uncertainty.rs`).
+/// Fits the line ellipse to `pixels` (ROI-local, from
+/// [`GradientField::strong_pixels`]) of the ROI `roi`. If `noise_sigma` is
+/// given, the centre covariance is propagated from that pixel noise (gray
+/// levels) with `prop` (see `uncertainty.rs`).
 pub fn fit_line_ellipse(
-    field: &GradientField,
-    min_fraction: f32,
-    noise_sigma: f64,
+    pixels: &[GradPixel],
+    roi: Roi,
+    noise_sigma: Option<f64>,
     prop: &mut NoisePropagation,
 ) -> Result<EllipseFit, FitError> {
-    let Some(roi) = field.roi else {
-        return Err(FitError::TooFewPoints {
-            found: 0,
-            needed: 6,
-        });
-    };
-    let (w, h) = (field.width(), field.height());
-    let cut = min_fraction * field.max_mag;
-    if field.max_mag <= 0.0 {
-        return Err(FitError::TooFewPoints {
-            found: 0,
-            needed: 6,
-        });
-    }
-    // Pass 1: weighted mean and mean distance.
-    let (mut sw, mut sx, mut sy, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
-    for y in 0..h {
-        for x in 0..w {
-            let m = field.mag[y * w + x];
-            if m >= cut && m > 0.0 {
-                let wt = (m * m) as f64;
-                sw += wt;
-                sx += wt * x as f64;
-                sy += wt * y as f64;
-                n += 1;
-            }
-        }
-    }
+    let n = pixels.len();
     if n < 6 {
         return Err(FitError::TooFewPoints {
             found: n,
             needed: 6,
         });
     }
-    let (mx, my) = (sx / sw, sy / sw);
-    let mut sd = 0.0;
-    for y in 0..h {
-        for x in 0..w {
-            let m = field.mag[y * w + x];
-            if m >= cut && m > 0.0 {
-                sd += (m * m) as f64 * (x as f64 - mx).hypot(y as f64 - my);
-            }
-        }
+    // Weighted mean and mean distance (Ouellet's normalisation).
+    let (mut sw, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
+    for p in pixels {
+        let wt = p.mag * p.mag;
+        sw += wt;
+        sx += wt * p.x;
+        sy += wt * p.y;
     }
+    let (mx, my) = (sx / sw, sy / sw);
+    let sd: f64 = pixels
+        .iter()
+        .map(|p| p.mag * p.mag * (p.x - mx).hypot(p.y - my))
+        .sum();
     let mean_dist = sd / sw;
     if mean_dist.is_nan() || mean_dist <= 1e-9 {
         return Err(FitError::Degenerate("contributing pixels coincide"));
@@ -121,19 +98,13 @@ pub fn fit_line_ellipse(
         mean_y: my,
         scale: std::f64::consts::SQRT_2 / mean_dist,
     };
-    // Pass 2: scatter of [a², ab, b², ac, bc, c²] with weight ‖g‖².
+    // Scatter of [a², ab, b², ac, bc, c²] with weight ‖g‖².
     let mut sc = Scatter::default();
-    for y in 0..h {
-        for x in 0..w {
-            let k = y * w + x;
-            let m = field.mag[k];
-            if m >= cut && m > 0.0 {
-                let (a, b) = ((field.gx[k] / m) as f64, (field.gy[k] / m) as f64);
-                let (u, v) = norm.apply(x as f64, y as f64);
-                let c = -(a * u + b * v);
-                sc.add(&[a * a, a * b, b * b, a * c, b * c, c * c], (m * m) as f64);
-            }
-        }
+    for p in pixels {
+        let (a, b) = (p.nx, p.ny);
+        let (u, v) = norm.apply(p.x, p.y);
+        let c = -(a * u + b * v);
+        sc.add(&[a * a, a * b, b * b, a * c, b * c, c * c], p.mag * p.mag);
     }
     let s = sc.matrix();
     let ata: Matrix5<f64> = s.fixed_view::<5, 5>(0, 0).into();
@@ -142,7 +113,6 @@ pub fn fit_line_ellipse(
         "gradient directions do not span an ellipse",
     ))?;
     let p = chol.solve(&atb);
-    let inv = chol.inverse();
     let dual = Matrix3::new(
         p[0],
         p[1] / 2.0,
@@ -155,61 +125,71 @@ pub fn fit_line_ellipse(
         1.0,
     );
     let conic_norm = Conic::from_dual(&dual)?;
-    let local = norm.denormalise(&conic_norm);
-    let mut ellipse = local.to_ellipse()?;
+    let mut ellipse = norm.denormalise(&conic_norm).to_ellipse()?;
     // The dual conic's centre is exact and linear in the unknowns; use it
     // rather than the round trip through the inverse.
     ellipse.x = mx + p[3] / 2.0 / norm.scale + roi.x0 as f64;
     ellipse.y = my + p[4] / 2.0 / norm.scale + roi.y0 as f64;
-    let theta = [p[0], p[1], p[2], p[3], p[4], 1.0];
-    // δp = −H⁻¹[δSθ̃]₀..₅ and c = m + (p₃, p₄)/(2s): the centre's response
-    // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s).
-    let g = |v: &[f64; 6]| -> [f64; 2] {
-        let mut out = [0.0; 2];
-        for (o, row) in out.iter_mut().zip([3usize, 4]) {
-            *o = -(0..5).map(|j| inv[(row, j)] * v[j]).sum::<f64>() / (2.0 * norm.scale);
-        }
-        out
-    };
-    prop.reset(w, h);
-    for y in 0..h {
-        for x in 0..w {
-            let k = y * w + x;
-            let m = field.mag[k];
-            if m < cut || m <= 0.0 {
-                continue;
-            }
-            let m = m as f64;
-            let (a, b) = (field.gx[k] as f64 / m, field.gy[k] as f64 / m);
-            let (u, v) = norm.apply(x as f64, y as f64);
-            let c = -(a * u + b * v);
-            let r = [a * a, a * b, b * b, a * c, b * c, c * c];
-            // d/dφ of the row for n = (cos φ, sin φ).
-            let (da, db, dc) = (-b, a, b * u - a * v);
-            let dr = [
-                2.0 * a * da,
-                da * b + a * db,
-                2.0 * b * db,
-                da * c + a * dc,
-                db * c + b * dc,
-                2.0 * c * dc,
-            ];
-            let e: f64 = r.iter().zip(&theta).map(|(x, t)| x * t).sum();
-            let de: f64 = dr.iter().zip(&theta).map(|(x, t)| x * t).sum();
-            // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
-            // δm = n·δg, δφ = t·δg/m with t = (−b, a).
-            let (wt, dw) = (m * m, 2.0 * m);
-            let vm: [f64; 6] = std::array::from_fn(|i| dw * e * r[i]);
-            let vphi: [f64; 6] = std::array::from_fn(|i| wt * (e * dr[i] + de * r[i]) / m);
-            let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * a - vphi[i] * b);
-            let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * b + vphi[i] * a);
-            prop.add(x, y, g(&vx), g(&vy));
-        }
-    }
-    let cov = prop.covariance(noise_sigma);
+    let cov = noise_sigma.and_then(|sigma| {
+        let inv = chol.inverse();
+        let theta = [p[0], p[1], p[2], p[3], p[4], 1.0];
+        propagate(pixels, roi, &norm, &inv, &theta, prop);
+        prop.covariance(sigma)
+    });
     Ok(EllipseFit {
         ellipse,
         centre_cov_px2: cov,
         points_used: n,
     })
+}
+
+/// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
+fn propagate(
+    pixels: &[GradPixel],
+    roi: Roi,
+    norm: &Normalisation,
+    inv: &Matrix5<f64>,
+    theta: &[f64; 6],
+    prop: &mut NoisePropagation,
+) {
+    // δp = −H⁻¹[δSθ̃]₀..₅ and c = m + (p₃, p₄)/(2s): the centre's response
+    // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s).
+    let k = -0.5 / norm.scale;
+    let g3: [f64; 5] = std::array::from_fn(|j| inv[(3, j)] * k);
+    let g4: [f64; 5] = std::array::from_fn(|j| inv[(4, j)] * k);
+    let g = |v: &[f64; 6]| -> [f64; 2] {
+        let (mut a, mut b) = (0.0, 0.0);
+        for j in 0..5 {
+            a += g3[j] * v[j];
+            b += g4[j] * v[j];
+        }
+        [a, b]
+    };
+    prop.reset(roi.width as usize, roi.height as usize);
+    for px in pixels {
+        let (a, b, m) = (px.nx, px.ny, px.mag);
+        let (u, v) = norm.apply(px.x, px.y);
+        let c = -(a * u + b * v);
+        let r = [a * a, a * b, b * b, a * c, b * c, c * c];
+        // d/dφ of the row for n = (cos φ, sin φ).
+        let (da, db, dc) = (-b, a, b * u - a * v);
+        let dr = [
+            2.0 * a * da,
+            da * b + a * db,
+            2.0 * b * db,
+            da * c + a * dc,
+            db * c + b * dc,
+            2.0 * c * dc,
+        ];
+        let e: f64 = r.iter().zip(theta).map(|(x, t)| x * t).sum();
+        let de: f64 = dr.iter().zip(theta).map(|(x, t)| x * t).sum();
+        // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
+        // δm = n·δg, δφ = t·δg/m with t = (−b, a).
+        let (cm, cphi) = (2.0 * m * e, m);
+        let vm: [f64; 6] = std::array::from_fn(|i| cm * r[i]);
+        let vphi: [f64; 6] = std::array::from_fn(|i| cphi * (e * dr[i] + de * r[i]));
+        let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * a - vphi[i] * b);
+        let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * b + vphi[i] * a);
+        prop.add(px.x as usize, px.y as usize, g(&vx), g(&vy));
+    }
 }

@@ -41,12 +41,15 @@
 //! noise, and the direction rows are the ones that carry the centre.
 
 use super::conic::Conic;
+use super::detection::Roi;
 use super::edges::EdgePoint;
 use super::fitzgibbon::{
     finish_constrained_fit, point_row, solve_ellipse_constrained, Normalisation, Scatter,
 };
+use super::gradient::GradPixel;
 use super::uncertainty::{constrained_centre_response, NoisePropagation};
 use super::{EllipseFit, FitError};
+use nalgebra::SMatrix;
 
 /// Relative weight of the tangent rows of the region fit, chosen by the
 /// accuracy study (`accuracy_tests.rs`): with weights 1, 4 and 10 the
@@ -89,90 +92,85 @@ pub fn fit_point_line_ellipse(points: &[EdgePoint]) -> Result<EllipseFit, FitErr
     finish_constrained_fit(&sc, &norm)
 }
 
-/// The point-line ellipse written for every pixel of the edge region (the
-/// pixels whose gradient is at least `min_fraction` of the ROI's maximum),
-/// each pair of rows weighted by ‖∇I‖² and the tangent row by a further
+/// The point-line ellipse written for every pixel of the edge region
+/// (`pixels`, ROI-local, from `GradientField::strong_pixels`), each pair of
+/// rows weighted by ‖∇I‖² and the tangent row by a further
 /// [`TANGENT_WEIGHT`] (see the module essay).
 ///
-/// The centre covariance is propagated from pixel noise `noise_sigma`
-/// (gray levels) with `prop`, as for the line method: the residuals of the
-/// point rows measure the width of the edge band, not the noise.
+/// If `noise_sigma` is given, the centre covariance is propagated from that
+/// pixel noise (gray levels) with `prop`, as for the line method: the
+/// residuals of the point rows measure the width of the edge band, not the
+/// noise.
 pub fn fit_point_line_region(
-    field: &super::gradient::GradientField,
-    min_fraction: f32,
-    noise_sigma: f64,
+    pixels: &[GradPixel],
+    roi: Roi,
+    noise_sigma: Option<f64>,
     prop: &mut NoisePropagation,
 ) -> Result<EllipseFit, FitError> {
-    let Some(roi) = field.roi else {
+    if pixels.len() < 3 {
         return Err(FitError::TooFewPoints {
-            found: 0,
+            found: pixels.len(),
             needed: 3,
         });
-    };
-    let (w, h) = (field.width(), field.height());
-    let cut = (min_fraction * field.max_mag).max(f32::MIN_POSITIVE);
-    let pixels = || {
-        (0..h)
-            .flat_map(move |y| (0..w).map(move |x| (x, y)))
-            .filter(move |&(x, y)| field.mag[y * w + x] >= cut)
-    };
-    let norm = Normalisation::of_points(pixels().map(|(x, y)| (x as f64, y as f64)))
-        .ok_or(FitError::Degenerate("edge pixels coincide"))?;
-    let mut sc = Scatter::default();
-    let mut n = 0;
-    for (px, py) in pixels() {
-        let k = py * w + px;
-        let m = field.mag[k] as f64;
-        let (nx, ny) = (field.gx[k] as f64 / m, field.gy[k] as f64 / m);
-        let (x, y) = norm.apply(px as f64, py as f64);
-        let wt = (m / field.max_mag as f64).powi(2);
-        sc.add(&point_row(x, y), wt);
-        sc.add(&tangent_row(x, y, nx, ny), wt * TANGENT_WEIGHT);
-        n += 1;
     }
-    if n < 3 {
-        return Err(FitError::TooFewPoints {
-            found: n,
-            needed: 3,
-        });
+    let norm = Normalisation::of_points(pixels.iter().map(|p| (p.x, p.y)))
+        .ok_or(FitError::Degenerate("edge pixels coincide"))?;
+    let max2 = pixels.iter().map(|p| p.mag).fold(0.0, f64::max).powi(2);
+    let mut sc = Scatter::default();
+    for p in pixels {
+        let (x, y) = norm.apply(p.x, p.y);
+        let wt = p.mag * p.mag / max2;
+        sc.add(&point_row(x, y), wt);
+        sc.add(&tangent_row(x, y, p.nx, p.ny), wt * TANGENT_WEIGHT);
     }
     let s = sc.matrix();
     let theta = solve_ellipse_constrained(&s)?;
     let mut ellipse = norm.denormalise(&Conic { theta }).to_ellipse()?;
     ellipse.x += roi.x0 as f64;
     ellipse.y += roi.y0 as f64;
-    let response = constrained_centre_response(&s, &theta);
-    let cov = response.and_then(|g| {
-        let g = g / norm.scale;
-        let apply = |v: &[f64; 6]| -> [f64; 2] {
-            std::array::from_fn(|r| (0..6).map(|c| g[(r, c)] * v[c]).sum())
-        };
-        let max2 = (field.max_mag as f64).powi(2);
-        prop.reset(w, h);
-        for (px, py) in pixels() {
-            let k = py * w + px;
-            let m = field.mag[k] as f64;
-            let (nx, ny) = (field.gx[k] as f64 / m, field.gy[k] as f64 / m);
-            let (x, y) = norm.apply(px as f64, py as f64);
-            let pr = point_row(x, y);
-            let q = tangent_row(x, y, nx, ny);
-            // d/dφ of the tangent row: t′ = −n, i.e. the row of (−ny, nx).
-            let dq = tangent_row(x, y, -ny, nx);
-            let dot = |a: &[f64; 6]| a.iter().zip(&theta).map(|(x, t)| x * t).sum::<f64>();
-            let (ep, eq, deq) = (dot(&pr), dot(&q), dot(&dq));
-            let (wt, dw) = (m * m / max2, 2.0 * m / max2);
-            let kw = TANGENT_WEIGHT;
-            let vm: [f64; 6] = std::array::from_fn(|i| dw * (ep * pr[i] + kw * eq * q[i]));
-            let vphi: [f64; 6] = std::array::from_fn(|i| kw * wt * (eq * dq[i] + deq * q[i]) / m);
-            let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * nx - vphi[i] * ny);
-            let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * ny + vphi[i] * nx);
-            prop.add(px, py, apply(&vx), apply(&vy));
-        }
-        prop.covariance(noise_sigma)
+    let cov = noise_sigma.and_then(|sigma| {
+        let g = constrained_centre_response(&s, &theta)? / norm.scale;
+        propagate(pixels, roi, &norm, &g, &theta, max2, prop);
+        prop.covariance(sigma)
     });
     Ok(EllipseFit {
         ellipse,
         centre_cov_px2: cov,
-        points_used: n,
+        points_used: pixels.len(),
     })
+}
+
+/// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
+fn propagate(
+    pixels: &[GradPixel],
+    roi: Roi,
+    norm: &Normalisation,
+    g: &SMatrix<f64, 2, 6>,
+    theta: &[f64; 6],
+    max2: f64,
+    prop: &mut NoisePropagation,
+) {
+    let apply = |v: &[f64; 6]| -> [f64; 2] {
+        std::array::from_fn(|r| (0..6).map(|c| g[(r, c)] * v[c]).sum())
+    };
+    let dot = |a: &[f64; 6]| a.iter().zip(theta).map(|(x, t)| x * t).sum::<f64>();
+    let kw = TANGENT_WEIGHT;
+    prop.reset(roi.width as usize, roi.height as usize);
+    for p in pixels {
+        let (nx, ny, m) = (p.nx, p.ny, p.mag);
+        let (x, y) = norm.apply(p.x, p.y);
+        let pr = point_row(x, y);
+        let q = tangent_row(x, y, nx, ny);
+        // d/dφ of the tangent row: t′ = −n, i.e. the row of (−ny, nx).
+        let dq = tangent_row(x, y, -ny, nx);
+        let (ep, eq, deq) = (dot(&pr), dot(&q), dot(&dq));
+        // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ with w = m²/max²,
+        // δm = n·δg, δφ = t·δg/m, t = (−ny, nx).
+        let (wt, dw) = (m * m / max2, 2.0 * m / max2);
+        let vm: [f64; 6] = std::array::from_fn(|i| dw * (ep * pr[i] + kw * eq * q[i]));
+        let vphi: [f64; 6] = std::array::from_fn(|i| kw * wt * (eq * dq[i] + deq * q[i]) / m);
+        let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * nx - vphi[i] * ny);
+        let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * ny + vphi[i] * nx);
+        prop.add(p.x as usize, p.y as usize, apply(&vx), apply(&vy));
+    }
 }
