@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 pub mod repeatability;
 pub mod cross;
+pub mod targets;
 
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -81,6 +82,8 @@ pub enum Command {
     },
     /// Find the laser cross in an image: centre, tilt, per-line angles (FORMATS.md `cross`).
     Cross(cross::CrossArgs),
+    /// Find every circular target in a grayscale image (FORMATS.md).
+    Targets(targets::TargetsArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -92,5 +95,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         }
         Command::Repeatability { meas, format } => repeatability::run(meas, *format),
         Command::Cross(args) => cross::run(args),
+        Command::Targets(args) => targets::run(args),
     }
 }

@@ -22,3 +22,4 @@ pub mod image;
 pub mod iso9283;
 pub mod levenberg_marquardt;
 pub mod stripe;
+pub mod targets;

@@ -6,3 +6,4 @@
 pub mod pose_meter;
 pub mod robot;
 pub mod stripe_render;
+pub mod ellipse_render;

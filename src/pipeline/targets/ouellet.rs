@@ -1,0 +1,195 @@
+//! The line (dual) ellipse of Ouellet & Hébert ("Precise ellipse estimation
+//! without contour point extraction", Machine Vision and Applications 21,
+//! 2009), seed 001 §2.2, eq. (8)–(10).
+//!
+//! # Model
+//!
+//! At a pixel p_i on the blurred edge of the target the image gradient g_i
+//! is normal to the contour, so the line through p_i perpendicular to g_i,
+//!
+//! ```text
+//! l_i = (a_i, b_i, c_i)ᵀ = (n_x, n_y, −n·p_i)ᵀ,   n = g_i/‖g_i‖,
+//! ```
+//!
+//! is tangent to the ellipse and satisfies l_iᵀ C* l_i = 0 (eq. 8) for the
+//! dual conic C* = [A B/2 D/2; B/2 C E/2; D/2 E/2 F]. No contour points are
+//! extracted: every ROI pixel whose gradient exceeds a small fraction of the
+//! strongest one contributes its line. Pixels beside the edge give lines
+//! tangent to the neighbouring level curves of the blurred target, which are
+//! concentric with it, so they change the fitted size slightly but not the
+//! centre.
+//!
+//! # Estimator
+//!
+//! F ≠ 0 for an ellipse (the line at infinity is not tangent to it), so
+//! Ouellet fixes F = 1 and solves the *linear* weighted least squares
+//!
+//! ```text
+//! min Σ w_i (A a² + B ab + C b² + D ac + E bc + c²)²,   w_i = ‖g_i‖²,
+//! ```
+//!
+//! the weight being the inverse variance of the line's angle (δθ ≈ σ_g/‖g‖).
+//! The centre of a dual conic is C* (0, 0, 1)ᵀ = (D/2, E/2, F)ᵀ, i.e.
+//! (x0, y0) = (D/2, E/2) — linear in the unknowns. Ouellet estimates its
+//! covariance as ¼ of the (D, E) block of σ²(AᵀWA)⁻¹ with
+//! σ² = Σ w r²/(n − 5); on blurred targets that overestimated the real
+//! error elevenfold in our study, because the residuals are dominated by
+//! the (centre-neutral) misfit of the pixels beside the edge. The
+//! covariance is therefore propagated from the pixel noise instead: the
+//! derivative of the solution with respect to each pixel's gradient
+//! direction and weight, pushed through the Sobel operator
+//! (`uncertainty::NoisePropagation`).
+//!
+//! The seed's eq. (10) writes the point-line tangency rows with x_1, y_1 in
+//! every row; it means x_i, y_i (see `patraucean.rs`, which uses them).
+//!
+//! # Normalisation
+//!
+//! As in Ouellet's paper, coordinates are translated to the weighted mean of
+//! the contributing pixels and scaled so that their weighted mean distance
+//! from it is √2; the unit normals are unchanged by that similarity, c_i is
+//! computed in the new frame, and the centre maps back as m + c'/s.
+
+use nalgebra::{Matrix3, Matrix5, Vector5};
+
+use super::conic::Conic;
+use super::detection::Roi;
+use super::fitzgibbon::{Normalisation, Scatter};
+use super::gradient::GradPixel;
+use super::uncertainty::NoisePropagation;
+use super::{EllipseFit, FitError};
+
+/// Fits the line ellipse to `pixels` (ROI-local, from
+/// [`GradientField::strong_pixels`]) of the ROI `roi`. If `noise_sigma` is
+/// given, the centre covariance is propagated from that pixel noise (gray
+/// levels) with `prop` (see `uncertainty.rs`).
+pub fn fit_line_ellipse(
+    pixels: &[GradPixel],
+    roi: Roi,
+    noise_sigma: Option<f64>,
+    prop: &mut NoisePropagation,
+) -> Result<EllipseFit, FitError> {
+    let n = pixels.len();
+    if n < 6 {
+        return Err(FitError::TooFewPoints {
+            found: n,
+            needed: 6,
+        });
+    }
+    // Weighted mean and mean distance (Ouellet's normalisation).
+    let (mut sw, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
+    for p in pixels {
+        let wt = p.mag * p.mag;
+        sw += wt;
+        sx += wt * p.x;
+        sy += wt * p.y;
+    }
+    let (mx, my) = (sx / sw, sy / sw);
+    let sd: f64 = pixels
+        .iter()
+        .map(|p| p.mag * p.mag * (p.x - mx).hypot(p.y - my))
+        .sum();
+    let mean_dist = sd / sw;
+    if mean_dist.is_nan() || mean_dist <= 1e-9 {
+        return Err(FitError::Degenerate("contributing pixels coincide"));
+    }
+    let norm = Normalisation {
+        mean_x: mx,
+        mean_y: my,
+        scale: std::f64::consts::SQRT_2 / mean_dist,
+    };
+    // Scatter of [a², ab, b², ac, bc, c²] with weight ‖g‖².
+    let mut sc = Scatter::default();
+    for p in pixels {
+        let (a, b) = (p.nx, p.ny);
+        let (u, v) = norm.apply(p.x, p.y);
+        let c = -(a * u + b * v);
+        sc.add(&[a * a, a * b, b * b, a * c, b * c, c * c], p.mag * p.mag);
+    }
+    let s = sc.matrix();
+    let ata: Matrix5<f64> = s.fixed_view::<5, 5>(0, 0).into();
+    let atb: Vector5<f64> = -Vector5::from_iterator(s.fixed_view::<5, 1>(0, 5).iter().copied());
+    let chol = ata.cholesky().ok_or(FitError::Degenerate(
+        "gradient directions do not span an ellipse",
+    ))?;
+    let p = chol.solve(&atb);
+    let dual = Matrix3::new(
+        p[0],
+        p[1] / 2.0,
+        p[3] / 2.0,
+        p[1] / 2.0,
+        p[2],
+        p[4] / 2.0,
+        p[3] / 2.0,
+        p[4] / 2.0,
+        1.0,
+    );
+    let conic_norm = Conic::from_dual(&dual)?;
+    let mut ellipse = norm.denormalise(&conic_norm).to_ellipse()?;
+    // The dual conic's centre is exact and linear in the unknowns; use it
+    // rather than the round trip through the inverse.
+    ellipse.x = mx + p[3] / 2.0 / norm.scale + roi.x0 as f64;
+    ellipse.y = my + p[4] / 2.0 / norm.scale + roi.y0 as f64;
+    let cov = noise_sigma.and_then(|sigma| {
+        let inv = chol.inverse();
+        let theta = [p[0], p[1], p[2], p[3], p[4], 1.0];
+        propagate(pixels, roi, &norm, &inv, &theta, prop);
+        prop.covariance(sigma)
+    });
+    Ok(EllipseFit {
+        ellipse,
+        centre_cov_px2: cov,
+        points_used: n,
+    })
+}
+
+/// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
+fn propagate(
+    pixels: &[GradPixel],
+    roi: Roi,
+    norm: &Normalisation,
+    inv: &Matrix5<f64>,
+    theta: &[f64; 6],
+    prop: &mut NoisePropagation,
+) {
+    // δp = −H⁻¹[δSθ̃]₀..₅ and c = m + (p₃, p₄)/(2s): the centre's response
+    // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s).
+    let k = -0.5 / norm.scale;
+    let g3: [f64; 5] = std::array::from_fn(|j| inv[(3, j)] * k);
+    let g4: [f64; 5] = std::array::from_fn(|j| inv[(4, j)] * k);
+    let g = |v: &[f64; 6]| -> [f64; 2] {
+        let (mut a, mut b) = (0.0, 0.0);
+        for j in 0..5 {
+            a += g3[j] * v[j];
+            b += g4[j] * v[j];
+        }
+        [a, b]
+    };
+    prop.reset(roi.width as usize, roi.height as usize);
+    for px in pixels {
+        let (a, b, m) = (px.nx, px.ny, px.mag);
+        let (u, v) = norm.apply(px.x, px.y);
+        let c = -(a * u + b * v);
+        let r = [a * a, a * b, b * b, a * c, b * c, c * c];
+        // d/dφ of the row for n = (cos φ, sin φ).
+        let (da, db, dc) = (-b, a, b * u - a * v);
+        let dr = [
+            2.0 * a * da,
+            da * b + a * db,
+            2.0 * b * db,
+            da * c + a * dc,
+            db * c + b * dc,
+            2.0 * c * dc,
+        ];
+        let e: f64 = r.iter().zip(theta).map(|(x, t)| x * t).sum();
+        let de: f64 = dr.iter().zip(theta).map(|(x, t)| x * t).sum();
+        // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
+        // δm = n·δg, δφ = t·δg/m with t = (−b, a).
+        let (cm, cphi) = (2.0 * m * e, m);
+        let vm: [f64; 6] = std::array::from_fn(|i| cm * r[i]);
+        let vphi: [f64; 6] = std::array::from_fn(|i| cphi * (e * dr[i] + de * r[i]));
+        let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * a - vphi[i] * b);
+        let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * b + vphi[i] * a);
+        prop.add(px.x as usize, px.y as usize, g(&vx), g(&vy));
+    }
+}
