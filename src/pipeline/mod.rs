@@ -19,4 +19,5 @@
 
 pub mod geometry;
 pub mod image;
+pub mod lasercross;
 pub mod levenberg_marquardt;

@@ -1,0 +1,491 @@
+//! The mapping from a screen's plane (u, v in mm) to its camera image
+//! (pixels), and the conversion of a laser cross between the two.
+//!
+//! # Model
+//!
+//! A flat screen seen by a pinhole camera is a plane-to-plane projective
+//! map, a homography H (3x3, defined up to scale): the ideal pixel is
+//! x' = (H [u v 1]ᵀ)₀,₁ / (H [u v 1]ᵀ)₂. The lens then distorts it with the
+//! Brown–Conrady/OpenCV model in normalised coordinates
+//! n = (x' − c) / f (c the distortion centre, f a fixed normalising length
+//! in pixels, about the focal length):
+//!
+//! r² = n_x² + n_y², ρ = 1 + k1 r² + k2 r⁴ + k3 r⁶,
+//! n_d = (n_x ρ + 2 p1 n_x n_y + p2 (r² + 2 n_x²),
+//!        n_y ρ + p1 (r² + 2 n_y²) + 2 p2 n_x n_y),
+//!
+//! and the pixel is x = c + f n_d (FORMATS.md camera conventions). c and f
+//! are fixed, not fitted: with a free homography the distortion centre is
+//! nearly degenerate with H, and f only scales the coefficients.
+//!
+//! # Crosses
+//!
+//! A cross is its centre and the directions of its two lines. The centre
+//! maps through the map itself; a direction maps through the map's
+//! Jacobian J = ∂x/∂(u, v) at the centre. Under lens distortion a straight
+//! screen line images as a slightly curved one, and the stripe fit (module
+//! `stripe`) returns the best straight line through it, which is the
+//! tangent at the centre up to the curvature over the stripe's length: a
+//! systematic error of order k1 · (stripe length / f)², left to the
+//! compensation stage.
+//!
+//! Angles follow FORMATS.md: the horizontal line's angle from +x, the
+//! vertical line's angle from +y, both positive from +x towards +y; on the
+//! screen the same with (u, v) in place of (x, y). For a rigidly rotated
+//! cross the two angles are equal.
+
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::{LaserCrossError, ScreenId};
+
+/// OpenCV/Brown–Conrady lens distortion coefficients (dimensionless, in
+/// normalised coordinates).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LensDistortion {
+    /// Radial r² coefficient.
+    pub k1: f64,
+    /// Radial r⁴ coefficient.
+    pub k2: f64,
+    /// Tangential coefficient p1.
+    pub p1: f64,
+    /// Tangential coefficient p2.
+    pub p2: f64,
+    /// Radial r⁶ coefficient.
+    pub k3: f64,
+}
+
+impl LensDistortion {
+    /// Distorts a normalised point; returns it and the 2x2 Jacobian.
+    pub fn distort(&self, n: Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
+        let (x, y) = (n.x, n.y);
+        let r2 = x * x + y * y;
+        let rho = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        let drho = self.k1 + 2.0 * self.k2 * r2 + 3.0 * self.k3 * r2 * r2;
+        let xd = x * rho + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x);
+        let yd = y * rho + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y;
+        let cross = 2.0 * x * y * drho + 2.0 * self.p1 * x + 2.0 * self.p2 * y;
+        let jac = Matrix2::new(
+            rho + 2.0 * x * x * drho + 2.0 * self.p1 * y + 6.0 * self.p2 * x,
+            cross,
+            cross,
+            rho + 2.0 * y * y * drho + 6.0 * self.p1 * y + 2.0 * self.p2 * x,
+        );
+        (Vector2::new(xd, yd), jac)
+    }
+
+    fn as_array(&self) -> [f64; 5] {
+        [self.k1, self.k2, self.p1, self.p2, self.k3]
+    }
+}
+
+/// The map from a screen's plane (mm) to its camera's pixels: a homography
+/// followed by lens distortion (see the module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageFromScreen {
+    /// Image width in pixels.
+    pub width_px: u32,
+    /// Image height in pixels.
+    pub height_px: u32,
+    /// H, row-major: screen (u, v, 1) in mm to ideal (undistorted) pixels.
+    pub homography: [[f64; 3]; 3],
+    /// Distortion centre c (px).
+    pub distortion_center_px: [f64; 2],
+    /// Normalising length f (px).
+    pub distortion_scale_px: f64,
+    /// Lens distortion.
+    pub distortion: LensDistortion,
+}
+
+impl ImageFromScreen {
+    /// A distortion-free camera looking square-on at the screen: `scale`
+    /// px/mm, the screen origin at the image centre, u along +x, v along +y.
+    pub fn square_on(width_px: u32, height_px: u32, px_per_mm: f64) -> Self {
+        let cx = (width_px as f64 - 1.0) / 2.0;
+        let cy = (height_px as f64 - 1.0) / 2.0;
+        Self {
+            width_px,
+            height_px,
+            homography: [[px_per_mm, 0.0, cx], [0.0, px_per_mm, cy], [0.0, 0.0, 1.0]],
+            distortion_center_px: [cx, cy],
+            distortion_scale_px: width_px as f64,
+            distortion: LensDistortion::default(),
+        }
+    }
+
+    /// H as a matrix.
+    pub fn homography_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|i, j| self.homography[i][j])
+    }
+
+    /// Checks that every number is finite, H is invertible and the sizes
+    /// are positive.
+    pub fn validate(&self) -> Result<(), String> {
+        let h = self.homography_matrix();
+        if !h.iter().all(|v| v.is_finite()) {
+            return Err("homography is not finite".into());
+        }
+        let det = h.determinant();
+        if det.abs() <= 1e-12 * h.norm().powi(3) {
+            return Err("homography is singular".into());
+        }
+        if self.width_px == 0 || self.height_px == 0 {
+            return Err("image size is zero".into());
+        }
+        let c = self.distortion_center_px;
+        if !(c[0].is_finite() && c[1].is_finite()) {
+            return Err("distortion centre is not finite".into());
+        }
+        if !(self.distortion_scale_px.is_finite() && self.distortion_scale_px > 0.0) {
+            return Err("distortion scale must be positive".into());
+        }
+        if !self.distortion.as_array().iter().all(|v| v.is_finite()) {
+            return Err("distortion coefficients are not finite".into());
+        }
+        Ok(())
+    }
+
+    /// The ideal pixel of a screen point and ∂(ideal px)/∂(u, v).
+    fn ideal(&self, screen_mm: Vector2<f64>) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let h = self.homography_matrix();
+        let p = h * Vector3::new(screen_mm.x, screen_mm.y, 1.0);
+        if p.z.abs() < 1e-12 * p.norm() || !p.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let x = Vector2::new(p.x / p.z, p.y / p.z);
+        let w2 = p.z * p.z;
+        let jac = Matrix2::new(
+            (h[(0, 0)] * p.z - p.x * h[(2, 0)]) / w2,
+            (h[(0, 1)] * p.z - p.x * h[(2, 1)]) / w2,
+            (h[(1, 0)] * p.z - p.y * h[(2, 0)]) / w2,
+            (h[(1, 1)] * p.z - p.y * h[(2, 1)]) / w2,
+        );
+        Some((x, jac))
+    }
+
+    /// The pixel of a screen point and the Jacobian ∂px/∂(u, v) (px/mm).
+    /// `None` if the point maps to infinity.
+    pub fn map_with_jacobian(
+        &self,
+        screen_mm: Vector2<f64>,
+    ) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let (ideal, jh) = self.ideal(screen_mm)?;
+        let c = Vector2::from(self.distortion_center_px);
+        let f = self.distortion_scale_px;
+        let (nd, jd) = self.distortion.distort((ideal - c) / f);
+        Some((c + nd * f, jd * jh))
+    }
+
+    /// The pixel of a screen point (`None` if it maps to infinity).
+    pub fn image_from_screen(&self, screen_mm: Vector2<f64>) -> Option<Vector2<f64>> {
+        self.map_with_jacobian(screen_mm).map(|(x, _)| x)
+    }
+
+    /// The screen point of a (distorted) pixel: Newton iteration on the
+    /// distortion, then H⁻¹. `None` if the undistortion does not converge
+    /// (a pixel far outside the lens model's valid field).
+    pub fn screen_from_image(&self, image_px: Vector2<f64>) -> Option<Vector2<f64>> {
+        let c = Vector2::from(self.distortion_center_px);
+        let f = self.distortion_scale_px;
+        let target = (image_px - c) / f;
+        let mut n = target;
+        let mut converged = false;
+        for _ in 0..30 {
+            let (nd, jd) = self.distortion.distort(n);
+            let step = jd.try_inverse()? * (target - nd);
+            n += step;
+            if step.norm() < 1e-15 * (1.0 + n.norm()) {
+                converged = true;
+                break;
+            }
+        }
+        if !converged && (self.distortion.distort(n).0 - target).norm() > 1e-12 {
+            return None;
+        }
+        let ideal = c + n * f;
+        let p = self.homography_matrix().try_inverse()? * Vector3::new(ideal.x, ideal.y, 1.0);
+        if p.z.abs() < 1e-300 {
+            return None;
+        }
+        let s = Vector2::new(p.x / p.z, p.y / p.z);
+        s.iter().all(|v| v.is_finite()).then_some(s)
+    }
+
+    /// Whether a pixel lies on the image (FORMATS.md pixel convention).
+    pub fn contains(&self, image_px: Vector2<f64>) -> bool {
+        image_px.x >= -0.5
+            && image_px.y >= -0.5
+            && image_px.x <= self.width_px as f64 - 0.5
+            && image_px.y <= self.height_px as f64 - 0.5
+    }
+
+    /// The cross as the camera sees it, from the cross on the screen.
+    pub fn image_cross_from_screen(
+        &self,
+        screen: ScreenId,
+        cross: &ScreenCross,
+    ) -> Result<ImageCross, LaserCrossError> {
+        let c = Vector2::from(cross.center_mm);
+        let (x, jac) = self
+            .map_with_jacobian(c)
+            .ok_or(LaserCrossError::CrossOffScreen {
+                screen,
+                u: c.x,
+                v: c.y,
+                unit: "mm",
+            })?;
+        if !self.contains(x) {
+            return Err(LaserCrossError::CrossOffScreen {
+                screen,
+                u: x.x,
+                v: x.y,
+                unit: "px",
+            });
+        }
+        let h = jac * h_direction(cross.h_tilt_rad);
+        let v = jac * v_direction(cross.v_tilt_rad);
+        Ok(ImageCross {
+            center_px: [x.x, x.y],
+            h_angle_deg: h_tilt_rad(h).to_degrees(),
+            v_angle_deg: v_tilt_rad(v).to_degrees(),
+        })
+    }
+
+    /// The cross on the screen, from the cross the camera sees.
+    pub fn screen_cross_from_image(
+        &self,
+        screen: ScreenId,
+        cross: &ImageCross,
+    ) -> Result<ScreenCross, LaserCrossError> {
+        let x = Vector2::from(cross.center_px);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(LaserCrossError::NotFinite {
+                screen,
+                what: "centre",
+            });
+        }
+        if !(cross.h_angle_deg.is_finite() && cross.v_angle_deg.is_finite()) {
+            return Err(LaserCrossError::NotFinite {
+                screen,
+                what: "angle",
+            });
+        }
+        let off = LaserCrossError::CrossOffScreen {
+            screen,
+            u: x.x,
+            v: x.y,
+            unit: "px",
+        };
+        if !self.contains(x) {
+            return Err(off);
+        }
+        let c = self.screen_from_image(x).ok_or(off.clone())?;
+        let (_, jac) = self.map_with_jacobian(c).ok_or(off.clone())?;
+        let inv = jac.try_inverse().ok_or(off)?;
+        let h = inv * h_direction(cross.h_angle_deg.to_radians());
+        let v = inv * v_direction(cross.v_angle_deg.to_radians());
+        Ok(ScreenCross {
+            center_mm: [c.x, c.y],
+            h_tilt_rad: h_tilt_rad(h),
+            v_tilt_rad: v_tilt_rad(v),
+        })
+    }
+}
+
+/// A laser cross as seen in a camera image: what the stripe module returns
+/// per screen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ImageCross {
+    /// The intersection of the two stripe centre lines (px).
+    pub center_px: [f64; 2],
+    /// The horizontal stripe's direction from +x (deg, positive towards +y).
+    pub h_angle_deg: f64,
+    /// The vertical stripe's direction from +y (deg, positive from +x
+    /// towards +y).
+    pub v_angle_deg: f64,
+}
+
+/// A laser cross on a screen's plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ScreenCross {
+    /// The beam's hit point (u, v) in mm.
+    pub center_mm: [f64; 2],
+    /// The first fan's line direction from +u (rad, positive towards +v).
+    pub h_tilt_rad: f64,
+    /// The second fan's line direction from +v (rad, positive from +u
+    /// towards +v).
+    pub v_tilt_rad: f64,
+}
+
+impl ScreenCross {
+    /// The cross of the nominal pose on an ideal screen: at the origin,
+    /// untilted.
+    pub const ZERO: ScreenCross = ScreenCross {
+        center_mm: [0.0; 2],
+        h_tilt_rad: 0.0,
+        v_tilt_rad: 0.0,
+    };
+}
+
+/// The unit direction of a horizontal line at `tilt` from +x (or +u).
+pub fn h_direction(tilt_rad: f64) -> Vector2<f64> {
+    Vector2::new(tilt_rad.cos(), tilt_rad.sin())
+}
+
+/// The unit direction of a vertical line at `tilt` from +y (or +v).
+pub fn v_direction(tilt_rad: f64) -> Vector2<f64> {
+    Vector2::new(-tilt_rad.sin(), tilt_rad.cos())
+}
+
+/// The tilt from +x of a (horizontal-ish) line direction, sign-normalised
+/// so the direction points along +x: in (−90°, 90°].
+pub fn h_tilt_rad(direction: Vector2<f64>) -> f64 {
+    let d = if direction.x < 0.0 {
+        -direction
+    } else {
+        direction
+    };
+    d.y.atan2(d.x)
+}
+
+/// The tilt from +y of a (vertical-ish) line direction, sign-normalised so
+/// the direction points along +y.
+pub fn v_tilt_rad(direction: Vector2<f64>) -> f64 {
+    let d = if direction.y < 0.0 {
+        -direction
+    } else {
+        direction
+    };
+    (-d.x).atan2(d.y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn distorted() -> ImageFromScreen {
+        let mut m = ImageFromScreen::square_on(1280, 960, 8.0);
+        m.homography = [[8.1, 0.05, 641.0], [-0.03, 7.95, 478.0], [2e-5, -1e-5, 1.0]];
+        m.distortion = LensDistortion {
+            k1: -0.08,
+            k2: 0.02,
+            p1: 3e-4,
+            p2: -2e-4,
+            k3: 0.0,
+        };
+        m
+    }
+
+    #[test]
+    fn screen_and_image_points_round_trip() {
+        let m = distorted();
+        for &(u, v) in &[(0.0, 0.0), (60.0, -45.0), (-70.0, 50.0), (12.3, 4.5)] {
+            let s = Vector2::new(u, v);
+            let x = m.image_from_screen(s).unwrap();
+            let back = m.screen_from_image(x).unwrap();
+            assert!((back - s).norm() < 1e-10, "{s:?} -> {x:?} -> {back:?}");
+        }
+    }
+
+    #[test]
+    fn analytic_jacobian_matches_differences() {
+        let m = distorted();
+        let s = Vector2::new(40.0, -30.0);
+        let (_, jac) = m.map_with_jacobian(s).unwrap();
+        let h = 1e-5;
+        for k in 0..2 {
+            let mut d = Vector2::zeros();
+            d[k] = h;
+            let num = (m.image_from_screen(s + d).unwrap() - m.image_from_screen(s - d).unwrap())
+                / (2.0 * h);
+            // Central differences of a smooth map with h = 1e-5 mm are good
+            // to ~1e-8 relative; the pixel scale is ~8 px/mm.
+            assert!(
+                (num - jac.column(k)).norm() < 1e-6,
+                "{num} vs {}",
+                jac.column(k)
+            );
+        }
+    }
+
+    #[test]
+    fn crosses_round_trip_through_the_camera() {
+        let m = distorted();
+        let cross = ScreenCross {
+            center_mm: [33.0, -21.0],
+            h_tilt_rad: 0.07,
+            v_tilt_rad: 0.071,
+        };
+        let image = m.image_cross_from_screen(ScreenId::P, &cross).unwrap();
+        let back = m.screen_cross_from_image(ScreenId::P, &image).unwrap();
+        assert!((back.center_mm[0] - 33.0).abs() < 1e-10);
+        assert!((back.center_mm[1] + 21.0).abs() < 1e-10);
+        assert!((back.h_tilt_rad - 0.07).abs() < 1e-12);
+        assert!((back.v_tilt_rad - 0.071).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_rotated_cross_has_equal_angles() {
+        let m = ImageFromScreen::square_on(1280, 960, 8.0);
+        let cross = ScreenCross {
+            center_mm: [0.0, 0.0],
+            h_tilt_rad: 0.1,
+            v_tilt_rad: 0.1,
+        };
+        let image = m.image_cross_from_screen(ScreenId::K, &cross).unwrap();
+        assert!((image.h_angle_deg - 0.1f64.to_degrees()).abs() < 1e-12);
+        assert!((image.v_angle_deg - 0.1f64.to_degrees()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_cross_off_the_image_names_the_screen() {
+        let m = ImageFromScreen::square_on(1280, 960, 8.0);
+        let cross = ScreenCross {
+            center_mm: [100.0, 0.0],
+            h_tilt_rad: 0.0,
+            v_tilt_rad: 0.0,
+        };
+        let err = m.image_cross_from_screen(ScreenId::Q, &cross).unwrap_err();
+        assert!(matches!(
+            err,
+            LaserCrossError::CrossOffScreen {
+                screen: ScreenId::Q,
+                ..
+            }
+        ));
+        assert!(err.to_string().contains("q (Z beam)"), "{err}");
+        let image = ImageCross {
+            center_px: [1400.0, 10.0],
+            h_angle_deg: 0.0,
+            v_angle_deg: 0.0,
+        };
+        assert!(matches!(
+            m.screen_cross_from_image(ScreenId::K, &image),
+            Err(LaserCrossError::CrossOffScreen {
+                screen: ScreenId::K,
+                ..
+            })
+        ));
+        let nan = ImageCross {
+            center_px: [f64::NAN, 10.0],
+            h_angle_deg: 0.0,
+            v_angle_deg: 0.0,
+        };
+        assert!(matches!(
+            m.screen_cross_from_image(ScreenId::K, &nan),
+            Err(LaserCrossError::NotFinite {
+                screen: ScreenId::K,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn singular_homographies_are_refused() {
+        let mut m = ImageFromScreen::square_on(1280, 960, 8.0);
+        m.homography = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]];
+        assert!(m.validate().unwrap_err().contains("singular"));
+        m.homography[0][0] = f64::NAN;
+        assert!(m.validate().unwrap_err().contains("finite"));
+    }
+}
