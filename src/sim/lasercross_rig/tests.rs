@@ -1,0 +1,323 @@
+//! Tests of the virtual laser-cross rig and the uncompensated error study
+//! (`cargo test -- --nocapture` prints the tables).
+
+use super::*;
+use crate::pipeline::geometry::pose::pose_from_xyz_abc;
+use crate::pipeline::lasercross::forward;
+use crate::pipeline::lasercross::inverse::{measure_deviation, InverseOptions};
+
+/// Travel stations 0, 5, ..., 70 mm.
+fn travel() -> Vec<f64> {
+    (0..=14).map(|k| 5.0 * k as f64).collect()
+}
+
+/// Angles −5, −4, ..., 5° with 0° first (the reference station).
+fn angles() -> Vec<f64> {
+    let mut a = vec![0.0];
+    a.extend((-5..=5).filter(|&k| k != 0).map(|k| k as f64));
+    a
+}
+
+/// Errors of the measured travel against the reference instrument over a
+/// sweep, relative to the first station: (along the moved axis, worst
+/// other component) in µm or ″.
+fn sweep_errors(
+    rig: &LaserCrossRig,
+    stations: &[SweepStation],
+    axis: usize,
+    rotation: bool,
+) -> (f64, f64) {
+    let (mut along, mut across) = (0.0f64, 0.0f64);
+    let first = &stations[0];
+    for s in &stations[1..] {
+        let d = measure_deviation(
+            rig,
+            &first.crosses,
+            &s.crosses,
+            &CrossNoise::default(),
+            &InverseOptions::default(),
+        )
+        .unwrap();
+        let reference = s.reference_reading - first.reference_reading;
+        let (values, scale) = if rotation {
+            (d.rotation_deg, 3600.0)
+        } else {
+            (d.translation_mm, 1000.0)
+        };
+        along = along.max(((values[axis] - reference) * scale).abs());
+        for k in (0..3).filter(|&k| k != axis) {
+            across = across.max((values[k] * scale).abs());
+        }
+    }
+    (along, across)
+}
+
+#[test]
+fn an_error_free_virtual_rig_agrees_with_the_pipeline_model() {
+    // Flat screens and truth = belief: the virtual rig's crosses are the
+    // pipeline's forward model (the bow iteration does nothing at w = 0).
+    let sim = VirtualLaserCrossRig::new(
+        LaserCrossRig::default_rig(),
+        &RigErrors::none(),
+        CrossNoise::default(),
+        1,
+    )
+    .unwrap();
+    let g = sim.nominal.geometry().unwrap();
+    let pose = pose_from_xyz_abc(Vector3::new(12.0, -7.0, 20.0), Vector3::new(1.5, -2.0, 3.0));
+    let a = sim.screen_crosses(&pose).unwrap();
+    let b = forward::screen_crosses(&g, &pose).unwrap();
+    for i in 0..3 {
+        assert!((a[i].center_mm[0] - b[i].center_mm[0]).abs() < 1e-12);
+        assert!((a[i].center_mm[1] - b[i].center_mm[1]).abs() < 1e-12);
+        assert!((a[i].h_tilt_rad - b[i].h_tilt_rad).abs() < 1e-14);
+        assert!((a[i].v_tilt_rad - b[i].v_tilt_rad).abs() < 1e-14);
+    }
+}
+
+#[test]
+fn the_cameras_see_the_nominal_crosses_at_the_image_centre() {
+    let sim = VirtualLaserCrossRig::new(
+        LaserCrossRig::default_rig(),
+        &RigErrors::none(),
+        CrossNoise::default(),
+        1,
+    )
+    .unwrap();
+    let crosses = sim.image_crosses_exact(&Isometry3::identity()).unwrap();
+    for c in crosses {
+        assert!(
+            (c.center_px[0] - 1223.5).abs() < 1e-9 && (c.center_px[1] - 1023.5).abs() < 1e-9,
+            "{c:?}"
+        );
+        assert!(c.h_angle_deg.abs() < 1e-12 && c.v_angle_deg.abs() < 1e-12);
+    }
+    // A 2° turn about Z turns the q cross by 2° in its image.
+    let turned = sim
+        .image_crosses_exact(&pose_from_xyz_abc(
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, 2.0),
+        ))
+        .unwrap();
+    assert!(
+        (turned[2].h_angle_deg - 2.0).abs() < 1e-9 && (turned[2].v_angle_deg - 2.0).abs() < 1e-9
+    );
+}
+
+#[test]
+fn the_bowed_screen_moves_oblique_hits_only() {
+    // A perpendicular beam meets a bowed screen where it meets the flat
+    // one; a beam at angle φ lands w · tan φ further along.
+    let mut errors = RigErrors::none();
+    errors.screen_bow_mm = [0.0, 0.0, 0.05];
+    let sim = VirtualLaserCrossRig::new(
+        LaserCrossRig::default_rig(),
+        &errors,
+        CrossNoise::default(),
+        1,
+    )
+    .unwrap();
+    let shifted = pose_from_xyz_abc(Vector3::new(30.0, 0.0, 0.0), Vector3::zeros());
+    let c = sim.screen_crosses(&shifted).unwrap();
+    assert!((c[2].center_mm[0] - 30.0).abs() < 1e-12);
+    let turned = pose_from_xyz_abc(Vector3::zeros(), Vector3::new(0.0, 5.0, 0.0));
+    let c = sim.screen_crosses(&turned).unwrap();
+    let flat = 300.0 * 5f64.to_radians().tan();
+    let [ha, _] = sim.truth.screens[2].half_extent_mm;
+    let w = 0.05 * (flat / ha).powi(2);
+    // Second-order agreement (the sag changes along the shift).
+    assert!(
+        (c[2].center_mm[0] - (flat + w * 5f64.to_radians().tan())).abs() < 1e-4,
+        "{:?}",
+        c[2]
+    );
+}
+
+#[test]
+fn uncompensated_errors_are_about_the_seeds_raw_errors() {
+    // The seed's tables: ±80 µm over 0–70 mm and ±40″ over ±5° before
+    // compensation. The typical errors must land in that neighbourhood
+    // (within a factor of about two), measured with the believed rig
+    // against the interferometer and the theodolite.
+    let mut sim = VirtualLaserCrossRig::typical(5).unwrap();
+    let rig = sim.nominal.clone();
+    println!("uncompensated error, typical rig errors, with cross noise:");
+    println!(
+        "{:>10} {:>12} {:>16} {:>16}",
+        "move", "range", "along (max |e|)", "other axes (max)"
+    );
+    let mut along_t = Vec::new();
+    let mut along_r = Vec::new();
+    for axis in 0..3 {
+        let stations = sim.translation_sweep(axis, &travel()).unwrap();
+        let (a, o) = sweep_errors(&rig, &stations, axis, false);
+        println!(
+            "{:>10} {:>12} {:>13.1} µm {:>13.1} µm",
+            ["X", "Y", "Z"][axis],
+            "0–70 mm",
+            a,
+            o
+        );
+        along_t.push(a);
+    }
+    for axis in 0..3 {
+        let stations = sim.rotation_sweep(axis, &angles()).unwrap();
+        let (a, o) = sweep_errors(&rig, &stations, axis, true);
+        println!(
+            "{:>10} {:>12} {:>15.1} ″ {:>15.1} ″",
+            ["α", "θ", "γ"][axis],
+            "±5°",
+            a,
+            o
+        );
+        along_r.push(a);
+    }
+    for a in along_t {
+        assert!((30.0..160.0).contains(&a), "translation error {a} µm");
+    }
+    for a in along_r {
+        assert!((20.0..80.0).contains(&a), "rotation error {a}″");
+    }
+}
+
+#[test]
+fn without_systematic_errors_only_the_noise_floor_remains() {
+    // RigErrors::none(): the sweep errors are cross noise (≈ 0.9 µm,
+    // 0.6″ 1 sigma, see the inverse tests) plus the instruments (uniform
+    // ±0.5 µm / ±0.5″: 0.29 sigma each reading, two readings). Over 14
+    // stations the max stays below 4 sigma ≈ 4 µm / 3″.
+    let mut sim = VirtualLaserCrossRig::new(
+        LaserCrossRig::default_rig(),
+        &RigErrors::none(),
+        CrossNoise::default(),
+        9,
+    )
+    .unwrap();
+    let rig = sim.nominal.clone();
+    let stations = sim.translation_sweep(0, &travel()).unwrap();
+    let (a, _) = sweep_errors(&rig, &stations, 0, false);
+    let stations = sim.rotation_sweep(2, &angles()).unwrap();
+    let (r, _) = sweep_errors(&rig, &stations, 2, true);
+    println!("error-free rig, noise only: X travel max {a:.2} µm, γ max {r:.2}″");
+    assert!(a < 4.0, "{a}");
+    assert!(r < 3.0, "{r}");
+}
+
+#[test]
+fn the_sweeps_report_the_instruments_readings() {
+    let mut sim = VirtualLaserCrossRig::typical(2).unwrap();
+    let stations = sim.translation_sweep(1, &[0.0, 35.0, 70.0]).unwrap();
+    for s in &stations {
+        let actual = s.meas_from_fixture.translation.vector.y - STAGE_HOME_MM;
+        assert!((s.reference_reading - actual).abs() <= 0.5e-3 + 1e-12);
+        assert!((actual - s.commanded).abs() <= 1e-3 + 1e-12);
+    }
+    let stations = sim.rotation_sweep(0, &[0.0, 5.0]).unwrap();
+    let (a, _, _) = stations[1].meas_from_fixture.rotation.euler_angles();
+    assert!((stations[1].reference_reading - a.to_degrees()).abs() <= 0.5 / 3600.0 + 1e-12);
+}
+
+#[test]
+fn poses_off_the_screens_are_errors_naming_the_screen() {
+    let sim = VirtualLaserCrossRig::typical(2).unwrap();
+    let far = pose_from_xyz_abc(Vector3::new(0.0, 0.0, 58.0), Vector3::zeros());
+    let err = sim.image_crosses_exact(&far).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LaserCrossError::CrossOffScreen {
+                screen: ScreenId::P | ScreenId::K,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn error_budget_by_source_is_printed() {
+    // Each systematic error of RigErrors::typical alone, noise-free: the
+    // worst along-axis error over the three translation sweeps (µm) and the
+    // three rotation sweeps (″), and the worst cross-axis error.
+    let typical = RigErrors::typical();
+    let none = RigErrors::none();
+    let sources: Vec<(&str, RigErrors)> = vec![
+        (
+            "beam axis tips",
+            RigErrors {
+                beam_axis_tilt_deg: typical.beam_axis_tilt_deg,
+                ..none.clone()
+            },
+        ),
+        (
+            "fan rolls",
+            RigErrors {
+                fan_roll_deg: typical.fan_roll_deg,
+                ..none.clone()
+            },
+        ),
+        (
+            "l_i errors",
+            RigErrors {
+                distance_error_mm: typical.distance_error_mm,
+                ..none.clone()
+            },
+        ),
+        (
+            "screen rotations",
+            RigErrors {
+                screen_rotation_deg: typical.screen_rotation_deg,
+                ..none.clone()
+            },
+        ),
+        (
+            "screen bow",
+            RigErrors {
+                screen_bow_mm: typical.screen_bow_mm,
+                ..none.clone()
+            },
+        ),
+        (
+            "lens distortion",
+            RigErrors {
+                distortion: typical.distortion,
+                ..none.clone()
+            },
+        ),
+        (
+            "grid scale",
+            RigErrors {
+                scale_error: typical.scale_error,
+                ..none.clone()
+            },
+        ),
+        ("all", typical.clone()),
+    ];
+    println!(
+        "{:>18} {:>10} {:>10} {:>10} {:>10}",
+        "source", "t along", "t other", "r along", "r other"
+    );
+    let quiet = CrossNoise {
+        center_sigma_px: 1e-9,
+        tilt_sigma_deg: 1e-9,
+    };
+    for (name, errors) in sources {
+        let mut sim =
+            VirtualLaserCrossRig::new(LaserCrossRig::default_rig(), &errors, quiet, 1).unwrap();
+        sim.interferometer_accuracy_mm = 0.0;
+        sim.theodolite_accuracy_deg = 0.0;
+        let rig = sim.nominal.clone();
+        let (mut ta, mut to, mut ra, mut ro) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for axis in 0..3 {
+            let s = sim.translation_sweep(axis, &travel()).unwrap();
+            let (a, o) = sweep_errors(&rig, &s, axis, false);
+            ta = ta.max(a);
+            to = to.max(o);
+            let s = sim.rotation_sweep(axis, &angles()).unwrap();
+            let (a, o) = sweep_errors(&rig, &s, axis, true);
+            ra = ra.max(a);
+            ro = ro.max(o);
+        }
+        println!("{name:>18} {ta:>7.1} µm {to:>7.1} µm {ra:>8.1} ″ {ro:>8.1} ″");
+    }
+}
