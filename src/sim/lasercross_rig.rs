@@ -48,6 +48,7 @@ use crate::pipeline::lasercross::image_from_screen::{
 };
 use crate::pipeline::lasercross::inverse::CrossNoise;
 use crate::pipeline::lasercross::rig::{LaserCrossRig, RigGeometry};
+use crate::pipeline::lasercross::screen_calibration::DotCorrespondence;
 use crate::pipeline::lasercross::{LaserCrossError, ScreenId};
 
 /// The systematic differences between the believed and the actual rig.
@@ -318,6 +319,53 @@ impl VirtualLaserCrossRig {
                 v_angle_deg: x.v_angle_deg + t.sample(rng),
             })
         }))
+    }
+
+    /// The dot-grid image of a screen as target localization would report
+    /// it: a grid of `pitch_mm` over the screen's active area (dots whose
+    /// image falls off the camera are left out), every dot centre with
+    /// Gaussian noise of `sigma_px`. The grid is printed on the (bowed)
+    /// surface at its nominal positions.
+    pub fn dot_grid(
+        &mut self,
+        screen: ScreenId,
+        pitch_mm: f64,
+        sigma_px: f64,
+    ) -> Result<Vec<DotCorrespondence>, LaserCrossError> {
+        if !(pitch_mm.is_finite() && pitch_mm > 0.0) {
+            return Err(LaserCrossError::Calibration(
+                "grid pitch must be positive".into(),
+            ));
+        }
+        let noise = Normal::new(0.0, sigma_px.max(0.0))
+            .map_err(|e| LaserCrossError::Calibration(e.to_string()))?;
+        let s = &self.truth.screens[screen.index()];
+        let camera = &s.image_from_screen;
+        let [ha, hb] = s.half_extent_mm;
+        let (na, nb) = (
+            (ha / pitch_mm).floor() as i64,
+            (hb / pitch_mm).floor() as i64,
+        );
+        let mut dots = Vec::new();
+        for i in -na..=na {
+            for j in -nb..=nb {
+                let p = Vector2::new(i as f64 * pitch_mm, j as f64 * pitch_mm);
+                let Some(x) = camera.image_from_screen(p) else {
+                    continue;
+                };
+                if !camera.contains(x) {
+                    continue;
+                }
+                dots.push(DotCorrespondence {
+                    screen_mm: [p.x, p.y],
+                    image_px: [
+                        x.x + noise.sample(&mut self.rng),
+                        x.y + noise.sample(&mut self.rng),
+                    ],
+                });
+            }
+        }
+        Ok(dots)
     }
 
     /// Moves the fixture with the translation stage along `axis` (0 = X)

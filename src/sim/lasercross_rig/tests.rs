@@ -321,3 +321,35 @@ fn error_budget_by_source_is_printed() {
         println!("{name:>18} {ta:>7.1} µm {to:>7.1} µm {ra:>8.1} ″ {ro:>8.1} ″");
     }
 }
+
+#[test]
+fn calibrating_the_screens_removes_the_camera_errors() {
+    // Dot grids of 8 mm pitch, 0.05 px dot noise, on each screen of the
+    // typical rig; the fitted maps replace the believed cameras. What
+    // remains of the raw error is the fixture's (beam tips, l_i) and the
+    // screens' mounting, bow and grid print: the distortion share goes.
+    let mut sim = VirtualLaserCrossRig::typical(8).unwrap();
+    let mut rig = sim.nominal.clone();
+    for id in ScreenId::ALL {
+        let dots = sim.dot_grid(id, 8.0, 0.05).unwrap();
+        let camera = &sim.truth.screens[id.index()].image_from_screen;
+        let cal = crate::pipeline::lasercross::screen_calibration::calibrate_screen(
+            &dots,
+            camera.width_px,
+            camera.height_px,
+            &Default::default(),
+        )
+        .unwrap();
+        println!("screen {id}: {} dots, RMS {:.2} µm", cal.dots, cal.rms_um);
+        // 0.05 px per coordinate at 20 px/mm: 2.5 µm, √2 per dot.
+        assert!(cal.rms_um < 4.5, "{}", cal.rms_um);
+        rig.screens[id.index()].image_from_screen = cal.image_from_screen;
+    }
+    let mut worst = 0.0f64;
+    for axis in 0..3 {
+        let stations = sim.translation_sweep(axis, &travel()).unwrap();
+        worst = worst.max(sweep_errors(&rig, &stations, axis, false).0);
+    }
+    println!("after screen calibration: worst travel error {worst:.1} µm (beam tips and mounting remain)");
+    assert!(worst < 60.0, "{worst}");
+}
