@@ -48,21 +48,12 @@ pub struct DotCorrespondence {
 }
 
 /// Which distortion terms to fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ScreenCalibrationOptions {
     /// Fit k3 as well as k1, k2, p1, p2.
     pub fit_k3: bool,
     /// Fit no distortion at all (homography only).
     pub homography_only: bool,
-}
-
-impl Default for ScreenCalibrationOptions {
-    fn default() -> Self {
-        Self {
-            fit_k3: false,
-            homography_only: false,
-        }
-    }
 }
 
 /// The fitted map and its quality.
