@@ -48,6 +48,7 @@ use crate::pipeline::lasercross::image_from_screen::{
 };
 use crate::pipeline::lasercross::inverse::CrossNoise;
 use crate::pipeline::lasercross::rig::{LaserCrossRig, RigGeometry};
+use crate::pipeline::lasercross::rig_calibration::KnownPoseStation;
 use crate::pipeline::lasercross::screen_calibration::DotCorrespondence;
 use crate::pipeline::lasercross::{LaserCrossError, ScreenId};
 
@@ -170,6 +171,48 @@ pub struct SweepStation {
     pub meas_from_fixture: Isometry3<f64>,
     /// The crosses the three cameras see (k, p, q), with noise.
     pub crosses: [Option<ImageCross>; 3],
+}
+
+/// Which stage made a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageMove {
+    /// The translation stage (reading in mm).
+    Translation,
+    /// The rotary stage (reading in deg).
+    Rotation,
+}
+
+impl SweepStation {
+    /// The pose as the calibration knows it: the stage's nominal home and
+    /// the reference instrument's reading along or about `axis` (the
+    /// stage's positioning error is in the reading; its wobble is not
+    /// known to anyone).
+    pub fn known_pose(&self, stage: StageMove, axis: usize) -> Isometry3<f64> {
+        let axis = axis.min(2);
+        match stage {
+            StageMove::Translation => {
+                let mut t = Vector3::zeros();
+                t[axis] = STAGE_HOME_MM + self.reference_reading;
+                Isometry3::from_parts(Translation3::from(t), UnitQuaternion::identity())
+            }
+            StageMove::Rotation => {
+                let mut e = Vector3::zeros();
+                e[axis] = self.reference_reading.to_radians();
+                Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::from_euler_angles(e.x, e.y, e.z),
+                )
+            }
+        }
+    }
+
+    /// This station as an input of the rig-constant calibration.
+    pub fn known_pose_station(&self, stage: StageMove, axis: usize) -> KnownPoseStation {
+        KnownPoseStation {
+            meas_from_fixture: self.known_pose(stage, axis),
+            crosses: self.crosses,
+        }
+    }
 }
 
 /// Distance of the translation stage's home from the nominal pose (mm).

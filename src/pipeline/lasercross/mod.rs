@@ -41,6 +41,7 @@ pub mod forward;
 pub mod image_from_screen;
 pub mod inverse;
 pub mod rig;
+pub mod rig_calibration;
 pub mod screen_calibration;
 
 use std::fmt;

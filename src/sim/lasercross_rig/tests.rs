@@ -1,6 +1,7 @@
 //! Tests of the virtual laser-cross rig and the uncompensated error study
 //! (`cargo test -- --nocapture` prints the tables).
 
+use super::StageMove;
 use super::*;
 use crate::pipeline::geometry::pose::pose_from_xyz_abc;
 use crate::pipeline::lasercross::forward;
@@ -352,4 +353,87 @@ fn calibrating_the_screens_removes_the_camera_errors() {
     }
     println!("after screen calibration: worst travel error {worst:.1} µm (beam tips and mounting remain)");
     assert!(worst < 60.0, "{worst}");
+}
+
+/// Translation sweeps (0–70 mm in 10 mm steps) and rotation sweeps
+/// (±5° in 1° steps) about every axis, as calibration stations.
+fn calibration_stations(
+    sim: &mut VirtualLaserCrossRig,
+) -> Vec<crate::pipeline::lasercross::rig_calibration::KnownPoseStation> {
+    let mut out = Vec::new();
+    for axis in 0..3 {
+        let travel: Vec<f64> = (0..=7).map(|k| 10.0 * k as f64).collect();
+        for s in sim.translation_sweep(axis, &travel).unwrap() {
+            out.push(s.known_pose_station(StageMove::Translation, axis));
+        }
+        for s in sim.rotation_sweep(axis, &angles()).unwrap() {
+            out.push(s.known_pose_station(StageMove::Rotation, axis));
+        }
+    }
+    out
+}
+
+#[test]
+fn rig_constants_are_recovered_from_stage_moves() {
+    // Fixture errors only (beam tips, fan rolls, l_i), cross noise, the
+    // stages' wobble (≤ 2″) and the instruments' errors: l_i must come
+    // back within a few reported sigma and the tips within 0.002° (the
+    // 2″ stage yaw alone is 0.0006°).
+    let typical = RigErrors::typical();
+    let errors = RigErrors {
+        beam_axis_tilt_deg: typical.beam_axis_tilt_deg,
+        fan_roll_deg: typical.fan_roll_deg,
+        distance_error_mm: typical.distance_error_mm,
+        ..RigErrors::none()
+    };
+    let mut sim = VirtualLaserCrossRig::new(
+        LaserCrossRig::default_rig(),
+        &errors,
+        CrossNoise::default(),
+        21,
+    )
+    .unwrap();
+    let stations = calibration_stations(&mut sim);
+    let cal = crate::pipeline::lasercross::rig_calibration::calibrate_rig(
+        &sim.nominal,
+        &stations,
+        &CrossNoise::default(),
+    )
+    .unwrap();
+    println!(
+        "rig calibration from {} stations (RMS {:.2} sigma, condition {:.1e}):",
+        cal.stations, cal.rms_residual_sigma, cal.condition_number
+    );
+    for i in 0..3 {
+        let truth_l = sim.truth.screens[i].distance_mm;
+        let tip = sim.truth.beams[i].axis_tilt_deg;
+        println!(
+            "  l_{}: {:.4} ± {:.4} mm (true {:.4}); tips [{:.5}, {:.5}]° ± {:.2}″ (true [{:.5}, {:.5}])",
+            ["x", "y", "z"][i],
+            cal.distances_mm[i],
+            cal.distance_sigma_mm[i],
+            truth_l,
+            cal.beam_axis_tilt_deg[i][0],
+            cal.beam_axis_tilt_deg[i][1],
+            cal.beam_axis_tilt_sigma_deg[i][0] * 3600.0,
+            tip[0],
+            tip[1]
+        );
+        assert!((cal.distances_mm[i] - truth_l).abs() < 0.05, "l {i}");
+        for (j, true_tip) in tip.iter().enumerate() {
+            assert!(
+                (cal.beam_axis_tilt_deg[i][j] - true_tip).abs() < 0.002,
+                "tip {i} {j}"
+            );
+        }
+    }
+    // The calibrated rig measures the ±5° sweeps to a few arc-seconds.
+    let rig = cal.rig.clone();
+    let mut worst = 0.0f64;
+    for axis in 0..3 {
+        let s = sim.rotation_sweep(axis, &angles()).unwrap();
+        worst = worst.max(sweep_errors(&rig, &s, axis, true).0);
+    }
+    println!("  after calibration: worst rotation error {worst:.2}″ (before: ~35″)");
+    assert!(worst < 5.0, "{worst}");
 }
