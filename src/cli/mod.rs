@@ -4,6 +4,8 @@
 //! Exit status: 0 success, 2 malformed or unusable input (one message on
 //! stderr naming the file and the place), 1 any other failure.
 
+pub mod lasercross;
+
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
@@ -67,6 +69,8 @@ pub struct Cli {
 pub enum Command {
     /// Print the program version.
     Version,
+    /// The laser-cross fixture's 6-DoF deviation from reference and current crosses.
+    Lasercross(lasercross::LaserCrossArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -76,5 +80,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
             println!("poselab {}", crate::VERSION);
             Ok(())
         }
+        Command::Lasercross(args) => lasercross::run(args),
     }
 }

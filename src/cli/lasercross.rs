@@ -1,0 +1,315 @@
+//! `poselab lasercross RIG.ron --reference K0 P0 Q0 --current K1 P1 Q1
+//! --format json`: the 6-DoF deviation of the laser-cross fixture between a
+//! reference and a current pose.
+//!
+//! The six cross inputs are the JSON outputs of `poselab cross` (FORMATS.md:
+//! `center.x`, `center.y`, `h_line.angle_deg`, `v_line.angle_deg`; other
+//! keys are ignored), one per screen in the order k (X beam), p (Y beam),
+//! q (Z beam). A cross file without `center` (no cross found) is refused
+//! with the screen named. Reading the camera images directly needs the
+//! stripe module and is added there.
+//!
+//! Output (`--format json`):
+//! ```json
+//! {"format":1,"rig":"rig.ron",
+//!  "translation_mm":{"x":..,"y":..,"z":..},
+//!  "translation_sigma_mm":{"x":..,"y":..,"z":..},
+//!  "rotation_deg":{"a":..,"b":..,"c":..},
+//!  "rotation_sigma_deg":{"a":..,"b":..,"c":..},
+//!  "redundancy_mm":{"x":..,"y":..,"z":..},
+//!  "condition_number":..,
+//!  "residual_sigma":{"reference":[k,p,q],"current":[k,p,q]},
+//!  "elapsed_ms":..}
+//! ```
+//! a, b, c are Δα, Δθ, Δγ about X, Y, Z (R = Rz(c) Ry(b) Rx(a)); sigmas are
+//! 1 sigma from the cross noise (`--center-sigma-px`, `--tilt-sigma-deg`);
+//! `redundancy_mm` is the difference of the seed's two estimates of each
+//! translation (x: p − q, y: k − q, z: k − p). `--format csv` prints the
+//! header `dx_mm,dy_mm,dz_mm,da_deg,db_deg,dc_deg,sx_mm,sy_mm,sz_mm,sa_deg,sb_deg,sc_deg,rx_mm,ry_mm,rz_mm`
+//! and one row.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Deserialize;
+
+use super::{CliError, OutputFormat};
+use crate::formats::json::{check_format_version, parse};
+use crate::pipeline::lasercross::image_from_screen::ImageCross;
+use crate::pipeline::lasercross::inverse::{
+    measure_deviation, CrossNoise, InverseOptions, PoseDeviation,
+};
+use crate::pipeline::lasercross::rig::LaserCrossRig;
+
+/// Arguments of `poselab lasercross`.
+#[derive(Debug, clap::Args)]
+pub struct LaserCrossArgs {
+    /// The rig description (RON, see `pipeline::lasercross::rig`).
+    pub rig: PathBuf,
+    /// Reference crosses: `poselab cross` JSON files of screens k, p, q.
+    #[arg(long, num_args = 3, value_names = ["K0", "P0", "Q0"], required = true)]
+    pub reference: Vec<PathBuf>,
+    /// Current crosses: `poselab cross` JSON files of screens k, p, q.
+    #[arg(long, num_args = 3, value_names = ["K1", "P1", "Q1"], required = true)]
+    pub current: Vec<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "json")]
+    pub format: OutputFormat,
+    /// Cross-centre noise, 1 sigma per coordinate (px).
+    #[arg(long, default_value_t = 0.01)]
+    pub center_sigma_px: f64,
+    /// Line-angle noise, 1 sigma (deg).
+    #[arg(long, default_value_t = 0.002)]
+    pub tilt_sigma_deg: f64,
+}
+
+#[derive(Deserialize)]
+struct Xy {
+    x: f64,
+    y: f64,
+}
+
+#[derive(Deserialize)]
+struct Line {
+    angle_deg: f64,
+}
+
+#[derive(Deserialize)]
+struct CrossFile {
+    format: u32,
+    #[serde(default)]
+    center: Option<Xy>,
+    #[serde(default)]
+    h_line: Option<Line>,
+    #[serde(default)]
+    v_line: Option<Line>,
+}
+
+fn read(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| CliError::bad_input(format!("cannot read {}: {e}", path.display())))
+}
+
+/// Parses one `poselab cross` output; `None` when it found no cross.
+pub fn parse_cross(text: &str, file: &str) -> Result<Option<ImageCross>, CliError> {
+    let c: CrossFile = parse(text, file).map_err(CliError::bad_input)?;
+    check_format_version(c.format, file).map_err(CliError::bad_input)?;
+    match (c.center, c.h_line, c.v_line) {
+        (Some(center), Some(h), Some(v)) => Ok(Some(ImageCross {
+            center_px: [center.x, center.y],
+            h_angle_deg: h.angle_deg,
+            v_angle_deg: v.angle_deg,
+        })),
+        (None, _, _) => Ok(None),
+        _ => Err(CliError::bad_input(format!(
+            "{file}: a cross needs center, h_line and v_line"
+        ))),
+    }
+}
+
+/// The JSON (or CSV) output for a rig text and six cross texts, each with
+/// the name to report.
+pub fn deviation_output(
+    rig: (&str, &str),
+    reference: [(&str, &str); 3],
+    current: [(&str, &str); 3],
+    noise: &CrossNoise,
+    format: OutputFormat,
+) -> Result<String, CliError> {
+    let (rig_text, rig_name) = rig;
+    let rig: LaserCrossRig =
+        ron::from_str(rig_text).map_err(|e| CliError::bad_input(format!("{rig_name}: {e}")))?;
+    let crosses = |files: [(&str, &str); 3]| -> Result<[Option<ImageCross>; 3], CliError> {
+        let [a, b, c] = files;
+        Ok([
+            parse_cross(a.0, a.1)?,
+            parse_cross(b.0, b.1)?,
+            parse_cross(c.0, c.1)?,
+        ])
+    };
+    let reference = crosses(reference)?;
+    let current = crosses(current)?;
+    let start = Instant::now();
+    let d = measure_deviation(
+        &rig,
+        &reference,
+        &current,
+        noise,
+        &InverseOptions::default(),
+    )
+    .map_err(CliError::bad_input)?;
+    let elapsed_ms = start.elapsed().as_secs_f64() * 1000.0;
+    Ok(match format {
+        OutputFormat::Json => json_of(&d, rig_name, elapsed_ms),
+        OutputFormat::Csv => csv_of(&d),
+    })
+}
+
+fn json_of(d: &PoseDeviation, rig_name: &str, elapsed_ms: f64) -> String {
+    let xyz = |v: [f64; 3]| serde_json::json!({"x": v[0], "y": v[1], "z": v[2]});
+    let abc = |v: [f64; 3]| serde_json::json!({"a": v[0], "b": v[1], "c": v[2]});
+    let red = d.redundancy.map(|r| r.difference_mm);
+    serde_json::json!({
+        "format": 1,
+        "rig": rig_name,
+        "translation_mm": xyz(d.translation_mm),
+        "translation_sigma_mm": xyz(d.translation_sigma_mm),
+        "rotation_deg": abc(d.rotation_deg),
+        "rotation_sigma_deg": abc(d.rotation_sigma_deg),
+        "redundancy_mm": xyz(red),
+        "condition_number": d.condition_number,
+        "residual_sigma": {"reference": d.reference_residual_sigma, "current": d.current_residual_sigma},
+        "elapsed_ms": elapsed_ms,
+    })
+    .to_string()
+}
+
+fn csv_of(d: &PoseDeviation) -> String {
+    let mut values: Vec<f64> = Vec::new();
+    values.extend(d.translation_mm);
+    values.extend(d.rotation_deg);
+    values.extend(d.translation_sigma_mm);
+    values.extend(d.rotation_sigma_deg);
+    values.extend(d.redundancy.map(|r| r.difference_mm));
+    let row: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
+    format!(
+        "dx_mm,dy_mm,dz_mm,da_deg,db_deg,dc_deg,sx_mm,sy_mm,sz_mm,sa_deg,sb_deg,sc_deg,rx_mm,ry_mm,rz_mm\n{}",
+        row.join(",")
+    )
+}
+
+/// Runs the subcommand.
+pub fn run(args: &LaserCrossArgs) -> Result<(), CliError> {
+    let rig_text = read(&args.rig)?;
+    let rig_name = args.rig.display().to_string();
+    let load = |paths: &[PathBuf]| -> Result<Vec<(String, String)>, CliError> {
+        paths
+            .iter()
+            .map(|p| Ok((read(p)?, p.display().to_string())))
+            .collect()
+    };
+    let r = load(&args.reference)?;
+    let c = load(&args.current)?;
+    if r.len() != 3 || c.len() != 3 {
+        return Err(CliError::bad_input(
+            "--reference and --current take three cross files each (k, p, q)",
+        ));
+    }
+    fn three(v: &[(String, String)]) -> [(&str, &str); 3] {
+        [0, 1, 2].map(|i| (v[i].0.as_str(), v[i].1.as_str()))
+    }
+    let noise = CrossNoise {
+        center_sigma_px: args.center_sigma_px,
+        tilt_sigma_deg: args.tilt_sigma_deg,
+    };
+    let out = deviation_output(
+        (&rig_text, &rig_name),
+        three(&r),
+        three(&c),
+        &noise,
+        args.format,
+    )?;
+    println!("{out}");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::geometry::pose::pose_from_xyz_abc;
+    use crate::sim::lasercross_rig::{RigErrors, VirtualLaserCrossRig};
+    use nalgebra::Vector3;
+
+    fn cross_json(c: &ImageCross, image: &str) -> String {
+        format!(
+            "{{\"format\":1,\"image\":\"{image}\",\"center\":{{\"x\":{},\"y\":{}}},\"angle_deg\":0.0,\
+             \"h_line\":{{\"angle_deg\":{},\"points_used\":1000}},\"v_line\":{{\"angle_deg\":{},\"points_used\":900}},\"elapsed_ms\":0.5}}",
+            c.center_px[0], c.center_px[1], c.h_angle_deg, c.v_angle_deg
+        )
+    }
+
+    fn files() -> (String, Vec<String>, Vec<String>) {
+        let sim = VirtualLaserCrossRig::new(
+            LaserCrossRig::default_rig(),
+            &RigErrors::none(),
+            CrossNoise::default(),
+            1,
+        )
+        .unwrap();
+        let rig = ron::ser::to_string_pretty(&sim.nominal, Default::default()).unwrap();
+        let c0 = sim
+            .image_crosses_exact(&pose_from_xyz_abc(Vector3::zeros(), Vector3::zeros()))
+            .unwrap();
+        let c1 = sim
+            .image_crosses_exact(&pose_from_xyz_abc(
+                Vector3::new(10.0, 0.0, -5.0),
+                Vector3::new(0.0, 1.0, 0.0),
+            ))
+            .unwrap();
+        let r = c0.iter().map(|c| cross_json(c, "a.png")).collect();
+        let c = c1.iter().map(|c| cross_json(c, "b.png")).collect();
+        (rig, r, c)
+    }
+
+    fn run_on(
+        rig: &str,
+        r: &[String],
+        c: &[String],
+        format: OutputFormat,
+    ) -> Result<String, CliError> {
+        fn three(v: &[String]) -> [(&str, &'static str); 3] {
+            let names = ["k.json", "p.json", "q.json"];
+            [0, 1, 2].map(|i| (v[i].as_str(), names[i]))
+        }
+        deviation_output(
+            (rig, "rig.ron"),
+            three(r),
+            three(c),
+            &CrossNoise::default(),
+            format,
+        )
+    }
+
+    #[test]
+    fn the_json_output_carries_the_deviation() {
+        let (rig, r, c) = files();
+        let out = run_on(&rig, &r, &c, OutputFormat::Json).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["format"], 1);
+        assert!((v["translation_mm"]["x"].as_f64().unwrap() - 10.0).abs() < 1e-9);
+        assert!((v["translation_mm"]["z"].as_f64().unwrap() + 5.0).abs() < 1e-9);
+        assert!((v["rotation_deg"]["b"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+        assert!(v["translation_sigma_mm"]["y"].as_f64().unwrap() < 1e-3);
+        assert!(v["redundancy_mm"]["x"].as_f64().unwrap().abs() < 1e-9);
+        let csv = run_on(&rig, &r, &c, OutputFormat::Csv).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 2);
+        assert_eq!(lines[0].split(',').count(), lines[1].split(',').count());
+    }
+
+    #[test]
+    fn bad_inputs_name_the_file_or_the_screen() {
+        let (rig, r, c) = files();
+        let mut no_cross = c.clone();
+        no_cross[2] = "{\"format\":1,\"image\":\"q1.png\",\"center\":null}".into();
+        let e = run_on(&rig, &r, &no_cross, OutputFormat::Json).unwrap_err();
+        assert_eq!(e.status, 2);
+        assert!(e.message.contains("q (Z beam)"), "{}", e.message);
+        let mut broken = c.clone();
+        broken[1] = "{\"format\":1,\"center\":{\"x\":\"a\",\"y\":1}}".into();
+        let e = run_on(&rig, &r, &broken, OutputFormat::Json).unwrap_err();
+        assert!(
+            e.message.contains("p.json") && e.message.contains("center.x"),
+            "{}",
+            e.message
+        );
+        let e = run_on("(format: 1", &r, &c, OutputFormat::Json).unwrap_err();
+        assert!(e.message.contains("rig.ron"), "{}", e.message);
+        let mut v2 = c.clone();
+        v2[0] = v2[0].replacen("\"format\":1", "\"format\":2", 1);
+        assert!(run_on(&rig, &r, &v2, OutputFormat::Json)
+            .unwrap_err()
+            .message
+            .contains("format"));
+    }
+}
