@@ -32,25 +32,11 @@
 //! column-equilibrated normal matrix (independent of the mm/rad units);
 //! above 1e12 the pose is refused as undetermined.
 //!
-//! # Redundancy (the seed's "means for verification")
+//! # Redundancy
 //!
-//! Each translation component is seen by two screens (x by p and q, y by k
-//! and q, z by k and p). As in the seed, the rotation is read off the line
-//! tilts alone (a 3-parameter fit to the six tilts, which do not depend on
-//! the translation); then the hit on screen i alone gives t = h_i − s_i R d_i
-//! (s_i from the fitted pose); the difference of the two estimates of each
-//! component of Δt is reported. It is zero to noise level on a correctly
-//! described rig and grows with the rig errors (wrong l_i, beam
-//! misalignment), which makes it the consistency check the seed intends.
-//!
-//! Why not use the full fit's rotation: the six hit coordinates determine
-//! the six pose components by themselves (the tilts are ten times weaker),
-//! so the full fit makes the hits agree almost whatever the rig error, and
-//! the pairs would agree by construction. The price of the tilt rotation
-//! is noise: each estimate carries l σ_tilt (≈ 10 µm at 300 mm and
-//! 0.002°), so the check resolves rig errors of tens of µm, not single µm;
-//! the full fit's whitened residuals (`*_residual_sigma`) are the sharper
-//! test.
+//! The seed's redundant pair of estimates of every translation ("means for
+//! verification") is computed by [`super::redundancy`] and reported with
+//! the deviation.
 
 use nalgebra::{
     DMatrix, DVector, Isometry3, Matrix2, Matrix3, Matrix6, Rotation3, Translation3,
@@ -60,6 +46,7 @@ use nalgebra::{
 use super::first_order::first_order_deviation;
 use super::forward::{check_on_screen, check_range, screen_cross_unchecked};
 use super::image_from_screen::{ImageCross, ScreenCross};
+use super::redundancy::{redundant_translations, RedundantTranslation, REDUNDANT_SCREENS};
 use super::rig::{LaserCrossRig, RigGeometry};
 use super::{LaserCrossError, ScreenId};
 use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
@@ -254,7 +241,7 @@ impl Default for InverseOptions {
     }
 }
 
-fn lm_options() -> LmOptions {
+pub(crate) fn lm_options() -> LmOptions {
     LmOptions {
         max_iterations: 50,
         gradient_tolerance: 1e-12,
@@ -398,101 +385,6 @@ pub fn deviation_params(p0: &Vector6<f64>, p1: &Vector6<f64>) -> Vector6<f64> {
     let (r0, t0) = pose_of(p0);
     let (r1, t1) = pose_of(p1);
     params_of(&(r1 * r0.transpose()), &(t1 - t0))
-}
-
-struct TiltProblem<'a> {
-    geometry: &'a RigGeometry,
-    observed: &'a [WeightedCross; 3],
-}
-
-impl LeastSquaresProblem for TiltProblem<'_> {
-    fn parameter_count(&self) -> usize {
-        3
-    }
-    fn residual_count(&self) -> usize {
-        6
-    }
-    fn residuals(&self, params: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), LmError> {
-        // The line directions n × R m do not depend on the translation.
-        let r = *Rotation3::from_euler_angles(params[0], params[1], params[2]).matrix();
-        for id in ScreenId::ALL {
-            let i = id.index();
-            let res = screen_residuals(self.geometry, id, &self.observed[i], &r, &Vector3::zeros())
-                .map_err(|e| LmError::Model(e.to_string()))?;
-            out[2 * i] = res[2];
-            out[2 * i + 1] = res[3];
-        }
-        Ok(())
-    }
-}
-
-/// The rotation (Euler rad) that best explains the six line tilts alone,
-/// as the seed reads the angles off the crosses.
-pub fn rotation_from_tilts(
-    geometry: &RigGeometry,
-    observed: &[WeightedCross; 3],
-    start_rad: &Vector3<f64>,
-) -> Result<Vector3<f64>, LaserCrossError> {
-    let report = minimize(
-        &TiltProblem { geometry, observed },
-        &DVector::from_column_slice(start_rad.as_slice()),
-        &lm_options(),
-    )
-    .map_err(|e| {
-        LaserCrossError::PoseOutOfRange(format!("no rotation explains the line tilts ({e})"))
-    })?;
-    Ok(Vector3::new(
-        report.params[0],
-        report.params[1],
-        report.params[2],
-    ))
-}
-
-/// The seed's redundant translation estimates: the rotation from the line
-/// tilts alone, then the translation from each screen's hit alone,
-/// t = h − s R d with the lever s from the fitted pose (see the module
-/// doc): `[x from p, x from q], [y from k, y from q], [z from k, z from p]`
-/// (mm).
-pub fn redundant_translations(
-    geometry: &RigGeometry,
-    observed: &[WeightedCross; 3],
-    params: &Vector6<f64>,
-) -> Result<[[f64; 2]; 3], LaserCrossError> {
-    let euler = rotation_from_tilts(
-        geometry,
-        observed,
-        &Vector3::new(params[3], params[4], params[5]),
-    )?;
-    let r = *Rotation3::from_euler_angles(euler.x, euler.y, euler.z).matrix();
-    let t = Vector3::new(params[0], params[1], params[2]);
-    let from_screen = |i: usize| {
-        let s = &geometry.screens[i];
-        let c = observed[i].cross.center_mm;
-        let hit = s.origin + s.u * c[0] + s.v * c[1];
-        let d = r * geometry.beams[i].direction;
-        let lever = s.normal.dot(&(s.origin - t)) / s.normal.dot(&d);
-        hit - d * lever
-    };
-    let (k, p, q) = (from_screen(0), from_screen(1), from_screen(2));
-    Ok([[p.x, q.x], [k.y, q.y], [k.z, p.z]])
-}
-
-/// Which screens give the two estimates of x, y, z.
-pub const REDUNDANT_SCREENS: [[ScreenId; 2]; 3] = [
-    [ScreenId::P, ScreenId::Q],
-    [ScreenId::K, ScreenId::Q],
-    [ScreenId::K, ScreenId::P],
-];
-
-/// The two estimates of one translation component of the deviation.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct RedundantTranslation {
-    /// The screens giving the two estimates.
-    pub screens: [ScreenId; 2],
-    /// The two estimates (mm).
-    pub estimates_mm: [f64; 2],
-    /// Their difference, first minus second (mm): the consistency residual.
-    pub difference_mm: f64,
 }
 
 /// The measured 6-DoF deviation between a reference and a current pose:

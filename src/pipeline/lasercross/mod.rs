@@ -40,6 +40,7 @@ pub mod first_order;
 pub mod forward;
 pub mod image_from_screen;
 pub mod inverse;
+pub mod redundancy;
 pub mod rig;
 pub mod rig_calibration;
 pub mod screen_calibration;
