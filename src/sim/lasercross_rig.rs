@@ -46,7 +46,9 @@ use rand_distr::{Distribution, Normal};
 use crate::pipeline::lasercross::image_from_screen::{
     h_tilt_rad, v_tilt_rad, ImageCross, LensDistortion, ScreenCross,
 };
-use crate::pipeline::lasercross::inverse::CrossNoise;
+use crate::pipeline::lasercross::inverse::{
+    measure_deviation, CrossNoise, InverseOptions, PoseDeviation,
+};
 use crate::pipeline::lasercross::rig::{LaserCrossRig, RigGeometry};
 use crate::pipeline::lasercross::rig_calibration::KnownPoseStation;
 use crate::pipeline::lasercross::screen_calibration::DotCorrespondence;
@@ -213,6 +215,60 @@ impl SweepStation {
             crosses: self.crosses,
         }
     }
+}
+
+/// One row of a calibration table (seed 000, "System Calibration"): the
+/// reference instrument's travel from the first station against the rig's
+/// measured deviation — the (X_i, ΔS_i) pairs a compensation model is
+/// built from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationRow {
+    /// Travel read by the reference instrument (mm or deg).
+    pub reference: f64,
+    /// The same component measured by the rig (mm or deg).
+    pub measured: f64,
+    /// measured − reference (mm or deg).
+    pub error: f64,
+    /// The full measured deviation.
+    pub deviation: PoseDeviation,
+}
+
+/// Measures every station of a sweep against its first station with the
+/// believed `rig` and compares with the reference instrument.
+pub fn calibration_table(
+    rig: &LaserCrossRig,
+    stations: &[SweepStation],
+    stage: StageMove,
+    axis: usize,
+    noise: &CrossNoise,
+) -> Result<Vec<CalibrationRow>, LaserCrossError> {
+    let Some(first) = stations.first() else {
+        return Ok(Vec::new());
+    };
+    let axis = axis.min(2);
+    stations[1..]
+        .iter()
+        .map(|s| {
+            let deviation = measure_deviation(
+                rig,
+                &first.crosses,
+                &s.crosses,
+                noise,
+                &InverseOptions::default(),
+            )?;
+            let measured = match stage {
+                StageMove::Translation => deviation.translation_mm[axis],
+                StageMove::Rotation => deviation.rotation_deg[axis],
+            };
+            let reference = s.reference_reading - first.reference_reading;
+            Ok(CalibrationRow {
+                reference,
+                measured,
+                error: measured - reference,
+                deviation,
+            })
+        })
+        .collect()
 }
 
 /// Distance of the translation stage's home from the nominal pose (mm).

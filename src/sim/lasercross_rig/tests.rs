@@ -1,11 +1,9 @@
 //! Tests of the virtual laser-cross rig and the uncompensated error study
 //! (`cargo test -- --nocapture` prints the tables).
 
-use super::StageMove;
 use super::*;
 use crate::pipeline::geometry::pose::pose_from_xyz_abc;
 use crate::pipeline::lasercross::forward;
-use crate::pipeline::lasercross::inverse::{measure_deviation, InverseOptions};
 
 /// Travel stations 0, 5, ..., 70 mm.
 fn travel() -> Vec<f64> {
@@ -28,24 +26,20 @@ fn sweep_errors(
     axis: usize,
     rotation: bool,
 ) -> (f64, f64) {
+    let (stage, scale) = if rotation {
+        (StageMove::Rotation, 3600.0)
+    } else {
+        (StageMove::Translation, 1000.0)
+    };
+    let rows = calibration_table(rig, stations, stage, axis, &CrossNoise::default()).unwrap();
     let (mut along, mut across) = (0.0f64, 0.0f64);
-    let first = &stations[0];
-    for s in &stations[1..] {
-        let d = measure_deviation(
-            rig,
-            &first.crosses,
-            &s.crosses,
-            &CrossNoise::default(),
-            &InverseOptions::default(),
-        )
-        .unwrap();
-        let reference = s.reference_reading - first.reference_reading;
-        let (values, scale) = if rotation {
-            (d.rotation_deg, 3600.0)
+    for row in rows {
+        along = along.max((row.error * scale).abs());
+        let values = if rotation {
+            row.deviation.rotation_deg
         } else {
-            (d.translation_mm, 1000.0)
+            row.deviation.translation_mm
         };
-        along = along.max(((values[axis] - reference) * scale).abs());
         for k in (0..3).filter(|&k| k != axis) {
             across = across.max((values[k] * scale).abs());
         }
