@@ -188,7 +188,8 @@ impl SweepStation {
     /// The pose as the calibration knows it: the stage's nominal home and
     /// the reference instrument's reading along or about `axis` (the
     /// stage's positioning error is in the reading; its wobble is not
-    /// known to anyone).
+    /// known to anyone). `axis` is 0 (X), 1 (Y) or 2 (Z); larger values
+    /// mean Z (the sweeps refuse them, so a station never has one).
     pub fn known_pose(&self, stage: StageMove, axis: usize) -> Isometry3<f64> {
         let axis = axis.min(2);
         match stage {
@@ -242,10 +243,14 @@ pub fn calibration_table(
     axis: usize,
     noise: &CrossNoise,
 ) -> Result<Vec<CalibrationRow>, LaserCrossError> {
+    if axis > 2 {
+        return Err(LaserCrossError::InvalidRig(format!(
+            "stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)"
+        )));
+    }
     let Some(first) = stations.first() else {
         return Ok(Vec::new());
     };
-    let axis = axis.min(2);
     stations[1..]
         .iter()
         .map(|s| {
@@ -476,7 +481,11 @@ impl VirtualLaserCrossRig {
         axis: usize,
         travel_mm: &[f64],
     ) -> Result<Vec<SweepStation>, LaserCrossError> {
-        let axis = axis.min(2);
+        if axis > 2 {
+            return Err(LaserCrossError::InvalidRig(format!(
+                "stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)"
+            )));
+        }
         let mut out = Vec::with_capacity(travel_mm.len());
         for &s in travel_mm {
             let actual = s + self.rng.random_range(-1e-3..1e-3);
@@ -512,7 +521,11 @@ impl VirtualLaserCrossRig {
         axis: usize,
         angles_deg: &[f64],
     ) -> Result<Vec<SweepStation>, LaserCrossError> {
-        let axis = axis.min(2);
+        if axis > 2 {
+            return Err(LaserCrossError::InvalidRig(format!(
+                "stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)"
+            )));
+        }
         let mut out = Vec::with_capacity(angles_deg.len());
         for &angle in angles_deg {
             let actual = angle + self.rng.random_range(-2.0..2.0) / 3600.0;

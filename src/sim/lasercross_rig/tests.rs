@@ -207,6 +207,11 @@ fn the_sweeps_report_the_instruments_readings() {
         assert!((s.reference_reading - actual).abs() <= 0.5e-3 + 1e-12);
         assert!((actual - s.commanded).abs() <= 1e-3 + 1e-12);
     }
+    assert!(sim
+        .translation_sweep(3, &[0.0])
+        .unwrap_err()
+        .to_string()
+        .contains("axis 3"));
     let stations = sim.rotation_sweep(0, &[0.0, 5.0]).unwrap();
     let (a, _, _) = stations[1].meas_from_fixture.rotation.euler_angles();
     assert!((stations[1].reference_reading - a.to_degrees()).abs() <= 0.5 / 3600.0 + 1e-12);
