@@ -322,14 +322,11 @@ fn error_budget_by_source_is_printed() {
     }
 }
 
-#[test]
-fn calibrating_the_screens_removes_the_camera_errors() {
-    // Dot grids of 8 mm pitch, 0.05 px dot noise, on each screen of the
-    // typical rig; the fitted maps replace the believed cameras. What
-    // remains of the raw error is the fixture's (beam tips, l_i) and the
-    // screens' mounting, bow and grid print: the distortion share goes.
-    let mut sim = VirtualLaserCrossRig::typical(8).unwrap();
+/// The believed rig with every camera calibrated from an 8 mm dot grid at
+/// 0.05 px dot noise, and the per-screen RMS residuals (µm).
+fn with_calibrated_screens(sim: &mut VirtualLaserCrossRig) -> (LaserCrossRig, [f64; 3]) {
     let mut rig = sim.nominal.clone();
+    let mut rms_um = [0.0; 3];
     for id in ScreenId::ALL {
         let dots = sim.dot_grid(id, 8.0, 0.05).unwrap();
         let camera = &sim.truth.screens[id.index()].image_from_screen;
@@ -340,10 +337,24 @@ fn calibrating_the_screens_removes_the_camera_errors() {
             &Default::default(),
         )
         .unwrap();
-        println!("screen {id}: {} dots, RMS {:.2} µm", cal.dots, cal.rms_um);
-        // 0.05 px per coordinate at 20 px/mm: 2.5 µm, √2 per dot.
-        assert!(cal.rms_um < 4.5, "{}", cal.rms_um);
+        rms_um[id.index()] = cal.rms_um;
         rig.screens[id.index()].image_from_screen = cal.image_from_screen;
+    }
+    (rig, rms_um)
+}
+
+#[test]
+fn calibrating_the_screens_removes_the_camera_errors() {
+    // Dot grids of 8 mm pitch, 0.05 px dot noise, on each screen of the
+    // typical rig; the fitted maps replace the believed cameras. What
+    // remains of the raw error is the fixture's (beam tips, l_i) and the
+    // screens' mounting, bow and grid print: the distortion share goes.
+    let mut sim = VirtualLaserCrossRig::typical(8).unwrap();
+    let (rig, rms_um) = with_calibrated_screens(&mut sim);
+    for id in ScreenId::ALL {
+        println!("screen {id}: RMS {:.2} µm", rms_um[id.index()]);
+        // 0.05 px per coordinate at 20 px/mm: 2.5 µm, √2 per dot.
+        assert!(rms_um[id.index()] < 4.5, "{}", rms_um[id.index()]);
     }
     let mut worst = 0.0f64;
     for axis in 0..3 {
@@ -435,4 +446,40 @@ fn rig_constants_are_recovered_from_stage_moves() {
     }
     println!("  after calibration: worst rotation error {worst:.2}″ (before: ~35″)");
     assert!(worst < 5.0, "{worst}");
+}
+
+#[test]
+fn screen_and_rig_calibration_together_are_printed() {
+    // The typical rig, calibrated the physical way before any compensation
+    // model: dot grids fix the cameras, stage moves fix l_i and the beams.
+    // What is left (screen mounting and bow, the grid's own print, the
+    // stages' wobble, noise) is what the compensation stage must remove.
+    let mut sim = VirtualLaserCrossRig::typical(13).unwrap();
+    let (rig, _) = with_calibrated_screens(&mut sim);
+    let stations = calibration_stations(&mut sim);
+    let cal = crate::pipeline::lasercross::rig_calibration::calibrate_rig(
+        &rig,
+        &stations,
+        &CrossNoise::default(),
+    )
+    .unwrap();
+    let rig = cal.rig;
+    let (mut t, mut r) = (0.0f64, 0.0f64);
+    println!("typical rig after screen + rig calibration (fresh sweeps):");
+    for axis in 0..3 {
+        let s = sim.translation_sweep(axis, &travel()).unwrap();
+        let a = sweep_errors(&rig, &s, axis, false).0;
+        let s = sim.rotation_sweep(axis, &angles()).unwrap();
+        let b = sweep_errors(&rig, &s, axis, true).0;
+        println!(
+            "  {}: travel {a:.1} µm, rotation {b:.1}″",
+            ["X", "Y", "Z"][axis]
+        );
+        t = t.max(a);
+        r = r.max(b);
+    }
+    // Before: 98 µm / 40″. The screen mounting (16 µm / 8″ in the error
+    // budget) is not calibrated here, so ~20 µm / 10″ bound what remains.
+    assert!(t < 30.0, "{t}");
+    assert!(r < 15.0, "{r}");
 }
