@@ -4,6 +4,8 @@
 //! Exit status: 0 success, 2 malformed or unusable input (one message on
 //! stderr naming the file and the place), 1 any other failure.
 
+pub mod lasercross;
+
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
@@ -84,6 +86,8 @@ pub enum Command {
     Cross(cross::CrossArgs),
     /// Find every circular target in a grayscale image (FORMATS.md).
     Targets(targets::TargetsArgs),
+    /// The laser-cross fixture's 6-DoF deviation from reference and current crosses.
+    Lasercross(lasercross::LaserCrossArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -96,5 +100,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Repeatability { meas, format } => repeatability::run(meas, *format),
         Command::Cross(args) => cross::run(args),
         Command::Targets(args) => targets::run(args),
+        Command::Lasercross(args) => lasercross::run(args),
     }
 }

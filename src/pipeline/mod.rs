@@ -20,6 +20,7 @@
 pub mod geometry;
 pub mod image;
 pub mod iso9283;
+pub mod lasercross;
 pub mod levenberg_marquardt;
 pub mod stripe;
 pub mod targets;

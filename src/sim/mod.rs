@@ -7,3 +7,4 @@ pub mod pose_meter;
 pub mod robot;
 pub mod stripe_render;
 pub mod ellipse_render;
+pub mod lasercross_rig;
