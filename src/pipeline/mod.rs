@@ -18,5 +18,6 @@
 //! | camera | pinhole fx, fy, cx, cy with OpenCV distortion k1, k2, p1, p2, k3 |
 
 pub mod geometry;
+pub mod handeye;
 pub mod image;
 pub mod levenberg_marquardt;

@@ -1,0 +1,263 @@
+//! `refined`: nonlinear least squares over X and Y together on
+//! SE(3) × SE(3), with a robust loss, started from [`super::li`].
+//!
+//! Model (FORMATS.md): meas_i = Y · robot_i · X. For station i with the
+//! prediction P_i = Y robot_i X the residual is the 6-vector
+//!
+//! r_i = √w_i · [ (t_meas,i − t_P,i) / σ_t ;  log(R_meas,i R_P,iᵀ) / σ_r ],
+//!
+//! in the measurement frame: the translation error in mm and the rotation
+//! error as a rotation vector in rad, each divided by its noise scale so
+//! that mm and rad can share one sum of squares. The scales are not known
+//! in advance: they are re-estimated robustly every round as
+//! σ = 1.4826 · median |residual component| (MAD) of the current solution.
+//! This is the maximum-likelihood problem when the measurement noise is
+//! isotropic in the measurement frame; robot noise enters through the
+//! lever arm of X and makes it only approximately so.
+//!
+//! Robust loss: Huber on the station's normalised residual
+//! u_i = |r_i| / √6 with k = 2, by iteratively reweighted least squares
+//! (w_i = 1 for u_i ≤ k, k/u_i above). A station with a gross error thus
+//! pulls linearly, not quadratically, and is reported as an outlier.
+//!
+//! Parameters: (t_X, φ_X, t_Y, φ_Y), φ the rotation vector. A step
+//! δ = (δt_X, δφ_X, δt_Y, δφ_Y) is applied as t ← t + δt, R ← exp(δφ) R
+//! (`LeastSquaresProblem::retract`), so the covariance at the optimum is
+//! that of small translations along and rotations about the axes of the
+//! parent frame: X in the flange frame, Y in the measurement frame —
+//! directly the 1-sigma mm and degrees per axis reported by
+//! [`super::uncertainty`]. The Jacobian is taken by central differences
+//! through the same retraction.
+use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use super::stations::Station;
+use super::HandEyeError;
+use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
+
+/// Huber threshold on the normalised station residual.
+pub const HUBER_K: f64 = 2.0;
+/// Smallest noise scales used for weighting (noise-free data would give 0).
+const MIN_SIGMA_MM: f64 = 1e-9;
+const MIN_SIGMA_RAD: f64 = 1e-12;
+/// IRLS rounds at most.
+const MAX_ROUNDS: usize = 8;
+
+/// The refined solution and its covariance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefinedFit {
+    /// X = `flange_from_target`.
+    pub flange_from_target: Isometry3<f64>,
+    /// Y = `meas_from_base`.
+    pub meas_from_base: Isometry3<f64>,
+    /// 12x12 covariance of (δt_X mm, δφ_X rad, δt_Y mm, δφ_Y rad); `None`
+    /// when there are no spare degrees of freedom.
+    pub covariance: Option<DMatrix<f64>>,
+    /// Final Huber weight of every station (1 = full weight).
+    pub weights: Vec<f64>,
+    /// Translation noise scale σ_t estimated from the residuals (mm).
+    pub sigma_mm: f64,
+    /// Rotation noise scale σ_r estimated from the residuals (rad).
+    pub sigma_rad: f64,
+}
+
+struct Problem<'a> {
+    stations: &'a [Station],
+    sqrt_weights: Vec<f64>,
+    sigma_mm: f64,
+    sigma_rad: f64,
+}
+
+fn unpack(p: &DVector<f64>) -> (Isometry3<f64>, Isometry3<f64>) {
+    let pose = |o: usize| {
+        Isometry3::from_parts(
+            Translation3::new(p[o], p[o + 1], p[o + 2]),
+            UnitQuaternion::from_scaled_axis(Vector3::new(p[o + 3], p[o + 4], p[o + 5])),
+        )
+    };
+    (pose(0), pose(6))
+}
+
+fn pack(x: &Isometry3<f64>, y: &Isometry3<f64>) -> DVector<f64> {
+    let mut p = DVector::zeros(12);
+    for (o, pose) in [(0, x), (6, y)] {
+        let t = pose.translation.vector;
+        let r = pose.rotation.scaled_axis();
+        for k in 0..3 {
+            p[o + k] = t[k];
+            p[o + 3 + k] = r[k];
+        }
+    }
+    p
+}
+
+/// Raw residual of one station: (translation mm, rotation vector rad).
+fn raw_residual(
+    s: &Station,
+    x: &Isometry3<f64>,
+    y: &Isometry3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let p = y * s.base_from_flange * x;
+    (
+        s.meas_from_target.translation.vector - p.translation.vector,
+        (s.meas_from_target.rotation * p.rotation.inverse()).scaled_axis(),
+    )
+}
+
+impl LeastSquaresProblem for Problem<'_> {
+    fn parameter_count(&self) -> usize {
+        12
+    }
+
+    fn residual_count(&self) -> usize {
+        6 * self.stations.len()
+    }
+
+    fn residuals(&self, params: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), LmError> {
+        let (x, y) = unpack(params);
+        for (i, s) in self.stations.iter().enumerate() {
+            let (dt, dr) = raw_residual(s, &x, &y);
+            let w = self.sqrt_weights[i];
+            for k in 0..3 {
+                out[6 * i + k] = w * dt[k] / self.sigma_mm;
+                out[6 * i + 3 + k] = w * dr[k] / self.sigma_rad;
+            }
+        }
+        Ok(())
+    }
+
+    fn jacobian(&self, params: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), LmError> {
+        let m = self.residual_count();
+        let mut plus = DVector::zeros(m);
+        let mut minus = DVector::zeros(m);
+        for j in 0..12 {
+            // Steps of 1e-4 mm and 1e-7 rad: central-difference truncation
+            // ~h² · curvature, far below the noise of any real station set.
+            let h = if j % 6 < 3 { 1e-4 } else { 1e-7 };
+            let mut delta = DVector::zeros(12);
+            delta[j] = h;
+            self.residuals(&self.retract(params, &delta), &mut plus)?;
+            delta[j] = -h;
+            self.residuals(&self.retract(params, &delta), &mut minus)?;
+            out.set_column(j, &((&plus - &minus) / (2.0 * h)));
+        }
+        Ok(())
+    }
+
+    fn retract(&self, params: &DVector<f64>, delta: &DVector<f64>) -> DVector<f64> {
+        let mut p = params.clone();
+        for o in [0, 6] {
+            for k in 0..3 {
+                p[o + k] += delta[o + k];
+            }
+            let r = UnitQuaternion::from_scaled_axis(Vector3::new(
+                delta[o + 3],
+                delta[o + 4],
+                delta[o + 5],
+            )) * UnitQuaternion::from_scaled_axis(Vector3::new(
+                params[o + 3],
+                params[o + 4],
+                params[o + 5],
+            ));
+            let v = r.scaled_axis();
+            for k in 0..3 {
+                p[o + 3 + k] = v[k];
+            }
+        }
+        p
+    }
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_unstable_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Robust noise scales (MAD of the residual components) of a solution.
+pub fn robust_sigmas(stations: &[Station], x: &Isometry3<f64>, y: &Isometry3<f64>) -> (f64, f64) {
+    let mut t = Vec::with_capacity(3 * stations.len());
+    let mut r = Vec::with_capacity(3 * stations.len());
+    for s in stations {
+        let (dt, dr) = raw_residual(s, x, y);
+        t.extend(dt.iter().map(|v| v.abs()));
+        r.extend(dr.iter().map(|v| v.abs()));
+    }
+    (
+        (1.4826 * median(&mut t)).max(MIN_SIGMA_MM),
+        (1.4826 * median(&mut r)).max(MIN_SIGMA_RAD),
+    )
+}
+
+/// Refines (X, Y) from a start (usually `li`), with a Huber loss if
+/// `robust`.
+pub fn refine(
+    stations: &[Station],
+    start_x: &Isometry3<f64>,
+    start_y: &Isometry3<f64>,
+    robust: bool,
+) -> Result<RefinedFit, HandEyeError> {
+    let mut x = *start_x;
+    let mut y = *start_y;
+    let mut weights = vec![1.0; stations.len()];
+    let mut last = None;
+    for round in 0..MAX_ROUNDS {
+        let (sigma_mm, sigma_rad) = robust_sigmas(stations, &x, &y);
+        if robust && round > 0 {
+            for (w, s) in weights.iter_mut().zip(stations) {
+                let (dt, dr) = raw_residual(s, &x, &y);
+                let u = ((dt / sigma_mm).norm_squared() + (dr / sigma_rad).norm_squared()).sqrt()
+                    / 6f64.sqrt();
+                *w = if u <= HUBER_K { 1.0 } else { HUBER_K / u };
+            }
+        }
+        let problem = Problem {
+            stations,
+            sqrt_weights: weights.iter().map(|w| w.sqrt()).collect(),
+            sigma_mm,
+            sigma_rad,
+        };
+        let report = minimize(&problem, &pack(&x, &y), &LmOptions::default())
+            .map_err(HandEyeError::Refinement)?;
+        let (nx, ny) = unpack(&report.params);
+        let moved = (nx.translation.vector - x.translation.vector).norm() / sigma_mm
+            + nx.rotation.angle_to(&x.rotation) / sigma_rad
+            + (ny.translation.vector - y.translation.vector).norm() / sigma_mm
+            + ny.rotation.angle_to(&y.rotation) / sigma_rad;
+        x = nx;
+        y = ny;
+        // Residuals were divided by σ, the parameters are in mm and rad, so
+        // s²(JᵀJ)⁻¹ is already in mm and rad.
+        last = Some((report.covariance(None), sigma_mm, sigma_rad));
+        // Converged once a round moves the solution by a small fraction of
+        // the noise (and at once for a plain least-squares fit after the
+        // first round has set the scales).
+        if round > 0 && (moved < 1e-3 || !robust) {
+            break;
+        }
+    }
+    let (covariance, sigma_mm, sigma_rad) = last.ok_or(HandEyeError::NotFinite)?;
+    if !(x
+        .translation
+        .vector
+        .iter()
+        .chain(y.translation.vector.iter()))
+    .all(|v| v.is_finite())
+    {
+        return Err(HandEyeError::NotFinite);
+    }
+    Ok(RefinedFit {
+        flange_from_target: x,
+        meas_from_base: y,
+        covariance,
+        weights,
+        sigma_mm,
+        sigma_rad,
+    })
+}
