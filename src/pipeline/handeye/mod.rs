@@ -242,6 +242,8 @@ pub struct HandEyeOptions {
     pub min_pair_rotation_deg: f64,
     /// Huber loss in `refined` (otherwise plain least squares).
     pub robust: bool,
+    /// Where `refined` models the measurement noise as isotropic.
+    pub noise_frame: refined::NoiseFrame,
 }
 
 impl Default for HandEyeOptions {
@@ -250,6 +252,7 @@ impl Default for HandEyeOptions {
             pairs: PairSelection::Consecutive,
             min_pair_rotation_deg: 1.0,
             robust: true,
+            noise_frame: refined::NoiseFrame::Auto,
         }
     }
 }
@@ -377,7 +380,7 @@ fn solve_method(
                 Some(start) => start,
                 None => li::solve(stations)?,
             };
-            let fit = refined::refine(stations, &x0, &y0, options.robust)?;
+            let fit = refined::refine(stations, &x0, &y0, options.robust, options.noise_frame)?;
             let uncertainty = fit
                 .covariance
                 .as_ref()

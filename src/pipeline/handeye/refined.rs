@@ -8,7 +8,22 @@
 //!
 //! in the measurement frame: the translation error in mm and the rotation
 //! error as a rotation vector in rad, each divided by its noise scale so
-//! that mm and rad can share one sum of squares. The scales are not known
+//! that mm and rad can share one sum of squares. That is the right model
+//! when the measuring system's noise is isotropic in its own frame (a
+//! tracker, a stereo system looking at targets on the flange). When the
+//! measured pose is itself the inverse of what the sensor measured (a
+//! camera on the flange looking at a fixed board: meas_from_target is then
+//! board_from_camera), the noise is isotropic in the *target* frame and a
+//! rotation error of the camera moves the target's position by the whole
+//! viewing distance. [`NoiseFrame::Target`] compares the inverses instead,
+//!
+//! r_i = √w_i · [ (t(meas_i⁻¹) − t(P_i⁻¹)) / σ_t ;  log(R_meas,iᵀ R_P,i) / σ_r ].
+//!
+//! [`NoiseFrame::Auto`] fits both and keeps the more likely one: with 3n
+//! translation and 3n rotation residuals of scales σ_t, σ_r the Gaussian
+//! log-likelihood is −3n log(σ_t σ_r) + const, and inversion preserves the
+//! Haar measure of SE(3), so the two models are compared on equal terms by
+//! the product σ_t σ_r. The scales are not known
 //! in advance: they are re-estimated robustly every round as
 //! σ = 1.4826 · median |residual component| (MAD) of the current solution.
 //! This is the maximum-likelihood problem when the measurement noise is
@@ -34,6 +49,18 @@ use super::stations::Station;
 use super::HandEyeError;
 use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
 
+/// In which frame the measurement noise is modelled as isotropic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NoiseFrame {
+    /// Fit both and keep the more likely (see the module documentation).
+    #[default]
+    Auto,
+    /// Isotropic in the measurement frame (tracker, stereo on targets).
+    Measurement,
+    /// Isotropic in the target frame (the measured pose is an inverse).
+    Target,
+}
+
 /// Huber threshold on the normalised station residual.
 pub const HUBER_K: f64 = 2.0;
 /// Smallest noise scales used for weighting (noise-free data would give 0).
@@ -58,6 +85,8 @@ pub struct RefinedFit {
     pub sigma_mm: f64,
     /// Rotation noise scale σ_r estimated from the residuals (rad).
     pub sigma_rad: f64,
+    /// The noise frame used (never `Auto`).
+    pub frame: NoiseFrame,
 }
 
 struct Problem<'a> {
@@ -65,6 +94,7 @@ struct Problem<'a> {
     sqrt_weights: Vec<f64>,
     sigma_mm: f64,
     sigma_rad: f64,
+    frame: NoiseFrame,
 }
 
 fn unpack(p: &DVector<f64>) -> (Isometry3<f64>, Isometry3<f64>) {
@@ -95,11 +125,16 @@ fn raw_residual(
     s: &Station,
     x: &Isometry3<f64>,
     y: &Isometry3<f64>,
+    frame: NoiseFrame,
 ) -> (Vector3<f64>, Vector3<f64>) {
     let p = y * s.base_from_flange * x;
+    let (m, p) = match frame {
+        NoiseFrame::Target => (s.meas_from_target.inverse(), p.inverse()),
+        NoiseFrame::Measurement | NoiseFrame::Auto => (s.meas_from_target, p),
+    };
     (
-        s.meas_from_target.translation.vector - p.translation.vector,
-        (s.meas_from_target.rotation * p.rotation.inverse()).scaled_axis(),
+        m.translation.vector - p.translation.vector,
+        (m.rotation * p.rotation.inverse()).scaled_axis(),
     )
 }
 
@@ -115,7 +150,7 @@ impl LeastSquaresProblem for Problem<'_> {
     fn residuals(&self, params: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), LmError> {
         let (x, y) = unpack(params);
         for (i, s) in self.stations.iter().enumerate() {
-            let (dt, dr) = raw_residual(s, &x, &y);
+            let (dt, dr) = raw_residual(s, &x, &y, self.frame);
             let w = self.sqrt_weights[i];
             for k in 0..3 {
                 out[6 * i + k] = w * dt[k] / self.sigma_mm;
@@ -181,11 +216,16 @@ fn median(values: &mut [f64]) -> f64 {
 }
 
 /// Robust noise scales (MAD of the residual components) of a solution.
-pub fn robust_sigmas(stations: &[Station], x: &Isometry3<f64>, y: &Isometry3<f64>) -> (f64, f64) {
+pub fn robust_sigmas(
+    stations: &[Station],
+    x: &Isometry3<f64>,
+    y: &Isometry3<f64>,
+    frame: NoiseFrame,
+) -> (f64, f64) {
     let mut t = Vec::with_capacity(3 * stations.len());
     let mut r = Vec::with_capacity(3 * stations.len());
     for s in stations {
-        let (dt, dr) = raw_residual(s, x, y);
+        let (dt, dr) = raw_residual(s, x, y, frame);
         t.extend(dt.iter().map(|v| v.abs()));
         r.extend(dr.iter().map(|v| v.abs()));
     }
@@ -196,22 +236,44 @@ pub fn robust_sigmas(stations: &[Station], x: &Isometry3<f64>, y: &Isometry3<f64
 }
 
 /// Refines (X, Y) from a start (usually `li`), with a Huber loss if
-/// `robust`.
+/// `robust`, modelling the noise in `frame`.
 pub fn refine(
     stations: &[Station],
     start_x: &Isometry3<f64>,
     start_y: &Isometry3<f64>,
     robust: bool,
+    frame: NoiseFrame,
+) -> Result<RefinedFit, HandEyeError> {
+    match frame {
+        NoiseFrame::Auto => {
+            let a = refine_in(stations, start_x, start_y, robust, NoiseFrame::Measurement)?;
+            let b = refine_in(stations, start_x, start_y, robust, NoiseFrame::Target)?;
+            Ok(if b.sigma_mm * b.sigma_rad < a.sigma_mm * a.sigma_rad {
+                b
+            } else {
+                a
+            })
+        }
+        f => refine_in(stations, start_x, start_y, robust, f),
+    }
+}
+
+fn refine_in(
+    stations: &[Station],
+    start_x: &Isometry3<f64>,
+    start_y: &Isometry3<f64>,
+    robust: bool,
+    frame: NoiseFrame,
 ) -> Result<RefinedFit, HandEyeError> {
     let mut x = *start_x;
     let mut y = *start_y;
     let mut weights = vec![1.0; stations.len()];
     let mut last = None;
     for round in 0..MAX_ROUNDS {
-        let (sigma_mm, sigma_rad) = robust_sigmas(stations, &x, &y);
+        let (sigma_mm, sigma_rad) = robust_sigmas(stations, &x, &y, frame);
         if robust && round > 0 {
             for (w, s) in weights.iter_mut().zip(stations) {
-                let (dt, dr) = raw_residual(s, &x, &y);
+                let (dt, dr) = raw_residual(s, &x, &y, frame);
                 let u = ((dt / sigma_mm).norm_squared() + (dr / sigma_rad).norm_squared()).sqrt()
                     / 6f64.sqrt();
                 *w = if u <= HUBER_K { 1.0 } else { HUBER_K / u };
@@ -222,6 +284,7 @@ pub fn refine(
             sqrt_weights: weights.iter().map(|w| w.sqrt()).collect(),
             sigma_mm,
             sigma_rad,
+            frame,
         };
         let report = minimize(&problem, &pack(&x, &y), &LmOptions::default())
             .map_err(HandEyeError::Refinement)?;
@@ -259,5 +322,6 @@ pub fn refine(
         weights,
         sigma_mm,
         sigma_rad,
+        frame,
     })
 }

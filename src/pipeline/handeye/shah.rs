@@ -14,6 +14,12 @@
 //! top singular pair gives R_X and R_Z up to a common sign (fixed by
 //! det > 0) and each is projected onto the nearest rotation. Then
 //! R_A t_X − t_Z = R_Z t_B − t_A by least squares.
+//!
+//! Shah's rotations equal Li's ([`super::li`]) up to rounding: Li's
+//! homogeneous matrix M = [R_A ⊗ I, −I ⊗ R_Bᵀ] has
+//! MᵀM = [nI, −K'; −K'ᵀ, nI] with K' a row-major rearrangement of K, whose
+//! smallest eigenvector is K's top singular pair. Shah needs a 9x9 SVD
+//! instead of an 18-column QR; the tests show both agree.
 use nalgebra::{Isometry3, Matrix3, SMatrix};
 
 use super::separable::{nearest_rotation, simultaneous_translations, RCOND};
