@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+pub mod handeye;
+
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
 
@@ -67,6 +69,9 @@ pub struct Cli {
 pub enum Command {
     /// Print the program version.
     Version,
+    /// Hand-eye calibration: X = flange_from_target and Y = meas_from_base
+    /// from a station table (FORMATS.md).
+    Handeye(handeye::HandeyeArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -76,5 +81,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
             println!("poselab {}", crate::VERSION);
             Ok(())
         }
+        Command::Handeye(args) => handeye::run(args),
     }
 }

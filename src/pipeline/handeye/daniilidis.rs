@@ -62,15 +62,15 @@ pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError>
         let (a, a1, b, b1) = (vec_part(&qa), vec_part(&da), vec_part(&qb), vec_part(&db));
         let real = block(&a, &b);
         let dual = block(&a1, &b1);
-        for r in 0..3 {
+        for real_row in &real {
             let mut row = [0.0; 8];
-            row[..4].copy_from_slice(&real[r]);
+            row[..4].copy_from_slice(real_row);
             system.push_row(&row);
         }
-        for r in 0..3 {
+        for (dual_row, real_row) in dual.iter().zip(&real) {
             let mut row = [0.0; 8];
-            row[..4].copy_from_slice(&dual[r]);
-            row[4..].copy_from_slice(&real[r]);
+            row[..4].copy_from_slice(dual_row);
+            row[4..].copy_from_slice(real_row);
             system.push_row(&row);
         }
     }

@@ -32,7 +32,8 @@ pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError>
     let mut order = [0usize, 1, 2, 3];
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let (smallest, next) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
-    if !(next > 1e-10 * eig.eigenvalues[order[3]].max(f64::MIN_POSITIVE)) || !smallest.is_finite() {
+    let largest = eig.eigenvalues[order[3]].max(f64::MIN_POSITIVE);
+    if next.is_nan() || next <= 1e-10 * largest || !smallest.is_finite() {
         return Err(HandEyeError::Singular(
             "the rotation of X is not determined (Horaud)",
         ));

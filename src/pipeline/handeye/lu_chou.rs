@@ -78,7 +78,7 @@ pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError>
     let q = Vector4::new(v[0], v[1], v[2], v[3]);
     let p = Vector4::new(v[4], v[5], v[6], v[7]);
     let scale = q.norm();
-    if !(scale > 0.0) {
+    if scale.is_nan() || scale <= 0.0 {
         return Err(HandEyeError::Singular("X is not determined (Lu-Chou)"));
     }
     let (q, p) = (q / scale, p / scale);

@@ -345,6 +345,12 @@ pub fn prepare<'a>(
     })
 }
 
+/// X, Y and (for `refined`) their uncertainty.
+type Solved = (Isometry3<f64>, Isometry3<f64>, Option<Uncertainty>);
+
+/// Each method with its solution or its error, in [`Method::ALL`] order.
+pub type MethodResults = Vec<(Method, Result<HandEyeSolution, HandEyeError>)>;
+
 /// X (and Y where the method gives it) of one method on prepared data.
 /// `li_start` lets `refined` reuse an already computed `li` solution.
 fn solve_method(
@@ -352,7 +358,7 @@ fn solve_method(
     method: Method,
     options: &HandEyeOptions,
     li_start: Option<(Isometry3<f64>, Isometry3<f64>)>,
-) -> Result<(Isometry3<f64>, Isometry3<f64>, Option<Uncertainty>), HandEyeError> {
+) -> Result<Solved, HandEyeError> {
     let motions = &prepared.motions;
     let stations = prepared.stations;
     let x_only = |x: Isometry3<f64>| -> Result<_, HandEyeError> {
@@ -390,11 +396,7 @@ fn solve_method(
     }
 }
 
-fn finish(
-    prepared: &Prepared<'_>,
-    method: Method,
-    solved: (Isometry3<f64>, Isometry3<f64>, Option<Uncertainty>),
-) -> HandEyeSolution {
+fn finish(prepared: &Prepared<'_>, method: Method, solved: Solved) -> HandEyeSolution {
     let (x, y, uncertainty) = solved;
     let (residual, mut per_station) =
         residuals::evaluate(prepared.stations, &prepared.motions, &x, &y);
@@ -429,7 +431,7 @@ pub fn calibrate(
 pub fn calibrate_all(
     stations: &[Station],
     options: &HandEyeOptions,
-) -> Result<Vec<(Method, Result<HandEyeSolution, HandEyeError>)>, HandEyeError> {
+) -> Result<MethodResults, HandEyeError> {
     let prepared = prepare(stations, options)?;
     let mut li_start = None;
     let mut out = Vec::with_capacity(Method::ALL.len());

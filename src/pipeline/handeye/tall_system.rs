@@ -128,7 +128,7 @@ impl TallSystem {
             .ok_or(HandEyeError::Singular("the SVD did not converge"))?;
         let max = svd.singular_values.max();
         let min = svd.singular_values.min();
-        if !(max > 0.0) || min <= rcond * max {
+        if max.is_nan() || max <= 0.0 || min <= rcond * max {
             return Err(HandEyeError::Singular(what));
         }
         let x = svd

@@ -1,0 +1,88 @@
+//! `poselab handeye` at the binary level: exit statuses and streams.
+use std::process::Command;
+
+use poselab::cli::handeye::write_stations;
+use poselab::sim::handeye_stations::{simulate_stations, StationPlan};
+
+fn station_table(count: usize) -> String {
+    let sim = simulate_stations(&StationPlan {
+        count,
+        ..StationPlan::default()
+    })
+    .unwrap();
+    write_stations(&sim.stations)
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_poselab"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn refined_on_a_valid_table_prints_formats_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("poses.csv");
+    std::fs::write(&path, station_table(40)).unwrap();
+    let p = path.to_str().unwrap();
+    let (status, stdout, stderr) = run(&["handeye", p, "--method", "refined", "--format", "json"]);
+    assert_eq!(status, 0, "stderr: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["format"], 1);
+    assert_eq!(v["method"], "refined");
+    assert_eq!(v["n_poses"], 40);
+    // Default plan: X translation (12, -35, 180) mm, 0.02 mm noise.
+    assert!(
+        (v["x"]["z"].as_f64().unwrap() - 180.0).abs() < 0.1,
+        "{stdout}"
+    );
+    let (status, stdout, _) = run(&["handeye", p, "--all-methods", "--format", "csv"]);
+    assert_eq!(status, 0);
+    assert_eq!(stdout.lines().count(), 11);
+}
+
+#[test]
+fn bad_input_is_exit_2_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.csv");
+    let text: Vec<String> = station_table(6)
+        .replace('\n', "\r\n")
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 1 {
+                l.replacen(',', ",x", 1)
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    let text = text.join("\n");
+    std::fs::write(&path, text).unwrap();
+    let p = path.to_str().unwrap();
+    let (status, stdout, stderr) = run(&["handeye", p, "--method", "li"]);
+    assert_eq!(status, 2, "stderr: {stderr}");
+    assert!(stdout.is_empty());
+    assert!(stderr.contains("bad.csv:2: robot_y:"), "{stderr}");
+    let (status, _, stderr) = run(&["handeye", "/nonexistent/poses.csv", "--method", "li"]);
+    assert_eq!(status, 2);
+    assert!(stderr.contains("/nonexistent/poses.csv"), "{stderr}");
+    let (status, _, _) = run(&["handeye", p, "--method", "nope"]);
+    assert_eq!(status, 2);
+}
+
+#[test]
+fn too_few_stations_is_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.csv");
+    std::fs::write(&path, station_table(2)).unwrap();
+    let (status, _, stderr) = run(&["handeye", path.to_str().unwrap(), "--method", "tsai"]);
+    assert_eq!(status, 2);
+    assert!(stderr.contains("2 stations"), "{stderr}");
+}
