@@ -100,6 +100,18 @@ pub enum HandEyeError {
         /// Measured poses given.
         meas: usize,
     },
+    /// A translation too large to be a pose in a robot cell.
+    #[error(
+        "row {row}: the {which} translation is {norm_mm:e} mm, not a plausible pose (limit 1e9 mm)"
+    )]
+    ImplausibleTranslation {
+        /// The station's row.
+        row: u64,
+        /// "robot" or "meas".
+        which: &'static str,
+        /// Its length (mm).
+        norm_mm: f64,
+    },
     /// A pose with a NaN or infinite number.
     #[error("row {row}: the {which} pose has a component that is not a finite number")]
     NotFinitePose {
@@ -154,6 +166,16 @@ pub enum HandEyeError {
     ParallelAxes {
         /// Axis spread (deg).
         spread_deg: f64,
+    },
+    /// All-pairs motions requested for too many stations.
+    #[error("all station pairs of {stations} stations would be {pairs} motions; use consecutive pairs above {max} stations")]
+    TooManyPairs {
+        /// Stations given.
+        stations: usize,
+        /// Pairs that would be built.
+        pairs: usize,
+        /// The largest station count allowed with all pairs.
+        max: usize,
     },
     /// A linear system without a unique solution.
     #[error("{0}")]
@@ -298,6 +320,14 @@ pub fn prepare<'a>(
     options: &HandEyeOptions,
 ) -> Result<Prepared<'a>, HandEyeError> {
     validate_stations(stations)?;
+    if options.pairs == PairSelection::AllPairs && stations.len() > motions::MAX_ALL_PAIRS_STATIONS
+    {
+        return Err(HandEyeError::TooManyPairs {
+            stations: stations.len(),
+            pairs: stations.len() * (stations.len() - 1) / 2,
+            max: motions::MAX_ALL_PAIRS_STATIONS,
+        });
+    }
     let min_rad = options.min_pair_rotation_deg.to_radians();
     let set = motions::relative_motions(stations, options.pairs, min_rad);
     let first_row = stations.first().map_or(0, |s| s.row);

@@ -30,6 +30,10 @@ use nalgebra::Isometry3;
 
 use super::stations::Station;
 
+/// Most stations accepted with [`PairSelection::AllPairs`] (124,750 pairs):
+/// beyond it the quadratic pair count would take minutes and gigabytes.
+pub const MAX_ALL_PAIRS_STATIONS: usize = 500;
+
 /// Which station pairs become relative motions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PairSelection {

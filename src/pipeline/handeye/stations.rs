@@ -10,7 +10,7 @@
 //!
 //! Checked here, each failure naming the station's row: finite numbers,
 //! unit quaternions (a norm off by more than 1e-6 is an error, as in
-//! FORMATS.md), at least three stations, and no station repeated exactly
+//! FORMATS.md), translations below 1e9 mm, at least three stations, and no station repeated exactly
 //! (the same robot and measured pose twice adds no information and usually
 //! means a copied row). Duplicates are found by sorting, O(n log n).
 use nalgebra::Isometry3;
@@ -21,6 +21,9 @@ use crate::pipeline::geometry::pose::QUATERNION_NORM_TOLERANCE;
 /// Fewest stations that can determine X and Y (two independent relative
 /// motions need three stations).
 pub const MIN_STATIONS: usize = 3;
+
+/// Largest accepted translation length (mm).
+pub const MAX_TRANSLATION_MM: f64 = 1e9;
 
 /// One calibration station.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +71,16 @@ fn check_pose(pose: &Isometry3<f64>, row: u64, which: &'static str) -> Result<()
     let norm = q.norm();
     if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
         return Err(HandEyeError::NotUnitQuaternion { row, which, norm });
+    }
+    // Products of such numbers would overflow to infinity inside the
+    // solvers; no robot cell is a million kilometres wide.
+    let norm_mm = t.norm();
+    if norm_mm > MAX_TRANSLATION_MM {
+        return Err(HandEyeError::ImplausibleTranslation {
+            row,
+            which,
+            norm_mm,
+        });
     }
     Ok(())
 }
@@ -159,6 +172,20 @@ mod tests {
             stations_from_poses(&r, &m),
             Err(HandEyeError::LengthMismatch { robot: 3, meas: 2 })
         );
+    }
+
+    #[test]
+    fn an_absurd_translation_is_named_by_row() {
+        let mut s = three();
+        s[0].meas_from_target.translation.vector.x = 1e300;
+        assert!(matches!(
+            validate_stations(&s),
+            Err(HandEyeError::ImplausibleTranslation {
+                row: 1,
+                which: "meas",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -55,6 +55,24 @@ fn every_method_recovers_exact_x_and_y_to_1e_9() {
 }
 
 #[test]
+fn all_pairs_of_too_many_stations_are_refused() {
+    let sim = simulate_stations(&exact_plan(501, 4)).unwrap();
+    let options = HandEyeOptions {
+        pairs: PairSelection::AllPairs,
+        ..HandEyeOptions::default()
+    };
+    let err = calibrate(&sim.stations, Method::Tsai, &options).unwrap_err();
+    assert_eq!(
+        err,
+        HandEyeError::TooManyPairs {
+            stations: 501,
+            pairs: 125_250,
+            max: 500
+        }
+    );
+}
+
+#[test]
 fn all_pairs_selection_is_exact_too() {
     let sim = simulate_stations(&exact_plan(8, 9)).unwrap();
     let options = HandEyeOptions {
