@@ -294,8 +294,12 @@ fn opencv_noise(
     )
 }
 
-/// One trial of OpenCV's simulateData: (stations, true X).
-fn opencv_trial(rng: &mut ChaCha8Rng, poses: usize, noise: bool) -> (Vec<Station>, Isometry3<f64>) {
+/// One trial of OpenCV's simulateData: (stations, true X, true Y).
+fn opencv_trial(
+    rng: &mut ChaCha8Rng,
+    poses: usize,
+    noise: bool,
+) -> (Vec<Station>, Isometry3<f64>, Isometry3<f64>) {
     let deg = std::f64::consts::PI / 180.0;
     let cam2gripper = opencv_pose(rng, (10.0 * deg, 50.0 * deg), (0.05, 0.5));
     let target2base = opencv_pose(rng, (5.0 * deg, 85.0 * deg), (0.5, 3.5));
@@ -315,7 +319,11 @@ fn opencv_trial(rng: &mut ChaCha8Rng, poses: usize, noise: bool) -> (Vec<Station
         robot.push(gripper2base);
         meas.push(target2cam.inverse());
     }
-    (stations_from_poses(&robot, &meas).unwrap(), cam2gripper)
+    (
+        stations_from_poses(&robot, &meas).unwrap(),
+        cam2gripper,
+        target2base.inverse(),
+    )
 }
 
 /// OpenCV's error measures: |rvec_true − rvec_est| and |t_true − t_est|.
@@ -347,9 +355,12 @@ fn opencv_noisy_test_passes_with_opencv_tolerances_and_refined_is_best() {
     };
     let mut sums = vec![(0.0, 0.0); Method::ALL.len()];
     let mut worst = vec![(0.0f64, 0.0f64); Method::ALL.len()];
+    // Y = target_from_base: OpenCV's calibrateHandEye does not give it;
+    // its calibrateRobotWorldHandEye (Shah, Li) does.
+    let mut y_sums = vec![(0.0, 0.0); Method::ALL.len()];
     let trials = 100;
     for trial in 0..trials {
-        let (exact, truth) = opencv_trial(&mut rng, 10, false);
+        let (exact, truth, _) = opencv_trial(&mut rng, 10, false);
         for (method, _) in opencv {
             let s = calibrate(&exact, method, &options).unwrap();
             let (r, t) = opencv_errors(&s.flange_from_target, &truth);
@@ -359,11 +370,14 @@ fn opencv_noisy_test_passes_with_opencv_tolerances_and_refined_is_best() {
                 method.name()
             );
         }
-        let (stations, truth) = opencv_trial(&mut rng, 10, true);
+        let (stations, truth, truth_y) = opencv_trial(&mut rng, 10, true);
         for (k, method) in Method::ALL.into_iter().enumerate() {
             let s = calibrate(&stations, method, &options)
                 .unwrap_or_else(|e| panic!("trial {trial} {}: {e}", method.name()));
             let (r, t) = opencv_errors(&s.flange_from_target, &truth);
+            let (ry, ty) = opencv_errors(&s.meas_from_base, &truth_y);
+            y_sums[k].0 += ry;
+            y_sums[k].1 += ty;
             sums[k].0 += r;
             sums[k].1 += t;
             worst[k].0 = worst[k].0.max(r);
@@ -390,6 +404,29 @@ fn opencv_noisy_test_passes_with_opencv_tolerances_and_refined_is_best() {
             worst[k].0,
             sums[k].1 / trials as f64,
             worst[k].1
+        );
+    }
+    println!("error of Y (target_from_base)");
+    println!("{:<12} {:>12} {:>12}", "method", "mean rvec", "mean tvec");
+    for (k, method) in Method::ALL.into_iter().enumerate() {
+        println!(
+            "{:<12} {:>12.5} {:>12.5}",
+            method.name(),
+            y_sums[k].0 / trials as f64,
+            y_sums[k].1 / trials as f64
+        );
+    }
+    let refined_y = y_sums[Method::ALL.len() - 1];
+    for (k, method) in Method::ALL
+        .into_iter()
+        .enumerate()
+        .take(Method::ALL.len() - 1)
+    {
+        assert!(
+            refined_y.0 < y_sums[k].0 && refined_y.1 < y_sums[k].1,
+            "refined Y ({refined_y:?}) must beat {} ({:?}) on average",
+            method.name(),
+            y_sums[k]
         );
     }
     let refined = sums[Method::ALL.len() - 1];
