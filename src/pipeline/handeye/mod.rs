@@ -33,7 +33,10 @@
 //! | `refined` | AX=YB, nonlinear robust LS from `li` | [`refined`] |
 //!
 //! AX = XB methods find X from relative motions; Y then follows as the
-//! SE(3) mean of meas_i X⁻¹ robot_i⁻¹ ([`separable`]).
+//! SE(3) mean of meas_i X⁻¹ robot_i⁻¹ ([`separable`]). `refined` models
+//! the measurement noise as isotropic either in the measurement or in the
+//! target frame and picks the more likely one ([`refined::NoiseFrame`]);
+//! its covariance gives the uncertainty of X and Y ([`uncertainty`]).
 //!
 //! # What is observable
 //!
@@ -298,6 +301,8 @@ pub struct HandEyeSolution {
     pub warnings: Vec<Warning>,
     /// The uncertainty of X and Y (`refined` only).
     pub uncertainty: Option<Uncertainty>,
+    /// The noise frame `refined` chose (`None` for the other methods).
+    pub noise_frame: Option<refined::NoiseFrame>,
 }
 
 /// Validated stations and their motions, shared by all methods.
@@ -376,7 +381,12 @@ pub fn prepare<'a>(
 }
 
 /// X, Y and (for `refined`) their uncertainty.
-type Solved = (Isometry3<f64>, Isometry3<f64>, Option<Uncertainty>);
+type Solved = (
+    Isometry3<f64>,
+    Isometry3<f64>,
+    Option<Uncertainty>,
+    Option<refined::NoiseFrame>,
+);
 
 /// Each method with its solution or its error, in [`Method::ALL`] order.
 pub type MethodResults = Vec<(Method, Result<HandEyeSolution, HandEyeError>)>;
@@ -393,7 +403,7 @@ fn solve_method(
     let stations = prepared.stations;
     let x_only = |x: Isometry3<f64>| -> Result<_, HandEyeError> {
         let y = separable::meas_from_base_given_x(stations, &x)?;
-        Ok((x, y, None))
+        Ok((x, y, None, None))
     };
     match method {
         Method::Tsai => x_only(tsai::solve(motions)?),
@@ -405,11 +415,11 @@ fn solve_method(
         Method::LuChou => x_only(lu_chou::solve(motions)?),
         Method::Li => {
             let (x, y) = li::solve(stations)?;
-            Ok((x, y, None))
+            Ok((x, y, None, None))
         }
         Method::Shah => {
             let (x, y) = shah::solve(stations)?;
-            Ok((x, y, None))
+            Ok((x, y, None, None))
         }
         Method::Refined => {
             let (x0, y0) = match li_start {
@@ -421,13 +431,18 @@ fn solve_method(
                 .covariance
                 .as_ref()
                 .and_then(uncertainty::from_covariance);
-            Ok((fit.flange_from_target, fit.meas_from_base, uncertainty))
+            Ok((
+                fit.flange_from_target,
+                fit.meas_from_base,
+                uncertainty,
+                Some(fit.frame),
+            ))
         }
     }
 }
 
 fn finish(prepared: &Prepared<'_>, method: Method, solved: Solved) -> HandEyeSolution {
-    let (x, y, uncertainty) = solved;
+    let (x, y, uncertainty, noise_frame) = solved;
     let (residual, mut per_station) =
         residuals::evaluate(prepared.stations, &prepared.motions, &x, &y);
     let mut warnings = prepared.warnings.clone();
@@ -441,6 +456,7 @@ fn finish(prepared: &Prepared<'_>, method: Method, solved: Solved) -> HandEyeSol
         diagnostics: prepared.diagnostics.clone(),
         warnings,
         uncertainty,
+        noise_frame,
     }
 }
 
@@ -467,7 +483,7 @@ pub fn calibrate_all(
     let mut out = Vec::with_capacity(Method::ALL.len());
     for method in Method::ALL {
         let solved = solve_method(&prepared, method, options, li_start);
-        if let (Method::Li, Ok((x, y, _))) = (method, &solved) {
+        if let (Method::Li, Ok((x, y, _, _))) = (method, &solved) {
             li_start = Some((*x, *y));
         }
         out.push((method, solved.map(|s| finish(&prepared, method, s))));
