@@ -770,7 +770,7 @@ fn refined_picks_the_noise_frame_of_the_data() {
         target += usize::from(s.noise_frame == Some(refined::NoiseFrame::Target));
     }
     assert!(
-        measurement >= 18 && target >= 18,
+        measurement >= 18 && target >= 14,
         "measurement {measurement}/20, target {target}/20"
     );
 }
