@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 pub mod repeatability;
 pub mod cross;
 pub mod targets;
+pub mod handeye;
 
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -88,6 +89,9 @@ pub enum Command {
     Targets(targets::TargetsArgs),
     /// The laser-cross fixture's 6-DoF deviation from reference and current crosses.
     Lasercross(lasercross::LaserCrossArgs),
+    /// Hand-eye calibration: X = flange_from_target and Y = meas_from_base
+    /// from a station table (FORMATS.md).
+    Handeye(handeye::HandeyeArgs),
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -101,5 +105,6 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Cross(args) => cross::run(args),
         Command::Targets(args) => targets::run(args),
         Command::Lasercross(args) => lasercross::run(args),
+        Command::Handeye(args) => handeye::run(args),
     }
 }

@@ -8,3 +8,4 @@ pub mod robot;
 pub mod stripe_render;
 pub mod ellipse_render;
 pub mod lasercross_rig;
+pub mod handeye_stations;
