@@ -2,6 +2,7 @@
 //! place of every problem (CSV: 1-based line with the header as line 1 and
 //! the column name; JSON: the key path), and writers.
 
+pub mod camera_file;
 pub mod csv_table;
 pub mod json;
 

@@ -1,4 +1,9 @@
 //! Geometry core: poses, rigid transforms, camera models, calibration and
 //! triangulation (seed 001, §3.2–3.4 and §4).
 
+pub mod calibration;
+pub mod calibration_init;
+pub mod camera;
 pub mod pose;
+pub mod rigid;
+pub mod triangulation;
