@@ -4,9 +4,12 @@
 //! Exit status: 0 success, 2 malformed or unusable input (one message on
 //! stderr naming the file and the place), 1 any other failure.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Parser, Subcommand};
+
+pub mod calibrate_camera;
+pub mod triangulate;
 
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -67,6 +70,30 @@ pub struct Cli {
 pub enum Command {
     /// Print the program version.
     Version,
+    /// Calibrate one camera from planar boards or a 3D point set (FORMATS.md).
+    CalibrateCamera {
+        /// Observation file: views of object points and their pixels.
+        obs: PathBuf,
+        /// Output format (json only).
+        #[arg(long, value_enum, default_value = "json")]
+        format: OutputFormat,
+    },
+    /// Triangulate targets seen by a calibrated rig (FORMATS.md).
+    Triangulate {
+        /// Rig file: the calibrated cameras.
+        rig: PathBuf,
+        /// Observation file: one raw pixel per camera per target.
+        obs: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "json")]
+        format: OutputFormat,
+    },
+}
+
+/// Reads an input file; a missing or unreadable file is bad input.
+pub(crate) fn read_input(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| CliError::bad_input(format!("failed to read input ({e}): {}", path.display())))
 }
 
 /// Runs a headless subcommand, printing its output on stdout.
@@ -76,5 +103,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
             println!("poselab {}", crate::VERSION);
             Ok(())
         }
+        Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
+        Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }
 }

@@ -4,6 +4,7 @@
 pub mod calibration;
 pub mod calibration_init;
 pub mod camera;
+pub mod ellipse_bias;
 pub mod pose;
 pub mod rigid;
 pub mod triangulation;
