@@ -53,12 +53,16 @@ pub fn triangulate_output(
         });
     }
     match format {
-        OutputFormat::Json => serde_json::to_string(&Output { format: 1, points })
-            .map_err(CliError::failure),
+        OutputFormat::Json => {
+            serde_json::to_string(&Output { format: 1, points }).map_err(CliError::failure)
+        }
         OutputFormat::Csv => {
             let mut s = String::from("id,x,y,z,reproj_rms_px\n");
             for p in &points {
-                s.push_str(&format!("{},{},{},{},{}\n", p.id, p.x, p.y, p.z, p.reproj_rms_px));
+                s.push_str(&format!(
+                    "{},{},{},{},{}\n",
+                    p.id, p.x, p.y, p.z, p.reproj_rms_px
+                ));
             }
             Ok(s)
         }

@@ -2,3 +2,5 @@
 //! instruments, good enough physical models to show that the pipeline
 //! reaches the accuracy the seed papers claim. Everything here is seeded
 //! and deterministic; nothing here touches the GUI.
+
+pub mod stereo_rig;

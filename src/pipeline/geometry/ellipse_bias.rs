@@ -65,7 +65,9 @@ pub struct CircleInCamera {
 
 /// The ideal (undistorted) normalised centre of the image ellipse of a
 /// circle (see the module documentation).
-pub fn ellipse_centre_normalized(circle: &CircleInCamera) -> Result<Vector2<f64>, EllipseBiasError> {
+pub fn ellipse_centre_normalized(
+    circle: &CircleInCamera,
+) -> Result<Vector2<f64>, EllipseBiasError> {
     let r = circle.radius_mm;
     if !(r.is_finite() && r > 0.0) {
         return Err(EllipseBiasError::BadRadius(r));
@@ -78,7 +80,11 @@ pub fn ellipse_centre_normalized(circle: &CircleInCamera) -> Result<Vector2<f64>
         return Err(EllipseBiasError::NotAnEllipse);
     }
     // Any unit vector not parallel to n seeds the in-plane basis.
-    let seed = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let seed = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let a = n.cross(&seed).normalize();
     let b = n.cross(&a);
     let h = Matrix3::from_columns(&[a, b, circle.centre_mm.coords]);
@@ -91,34 +97,51 @@ pub fn ellipse_centre_normalized(circle: &CircleInCamera) -> Result<Vector2<f64>
     if m.determinant() <= 0.0 {
         return Err(EllipseBiasError::NotAnEllipse);
     }
-    let centre = m.try_inverse().ok_or(EllipseBiasError::NotAnEllipse)? * -Vector2::new(conic[(0, 2)], conic[(1, 2)]);
+    let centre = m.try_inverse().ok_or(EllipseBiasError::NotAnEllipse)?
+        * -Vector2::new(conic[(0, 2)], conic[(1, 2)]);
     Ok(centre)
 }
 
 /// The perspective bias in ideal pixels: ellipse centre − projection of the
 /// circle's centre (pinhole part of `camera`).
-pub fn perspective_bias_px(camera: &CameraModel, circle: &CircleInCamera) -> Result<Vector2<f64>, EllipseBiasError> {
+pub fn perspective_bias_px(
+    camera: &CameraModel,
+    circle: &CircleInCamera,
+) -> Result<Vector2<f64>, EllipseBiasError> {
     let c = circle.centre_mm;
     if c.z <= 0.0 {
         return Err(CameraError::BehindCamera { depth_mm: c.z }.into());
     }
     let e = ellipse_centre_normalized(circle)?;
     let i = &camera.intrinsics;
-    Ok(Vector2::new(i.fx * (e.x - c.x / c.z), i.fy * (e.y - c.y / c.z)))
+    Ok(Vector2::new(
+        i.fx * (e.x - c.x / c.z),
+        i.fy * (e.y - c.y / c.z),
+    ))
 }
 
 /// The raw pixel where an ellipse fit finds the target's centre: the ideal
 /// ellipse centre, distorted (what a simulator should report).
-pub fn ellipse_centre_pixel(camera: &CameraModel, circle: &CircleInCamera) -> Result<Point2<f64>, EllipseBiasError> {
+pub fn ellipse_centre_pixel(
+    camera: &CameraModel,
+    circle: &CircleInCamera,
+) -> Result<Point2<f64>, EllipseBiasError> {
     if circle.centre_mm.z <= 0.0 {
-        return Err(CameraError::BehindCamera { depth_mm: circle.centre_mm.z }.into());
+        return Err(CameraError::BehindCamera {
+            depth_mm: circle.centre_mm.z,
+        }
+        .into());
     }
     Ok(camera.pixel_of_normalized(ellipse_centre_normalized(circle)?))
 }
 
 /// Corrects a measured raw ellipse-centre pixel to the (raw) pixel of the
 /// circle's centre, given the circle's estimated geometry.
-pub fn correct_ellipse_centre(camera: &CameraModel, measured_px: &Point2<f64>, circle: &CircleInCamera) -> Result<Point2<f64>, EllipseBiasError> {
+pub fn correct_ellipse_centre(
+    camera: &CameraModel,
+    measured_px: &Point2<f64>,
+    circle: &CircleInCamera,
+) -> Result<Point2<f64>, EllipseBiasError> {
     let bias = perspective_bias_px(camera, circle)?;
     let i = &camera.intrinsics;
     let ideal = camera.undistort_to_normalized(measured_px)?;
@@ -187,8 +210,12 @@ mod tests {
         println!("  tilt   on axis   200 mm off axis");
         let mut worst: f64 = 0.0;
         for tilt in [0.0, 15.0, 30.0, 45.0, 60.0] {
-            let on = perspective_bias_px(&cam, &circle(0.0, 0.0, 2000.0, tilt, 6.0)).unwrap().norm();
-            let off = perspective_bias_px(&cam, &circle(200.0, 0.0, 2000.0, tilt, 6.0)).unwrap().norm();
+            let on = perspective_bias_px(&cam, &circle(0.0, 0.0, 2000.0, tilt, 6.0))
+                .unwrap()
+                .norm();
+            let off = perspective_bias_px(&cam, &circle(200.0, 0.0, 2000.0, tilt, 6.0))
+                .unwrap()
+                .norm();
             println!("  {tilt:>4.0}°  {on:>8.5}  {off:>8.5}");
             worst = worst.max(on.max(off));
         }
@@ -202,15 +229,28 @@ mod tests {
         let truth = cam.project(&c.centre_mm).unwrap();
         let corrected = correct_ellipse_centre(&cam, &measured, &c).unwrap();
         assert!((measured - truth).norm() > 0.005);
-        assert!((corrected - truth).norm() < 1e-9, "corrected off by {}", (corrected - truth).norm());
+        assert!(
+            (corrected - truth).norm() < 1e-9,
+            "corrected off by {}",
+            (corrected - truth).norm()
+        );
     }
 
     #[test]
     fn bad_inputs_are_refused() {
         let cam = rig_camera();
-        assert_eq!(ellipse_centre_normalized(&circle(0.0, 0.0, 2000.0, 0.0, 0.0)), Err(EllipseBiasError::BadRadius(0.0)));
+        assert_eq!(
+            ellipse_centre_normalized(&circle(0.0, 0.0, 2000.0, 0.0, 0.0)),
+            Err(EllipseBiasError::BadRadius(0.0))
+        );
         // Edge-on through the optical axis: the image is a line segment.
-        assert_eq!(ellipse_centre_normalized(&circle(0.0, 0.0, 2000.0, 90.0, 6.0)), Err(EllipseBiasError::NotAnEllipse));
-        assert!(matches!(perspective_bias_px(&cam, &circle(0.0, 0.0, -5.0, 0.0, 6.0)), Err(EllipseBiasError::Camera(CameraError::BehindCamera { .. }))));
+        assert_eq!(
+            ellipse_centre_normalized(&circle(0.0, 0.0, 2000.0, 90.0, 6.0)),
+            Err(EllipseBiasError::NotAnEllipse)
+        );
+        assert!(matches!(
+            perspective_bias_px(&cam, &circle(0.0, 0.0, -5.0, 0.0, 6.0)),
+            Err(EllipseBiasError::Camera(CameraError::BehindCamera { .. }))
+        ));
     }
 }
