@@ -269,15 +269,7 @@ impl LeastSquaresProblem for Bundle<'_> {
     fn retract(&self, p: &DVector<f64>, delta: &DVector<f64>) -> DVector<f64> {
         let mut out = p + delta;
         for v in 0..self.views.len() {
-            let o = self.free.len() + 6 * v;
-            let old = UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2]));
-            let step = UnitQuaternion::from_scaled_axis(Vector3::new(
-                delta[o],
-                delta[o + 1],
-                delta[o + 2],
-            ));
-            let new = (step * old).scaled_axis();
-            out.fixed_rows_mut::<3>(o).copy_from(&new);
+            retract_rotation(&mut out, p, delta, self.free.len() + 6 * v);
         }
         out
     }
@@ -494,13 +486,27 @@ pub fn calibrate_camera(
     })
 }
 
+/// The SO(3) update of a rotation vector stored at `p[o..o + 3]`:
+/// R ← exp([δ]×) R, written into `out` (which holds `p + delta`).
+pub(crate) fn retract_rotation(
+    out: &mut DVector<f64>,
+    p: &DVector<f64>,
+    delta: &DVector<f64>,
+    o: usize,
+) {
+    let old = UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2]));
+    let step = UnitQuaternion::from_scaled_axis(Vector3::new(delta[o], delta[o + 1], delta[o + 2]));
+    out.fixed_rows_mut::<3>(o)
+        .copy_from(&(step * old).scaled_axis());
+}
+
 /// (JᵀJ)⁻¹ computed on column-equilibrated J (J D with D = 1/‖J_j‖), and
 /// the condition number of the equilibrated JᵀJ. Without the scaling the
 /// columns of fx (~0.3 px/px) and k3 (~10⁻² px) differ by so many orders
 /// of magnitude that a rank test on the raw JᵀJ calls well-determined
 /// parameters unobservable. Directions with eigenvalue below 1e-14 of the
 /// largest get infinite variance.
-fn scaled_inverse_normal_matrix(jacobian: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
+pub(crate) fn scaled_inverse_normal_matrix(jacobian: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let n = jacobian.ncols();
     let scale: Vec<f64> = (0..n)
         .map(|j| {

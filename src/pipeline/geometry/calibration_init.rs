@@ -351,3 +351,33 @@ pub fn zhang_intrinsics(
     let k = n.try_inverse()? * kn;
     k.iter().all(|x| x.is_finite()).then_some(k)
 }
+
+/// `camera_from_object` of one view with known K from ideal (undistorted)
+/// pixels: the homography for a planar view, the DLT otherwise.
+pub fn initial_pose(
+    k: &Matrix3<f64>,
+    view: usize,
+    object: &[Point3<f64>],
+    ideal_px: &[Point2<f64>],
+) -> Result<Isometry3<f64>, CalibrationError> {
+    let pose = match view_shape(view, object)? {
+        ViewShape::Planar { plane_from_object } => {
+            let plane: Vec<Point2<f64>> = object
+                .iter()
+                .map(|x| (plane_from_object * x).xy())
+                .collect();
+            pose_from_homography(k, &homography(&plane, ideal_px)).map(|c| c * plane_from_object)
+        }
+        ViewShape::NonPlanar if object.len() < 6 => {
+            return Err(CalibrationError::TooFewPoints {
+                view,
+                points: object.len(),
+                needed: 6,
+            });
+        }
+        ViewShape::NonPlanar => pose_from_dlt(k, object, ideal_px),
+    };
+    pose.ok_or_else(|| {
+        CalibrationError::Undetermined(format!("the pose of view {view} could not be initialised"))
+    })
+}

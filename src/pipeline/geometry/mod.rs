@@ -7,4 +7,6 @@ pub mod camera;
 pub mod ellipse_bias;
 pub mod pose;
 pub mod rigid;
+pub mod stereo_calibration;
+pub mod target_set_pose;
 pub mod triangulation;
