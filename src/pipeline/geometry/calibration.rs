@@ -208,11 +208,7 @@ impl Bundle<'_> {
     }
 
     fn pose(&self, p: &DVector<f64>, v: usize) -> Isometry3<f64> {
-        let o = self.free.len() + 6 * v;
-        Isometry3::from_parts(
-            Translation3::new(p[o + 3], p[o + 4], p[o + 5]),
-            UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2])),
-        )
+        pose_from_params(p, self.free.len() + 6 * v)
     }
 
     fn eval(
@@ -484,6 +480,14 @@ pub fn calibrate_camera(
         iterations: report.iterations,
         warnings,
     })
+}
+
+/// The pose stored as (rotation vector, translation) at `p[o..o + 6]`.
+pub(crate) fn pose_from_params(p: &DVector<f64>, o: usize) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p[o + 3], p[o + 4], p[o + 5]),
+        UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2])),
+    )
 }
 
 /// The SO(3) update of a rotation vector stored at `p[o..o + 3]`:

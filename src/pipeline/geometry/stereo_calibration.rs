@@ -28,12 +28,11 @@
 //!
 //! The rig frame of the result is camera 0's frame.
 
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector2,
-    Vector3,
-};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Vector2, Vector3};
 
-use super::calibration::{retract_rotation, scaled_inverse_normal_matrix, CalibrationError};
+use super::calibration::{
+    pose_from_params, retract_rotation, scaled_inverse_normal_matrix, CalibrationError,
+};
 use super::calibration_init::initial_pose;
 use super::camera::{CameraModel, PosedCamera};
 use super::pose::mean_pose;
@@ -74,10 +73,7 @@ struct Problem<'a> {
 
 impl Problem<'_> {
     fn pose(p: &DVector<f64>, o: usize) -> Isometry3<f64> {
-        Isometry3::from_parts(
-            Translation3::new(p[o + 3], p[o + 4], p[o + 5]),
-            UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2])),
-        )
+        pose_from_params(p, o)
     }
 
     fn eval(
@@ -267,6 +263,7 @@ pub fn calibrate_stereo(
 mod tests {
     use super::*;
     use crate::sim::stereo_rig::{StereoRigConfig, VirtualStereoRig};
+    use nalgebra::{Translation3, UnitQuaternion};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
