@@ -5,7 +5,7 @@
 //! the image of the target's centre (`ellipse_bias.rs`). The bias depends
 //! on the target's centre and normal in each camera, which are what we
 //! are measuring, so the correction iterates (in the spirit of the seed's
-//! ref. [55], where calibration and target localisation are refined in
+//! ref. \[55\], where calibration and target localisation are refined in
 //! turn until stable):
 //!
 //! 1. triangulate every target from its (corrected) pixels;

@@ -10,7 +10,7 @@
 //! `camera.rs`). Levenberg–Marquardt (`levenberg_marquardt.rs`) minimises
 //! Σ‖r‖² from the closed-form start of `calibration_init.rs` (DLT + RQ for a
 //! non-planar point set such as the seed's 5x5x5 tracker grid, Zhang for
-//! planar boards). Rotations are updated on SO(3): R ← exp([δ]×) R, so the
+//! planar boards). Rotations are updated on SO(3): R ← exp(\[δ\]×) R, so the
 //! analytic Jacobian ∂r/∂δ = −J_point [R X]× needs no Euler angles.
 //!
 //! # Uncertainty
@@ -491,7 +491,7 @@ pub(crate) fn pose_from_params(p: &DVector<f64>, o: usize) -> Isometry3<f64> {
 }
 
 /// The SO(3) update of a rotation vector stored at `p[o..o + 3]`:
-/// R ← exp([δ]×) R, written into `out` (which holds `p + delta`).
+/// R ← exp(\[δ\]×) R, written into `out` (which holds `p + delta`).
 pub(crate) fn retract_rotation(
     out: &mut DVector<f64>,
     p: &DVector<f64>,

@@ -1,5 +1,5 @@
 //! The rigid transform between two corresponding point sets, by SVD
-//! (seed 001 §4, its ref. [57]: Arun, Huang & Blostein, "Least-squares
+//! (seed 001 §4, its ref. \[57\]: Arun, Huang & Blostein, "Least-squares
 //! fitting of two 3-D point sets", IEEE PAMI 9(5), 1987), with Umeyama's
 //! reflection fix (Umeyama, "Least-squares estimation of transformation
 //! parameters between two point patterns", IEEE PAMI 13(4), 1991) and

@@ -11,7 +11,7 @@
 //!
 //! r₀ = project₀(R_v X + t_v) − uv₀,   r₁ = project₁(R_s (R_v X + t_v) + t_s) − uv₁.
 //!
-//! Rotations are updated on SO(3) (R ← exp([δ]×) R), so with P₀ = R_v X + t_v
+//! Rotations are updated on SO(3) (R ← exp(\[δ\]×) R), so with P₀ = R_v X + t_v
 //! and P₁ = R_s P₀ + t_s the analytic Jacobian is
 //! ∂r₀/∂δ_v = −J₀ [R_v X]×, ∂r₀/∂t_v = J₀, ∂r₁/∂δ_v = −J₁ R_s [R_v X]×,
 //! ∂r₁/∂t_v = J₁ R_s, ∂r₁/∂δ_s = −J₁ [R_s P₀]×, ∂r₁/∂t_s = J₁.

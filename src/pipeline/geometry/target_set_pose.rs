@@ -2,7 +2,7 @@
 //! (seed 001 §4: "having the position of at least three noncolinear
 //! targets, a coordinate frame F_s can be assigned to the drilling
 //! spindle"; the pose itself is the SVD fit of `rigid.rs`, the seed's
-//! ref. [57]).
+//! ref. \[57\]).
 //!
 //! Two ways to define the target frame:
 //! - a known layout (targets measured once, e.g. by a CMM, in the body

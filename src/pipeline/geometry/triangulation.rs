@@ -5,7 +5,7 @@
 //! # Method
 //!
 //! 1. Each raw pixel is undistorted to ideal normalised coordinates
-//!    (x_k, y_k) ([`CameraModel::undistort_to_normalized`]).
+//!    (x_k, y_k) (`CameraModel::undistort_to_normalized`).
 //! 2. Linear DLT (Hartley & Zisserman, "Multiple View Geometry", 2nd ed.,
 //!    §12.2): with P_k = [R_k | t_k] = `camera_from_rig` of camera k, every
 //!    view gives two rows x_k P_k³ − P_k¹, y_k P_k³ − P_k² of A X = 0 (X
