@@ -438,6 +438,26 @@ pub(crate) mod tests {
         assert!(worst <= 1e-9, "worst round trip {worst:e} px");
     }
 
+    proptest::proptest! {
+        /// For any moderate-to-strong lens and any pixel of a sensor twice
+        /// the image size, undistortion either round-trips to 1e-9 px or
+        /// refuses; it never returns a wrong point.
+        #[test]
+        fn undistortion_round_trips_or_refuses(
+            k1 in -0.6f64..0.4, k2 in -0.5f64..0.5, k3 in -0.3f64..0.3,
+            p1 in -2e-3f64..2e-3, p2 in -2e-3f64..2e-3,
+            u in -1024.0f64..3072.0, v in -768.0f64..2304.0,
+        ) {
+            let mut cam = rig_camera();
+            cam.distortion = Distortion { k1, k2, p1, p2, k3 };
+            let pixel = Point2::new(u, v);
+            if let Ok(x) = cam.undistort_to_normalized(&pixel) {
+                let err = (cam.pixel_of_normalized(x) - pixel).norm();
+                proptest::prop_assert!(err <= 1e-9, "round trip {err:e} px");
+            }
+        }
+    }
+
     #[test]
     fn strong_barrel_distortion_beyond_the_fold_is_detected() {
         let mut cam = rig_camera();

@@ -109,6 +109,31 @@ fn noise_free_grid_recovers_every_parameter_to_1e_6() {
 }
 
 #[test]
+fn noise_free_grid_seen_from_two_stations_recovers_every_parameter() {
+    // Two non-planar views: K from the DLT of the larger one, the other's
+    // pose from the DLT with K known.
+    let truth = rig_camera();
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let first = grid_view(&truth, 0.0, &mut rng);
+    let moved = Isometry3::from_parts(
+        Translation3::new(-150.0, 80.0, 1800.0),
+        UnitQuaternion::from_euler_angles(-0.2, 0.5, -0.3),
+    );
+    let second = project_view(
+        &truth,
+        &moved,
+        first.object_mm[..100].to_vec(),
+        0.0,
+        &mut rng,
+    );
+    let result =
+        calibrate_camera(2048, 1536, &[first, second], &CalibrationOptions::default()).unwrap();
+    assert_recovers_exactly(&result, &truth);
+    let pose = result.views[1].camera_from_object;
+    assert!((pose.translation.vector - moved.translation.vector).norm() < 1e-6);
+}
+
+#[test]
 fn noise_free_boards_recover_every_parameter_to_1e_6() {
     let truth = rig_camera();
     let mut rng = ChaCha8Rng::seed_from_u64(2);
