@@ -68,6 +68,62 @@ fn calibrate_rig(sigma_px: f64, tracker: &mut LaserTracker, seed: u64) -> Vec<Po
         .collect()
 }
 
+#[test]
+fn seed_3_2_calibration_with_uncertainties() {
+    // Both cameras from the 5x5x5 grid, σ = 0.02 px per target (0.0067 px
+    // for the nine-target barycentre), tracker σ 0.015 mm per axis.
+    let sigma_px = 0.02;
+    let mut sim = VirtualStereoRig::new(StereoRigConfig {
+        sigma_px: sigma_px / 3.0,
+        seed: 31,
+        ..StereoRigConfig::default()
+    })
+    .unwrap();
+    let mut tracker = LaserTracker::at960(32);
+    let smr = calibration_grid(&sim.volume_centre(), 400.0);
+    let image = sim.observe_points(&smr).unwrap();
+    let object: Vec<Point3<f64>> = smr.iter().map(|p| tracker.measure_point(p)).collect();
+    println!("§3.2 calibration from the 5x5x5 grid: parameter, truth, estimate ± std, flagged");
+    for k in 0..2 {
+        let view = CalibrationView {
+            object_mm: object.clone(),
+            image_px: image.iter().map(|uv| uv[k]).collect(),
+        };
+        let result = calibrate_camera(2048, 1536, &[view], &CalibrationOptions::default()).unwrap();
+        println!(
+            "  camera {k}: rms {:.4} px, condition {:.2e}",
+            result.rms_px, result.condition_number
+        );
+        for (p, t) in result.parameters.iter().zip(sim.cameras[k].model.params()) {
+            println!(
+                "    {:>3} {t:>11.6} {:>11.6} ± {:.2e} {}",
+                p.name,
+                p.value,
+                p.std,
+                if p.poorly_observed {
+                    "poorly observed"
+                } else {
+                    ""
+                }
+            );
+        }
+        // The tracker's 0.015 mm noise on the object points is not in the
+        // pixel-only error model; at 2 m it is 0.015 · 2800 / 2000 = 0.02 px,
+        // three times the image noise, and the residual variance s² absorbs
+        // it. The focal lengths must still be within 3σ.
+        for p in &result.parameters[..2] {
+            let t = sim.cameras[k].model.params()[if p.name == "fx" { 0 } else { 1 }];
+            assert!(
+                (p.value - t).abs() < 3.0 * p.std,
+                "{}: {} vs {t} ± {}",
+                p.name,
+                p.value,
+                p.std
+            );
+        }
+    }
+}
+
 fn in_volume(p: &Point3<f64>, centre: &Point3<f64>) -> bool {
     (p - centre).iter().all(|d| d.abs() <= 200.0)
 }
