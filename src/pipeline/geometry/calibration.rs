@@ -33,10 +33,7 @@
 //! views that do not constrain K (repeated or parallel boards), fewer
 //! residuals than unknowns, and a point behind the camera at the solution.
 
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector2,
-    Vector3,
-};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Vector2};
 use thiserror::Error;
 
 use super::calibration_init::{
@@ -44,6 +41,8 @@ use super::calibration_init::{
     view_shape, zhang_intrinsics, ViewShape,
 };
 use super::camera::{CameraModel, Distortion, Intrinsics, PARAM_COUNT, PARAM_NAMES};
+use super::equilibrated_covariance::scaled_inverse_normal_matrix;
+use super::pose_parameters::{pose_from_params, retract_rotation};
 use crate::pipeline::levenberg_marquardt::{
     self, LeastSquaresProblem, LmError, LmOptions, Termination,
 };
@@ -480,79 +479,6 @@ pub fn calibrate_camera(
         iterations: report.iterations,
         warnings,
     })
-}
-
-/// The pose stored as (rotation vector, translation) at `p[o..o + 6]`.
-pub(crate) fn pose_from_params(p: &DVector<f64>, o: usize) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p[o + 3], p[o + 4], p[o + 5]),
-        UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2])),
-    )
-}
-
-/// The SO(3) update of a rotation vector stored at `p[o..o + 3]`:
-/// R ← exp(\[δ\]×) R, written into `out` (which holds `p + delta`).
-pub(crate) fn retract_rotation(
-    out: &mut DVector<f64>,
-    p: &DVector<f64>,
-    delta: &DVector<f64>,
-    o: usize,
-) {
-    let old = UnitQuaternion::from_scaled_axis(Vector3::new(p[o], p[o + 1], p[o + 2]));
-    let step = UnitQuaternion::from_scaled_axis(Vector3::new(delta[o], delta[o + 1], delta[o + 2]));
-    out.fixed_rows_mut::<3>(o)
-        .copy_from(&(step * old).scaled_axis());
-}
-
-/// (JᵀJ)⁻¹ computed on column-equilibrated J (J D with D = 1/‖J_j‖), and
-/// the condition number of the equilibrated JᵀJ. Without the scaling the
-/// columns of fx (~0.3 px/px) and k3 (~10⁻² px) differ by so many orders
-/// of magnitude that a rank test on the raw JᵀJ calls well-determined
-/// parameters unobservable. Directions with eigenvalue below 1e-14 of the
-/// largest get infinite variance.
-pub(crate) fn scaled_inverse_normal_matrix(jacobian: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
-    let n = jacobian.ncols();
-    let scale: Vec<f64> = (0..n)
-        .map(|j| {
-            let norm = jacobian.column(j).norm();
-            if norm > 0.0 {
-                1.0 / norm
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let mut scaled = jacobian.clone();
-    for (j, s) in scale.iter().enumerate() {
-        scaled.column_mut(j).scale_mut(*s);
-    }
-    let eig = (scaled.transpose() * &scaled).symmetric_eigen();
-    let max = eig.eigenvalues.iter().copied().fold(0.0f64, f64::max);
-    let min = eig
-        .eigenvalues
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    let condition = if min > 0.0 { max / min } else { f64::INFINITY };
-    let mut inv = DMatrix::zeros(n, n);
-    for k in 0..n {
-        let lambda = eig.eigenvalues[k];
-        let w = if lambda > 1e-14 * max && max > 0.0 {
-            1.0 / lambda
-        } else {
-            f64::INFINITY
-        };
-        let v = eig.eigenvectors.column(k);
-        for i in 0..n {
-            for j in 0..n {
-                let term = v[i] * v[j];
-                if term != 0.0 {
-                    inv[(i, j)] += w * term * scale[i] * scale[j];
-                }
-            }
-        }
-    }
-    (inv, condition)
 }
 
 /// Standard deviations, corner effects and flags of the nine parameters.

@@ -13,6 +13,7 @@
 //! | `calibration` | bundle adjustment with std of every parameter | [`calibration::calibrate_camera`] |
 //! | `stereo_calibration` | camera 1 relative to camera 0, intrinsics fixed | [`stereo_calibration::calibrate_stereo`] |
 //! | `triangulation` | DLT + reprojection minimisation, N ≥ 2 cameras | [`triangulation::triangulate_point`] |
+//! | `pose_parameters`, `equilibrated_covariance` | shared pieces of the fits | |
 //! | `ellipse_bias` | perspective bias of ellipse centres | [`ellipse_bias::perspective_bias_px`] |
 //! | `bias_corrected_targets` | triangulation with the bias removed | [`bias_corrected_targets::triangulate_bias_corrected`] |
 //!
@@ -27,7 +28,9 @@ pub mod calibration;
 pub mod calibration_init;
 pub mod camera;
 pub mod ellipse_bias;
+pub mod equilibrated_covariance;
 pub mod pose;
+pub mod pose_parameters;
 pub mod rigid;
 pub mod stereo_calibration;
 pub mod target_set_pose;

@@ -30,12 +30,12 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Vector2, Vector3};
 
-use super::calibration::{
-    pose_from_params, retract_rotation, scaled_inverse_normal_matrix, CalibrationError,
-};
+use super::calibration::CalibrationError;
 use super::calibration_init::initial_pose;
 use super::camera::{CameraModel, PosedCamera};
+use super::equilibrated_covariance::scaled_inverse_normal_matrix;
 use super::pose::mean_pose;
+use super::pose_parameters::{pose_from_params, retract_rotation};
 use crate::pipeline::levenberg_marquardt::{self, LeastSquaresProblem, LmError, LmOptions};
 
 /// One view of a target seen by both cameras.

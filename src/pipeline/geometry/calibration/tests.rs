@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::pipeline::geometry::camera::tests::rig_camera;
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
