@@ -14,6 +14,12 @@ pub mod repeatability;
 pub mod cross;
 pub mod targets;
 pub mod handeye;
+use std::path::{Path, PathBuf};
+
+use clap::{Parser, Subcommand};
+
+pub mod calibrate_camera;
+pub mod triangulate;
 
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -79,6 +85,20 @@ pub enum Command {
     Repeatability {
         /// The measurement table (CSV).
         meas: PathBuf,
+    /// Calibrate one camera from planar boards or a 3D point set (FORMATS.md).
+    CalibrateCamera {
+        /// Observation file: views of object points and their pixels.
+        obs: PathBuf,
+        /// Output format (json only).
+        #[arg(long, value_enum, default_value = "json")]
+        format: OutputFormat,
+    },
+    /// Triangulate targets seen by a calibrated rig (FORMATS.md).
+    Triangulate {
+        /// Rig file: the calibrated cameras.
+        rig: PathBuf,
+        /// Observation file: one raw pixel per camera per target.
+        obs: PathBuf,
         /// Output format.
         #[arg(long, value_enum, default_value = "json")]
         format: OutputFormat,
@@ -94,6 +114,12 @@ pub enum Command {
     Handeye(handeye::HandeyeArgs),
 }
 
+/// Reads an input file; a missing or unreadable file is bad input.
+pub(crate) fn read_input(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| CliError::bad_input(format!("failed to read input ({e}): {}", path.display())))
+}
+
 /// Runs a headless subcommand, printing its output on stdout.
 pub fn run(command: &Command) -> Result<(), CliError> {
     match command {
@@ -106,5 +132,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Targets(args) => targets::run(args),
         Command::Lasercross(args) => lasercross::run(args),
         Command::Handeye(args) => handeye::run(args),
+        Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
+        Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }
 }

@@ -9,3 +9,4 @@ pub mod stripe_render;
 pub mod ellipse_render;
 pub mod lasercross_rig;
 pub mod handeye_stations;
+pub mod stereo_rig;
