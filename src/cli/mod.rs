@@ -4,22 +4,17 @@
 //! Exit status: 0 success, 2 malformed or unusable input (one message on
 //! stderr naming the file and the place), 1 any other failure.
 
-pub mod lasercross;
-
-use std::path::PathBuf;
-
-use clap::{Parser, Subcommand};
-
-pub mod repeatability;
+pub mod calibrate_camera;
 pub mod cross;
-pub mod targets;
 pub mod handeye;
+pub mod lasercross;
+pub mod repeatability;
+pub mod targets;
+pub mod triangulate;
+
 use std::path::{Path, PathBuf};
 
 use clap::{Parser, Subcommand};
-
-pub mod calibrate_camera;
-pub mod triangulate;
 
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -85,6 +80,10 @@ pub enum Command {
     Repeatability {
         /// The measurement table (CSV).
         meas: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "json")]
+        format: OutputFormat,
+    },
     /// Calibrate one camera from planar boards or a 3D point set (FORMATS.md).
     CalibrateCamera {
         /// Observation file: views of object points and their pixels.

@@ -3,10 +3,10 @@
 //! reaches the accuracy the seed papers claim. Everything here is seeded
 //! and deterministic; nothing here touches the GUI.
 
+pub mod ellipse_render;
+pub mod handeye_stations;
+pub mod lasercross_rig;
 pub mod pose_meter;
 pub mod robot;
-pub mod stripe_render;
-pub mod ellipse_render;
-pub mod lasercross_rig;
-pub mod handeye_stations;
 pub mod stereo_rig;
+pub mod stripe_render;
