@@ -287,6 +287,36 @@ impl Project {
     }
 }
 
+/// The current UTC time as ISO 8601 (`2026-12-12T19:04:05Z`), for record
+/// time stamps.
+pub fn now_iso8601() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    iso8601_from_unix(secs)
+}
+
+/// ISO 8601 UTC text of a Unix time (Howard Hinnant's civil-from-days).
+fn iso8601_from_unix(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
 /// `path` with `suffix` appended to its file name (`demo.ron` → `demo.ron.bak`).
 fn sibling(path: &Path, suffix: &str) -> PathBuf {
     let mut name = path
@@ -343,6 +373,13 @@ mod tests {
             },
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn unix_times_format_as_iso8601() {
+        assert_eq!(iso8601_from_unix(0), "1970-01-01T00:00:00Z");
+        assert_eq!(iso8601_from_unix(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(iso8601_from_unix(1_797_102_245), "2026-12-12T19:04:05Z");
     }
 
     #[test]

@@ -256,3 +256,61 @@ fn corrupt_project_and_bad_images_are_reported_not_fatal() {
     wb.finish_job_blocking();
     assert_eq!(wb.panels.camera.image().map(|i| i.width()), Some(64));
 }
+
+#[test]
+fn repeatability_run_on_the_virtual_irb2600() {
+    // Inside the package so that the path shown is the same on every machine.
+    let dir = manifest("target/snapshot-projects");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("repeatability-run.ron");
+    let _ = std::fs::remove_file(&path);
+    let project = Project::load(&manifest("projects/demo.ron")).unwrap();
+    project.save(&path).unwrap();
+    let mut wb = Workbench::open(Some(path.clone()), RecentProjects::in_memory());
+    wb.panels.repeatability.pace_ms = 0;
+    let mut h = workbench_harness(wb, 1400.0, 1000.0);
+    h.state_mut()
+        .command(Command::ShowTab(poselab::app::tabs::Tab::Repeatability));
+    h.run();
+    snapshot(&mut h, "repeatability_plan");
+    h.get_by_label("Run on the virtual robot").click();
+    h.run();
+    {
+        let wb = h.state_mut();
+        let (panel, project) = (&mut wb.panels.repeatability, &mut wb.project);
+        panel.finish_jobs_blocking(project);
+    }
+    // The frame after the job saves the streamed samples.
+    h.state_mut().command(Command::SaveQuietly);
+    h.run();
+    let wb = h.state();
+    let outcome = wb
+        .panels
+        .repeatability
+        .outcome
+        .as_ref()
+        .expect("run finished");
+    assert_eq!(outcome.results.repeatability.points.len(), 5);
+    assert_eq!(wb.project.runs.last().unwrap().samples.len(), 150);
+    // The file has every sample: nothing lives only in memory.
+    assert_eq!(
+        Project::load(&path)
+            .unwrap()
+            .runs
+            .last()
+            .unwrap()
+            .samples
+            .len(),
+        150
+    );
+    // The seed's IRB 2600 repeatability: tens of µm, like the data sheet's 0.04 mm.
+    for p in &outcome.results.repeatability.points {
+        assert!(
+            p.rp_mm > 0.015 && p.rp_mm < 0.08,
+            "{}: RP {} mm",
+            p.point,
+            p.rp_mm
+        );
+    }
+    snapshot(&mut h, "repeatability_results");
+}

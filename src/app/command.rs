@@ -18,6 +18,9 @@ pub enum Command {
     Save,
     /// File → Save As… (file dialog).
     SaveAsDialog,
+    /// Save to the project's file if it has one, without a status message
+    /// (measurement runs save every sample as it arrives).
+    SaveQuietly,
     /// Save to this file.
     SaveAs(PathBuf),
     /// File → Open image… (file dialog).

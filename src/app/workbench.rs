@@ -23,6 +23,8 @@ pub const DEMO_PROJECT: &str = "projects/demo.ron";
 pub struct Panels {
     /// The camera view.
     pub camera: CameraView,
+    /// ISO 9283 repeatability test.
+    pub repeatability: super::repeatability_panel::RepeatabilityPanel,
 }
 
 /// What a background job hands back to the shell.
@@ -106,7 +108,7 @@ impl Workbench {
             Ok(project) => {
                 let mut wb = Self::new(project, Some(path.clone()), recent);
                 wb.recent.add(&path);
-                wb.info(format!("Opened {}", path.display()));
+                wb.info(format!("Opened {}", shown_path(&path)));
                 wb
             }
             Err(e) => {
@@ -358,13 +360,21 @@ impl Workbench {
                     self.saved = project.clone();
                     self.project = project;
                     self.recent.add(&path);
-                    self.info(format!("Opened {}", path.display()));
+                    self.info(format!("Opened {}", shown_path(&path)));
                     self.project_path = Some(path);
                 }
                 Err(e) => self.error(e.to_string()),
             },
             Command::Save => {
                 self.save_current();
+            }
+            Command::SaveQuietly => {
+                if let Some(path) = self.project_path.clone() {
+                    match self.project.save(&path) {
+                        Ok(()) => self.saved = self.project.clone(),
+                        Err(e) => self.error(e.to_string()),
+                    }
+                }
             }
             Command::SaveAsDialog => {
                 if let Some(path) = save_file(
@@ -395,7 +405,7 @@ impl Workbench {
                         job.progress(0.0, "decoding");
                         GrayImage::load(&path)
                             .map(|img| JobOutput::Image(path.clone(), img))
-                            .map_err(|e| JobError::Failed(format!("{e}: {}", path.display())))
+                            .map_err(|e| JobError::Failed(format!("{e}: {}", shown_path(&path))))
                     },
                 );
                 self.start_job(name, job);
@@ -408,10 +418,16 @@ impl Workbench {
                 }
             }
             Command::ExportRuns(path) => {
-                let text = crate::formats::pose_samples_csv::write(&self.project.runs);
+                let samples: Vec<_> = self
+                    .project
+                    .runs
+                    .iter()
+                    .flat_map(|r| r.samples.iter().copied())
+                    .collect();
+                let text = crate::cli::repeatability::samples_to_csv(&samples);
                 match std::fs::write(&path, text) {
-                    Ok(()) => self.info(format!("Exported runs to {}", path.display())),
-                    Err(e) => self.error(format!("cannot write {}: {e}", path.display())),
+                    Ok(()) => self.info(format!("Exported runs to {}", shown_path(&path))),
+                    Err(e) => self.error(format!("cannot write {}: {e}", shown_path(&path))),
                 }
             }
             Command::ShowTab(tab) => {
@@ -455,7 +471,7 @@ impl Workbench {
             Ok(()) => {
                 self.saved = self.project.clone();
                 self.recent.add(&path);
-                self.info(format!("Saved {}", path.display()));
+                self.info(format!("Saved {}", shown_path(&path)));
                 self.project_path = Some(path);
                 true
             }
@@ -516,6 +532,17 @@ impl Workbench {
             self.job_finished(&name, result);
         }
     }
+}
+
+/// A path as shown to the user: relative to the working folder when it is
+/// inside it (short, and the same on every machine for the shipped files).
+pub fn shown_path(path: &Path) -> String {
+    std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(&cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf())
+        .display()
+        .to_string()
 }
 
 fn is_project_file(path: &Path) -> bool {

@@ -5,7 +5,6 @@
 pub mod camera_file;
 pub mod csv_table;
 pub mod json;
-pub mod pose_samples_csv;
 
 use thiserror::Error;
 
