@@ -11,33 +11,38 @@
 //!
 //! | condition | igcf-fused (default) | igcf (seed) | gray gravity | plain Gaussian | Steger |
 //! |---|---|---|---|---|---|
-//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0009 | 0.0008 / 0.00008 / 0.0009 | 0.0017 / 0.00023 / 0.0017 | 0.0010 / 0.00012 / 0.0014 | 0.0013 / 0.00007 / 0.0030 |
-//! | unsaturated σ=3 peak 200 | 0.0015 / 0.00017 / 0.0014 | 0.0015 / 0.00016 / 0.0014 | 0.0025 / 0.00039 / 0.0026 | 0.0016 / 0.00019 / 0.0013 | 0.0019 / 0.00013 / 0.0022 |
-//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0013 / 0.00009 / 0.0013 | 0.0007 / 0.00009 / 0.0012 | 0.0008 / 0.00009 / 0.0020 |
-//! | saturated σ=5 peak 400 | 0.0014 / 0.00016 / 0.0012 | 0.0014 / 0.00015 / 0.0012 | 0.0033 / 0.00035 / 0.0024 | 0.0022 / 0.00024 / 0.0017 | 0.0029 / 0.00010 / 0.0023 |
-//! | saturated + gradient 0.1/px | 0.0024 / 0.00020 / 0.0016 | 0.0024 / 0.00020 / 0.0016 | 0.0049 / 0.00041 / 0.0036 | 0.0053 / 0.00032 / 0.0028 | 0.0082 / 0.00011 / 0.0052 |
-//! | saturated + speckle 0.25 | 0.0179 / 0.00092 / 0.0229 | 0.0227 / 0.00168 / 0.0279 | 0.0178 / 0.00092 / 0.0228 | 0.0219 / 0.00160 / 0.0300 | 0.0252 / 0.00194 / 0.0422 |
+//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0008 | 0.0008 / 0.00008 / 0.0008 | 0.0013 / 0.00017 / 0.0016 | 0.0009 / 0.00010 / 0.0012 | 0.0013 / 0.00007 / 0.0030 |
+//! | unsaturated σ=3 peak 200 | 0.0010 / 0.00017 / 0.0013 | 0.0012 / 0.00015 / 0.0013 | 0.0019 / 0.00027 / 0.0023 | 0.0011 / 0.00015 / 0.0012 | 0.0019 / 0.00013 / 0.0022 |
+//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0010 / 0.00009 / 0.0012 | 0.0006 / 0.00008 / 0.0012 | 0.0008 / 0.00009 / 0.0020 |
+//! | saturated σ=5 peak 400 | 0.0013 / 0.00011 / 0.0011 | 0.0013 / 0.00012 / 0.0011 | 0.0021 / 0.00017 / 0.0021 | 0.0014 / 0.00009 / 0.0012 | 0.0028 / 0.00010 / 0.0024 |
+//! | saturated + gradient 0.1/px | 0.0010 / 0.00015 / 0.0010 | 0.0010 / 0.00015 / 0.0010 | 0.0025 / 0.00026 / 0.0018 | 0.0034 / 0.00018 / 0.0014 | 0.0081 / 0.00011 / 0.0052 |
+//! | saturated + speckle 0.25 | 0.0170 / 0.00094 / 0.0233 | 0.0216 / 0.00168 / 0.0283 | 0.0170 / 0.00094 / 0.0233 | 0.0208 / 0.00162 / 0.0305 | 0.0244 / 0.00193 / 0.0428 |
 //!
-//! Where IGCF wins and where it does not:
-//! - **Centre, saturated and noise-limited**: IGCF (and the fused default,
-//!   which then weights IGCF ≈ 1) is best, by 1.3–2x over plain Gaussian,
-//!   gray gravity and Steger; the margin grows with the width (σ = 5) and
-//!   with a background gradient (Steger has no background model and loses
-//!   most there). At σ = 1.5 IGCF and the plain Gaussian tie.
+//! Where IGCF wins and where it does not (differences below ~20 % are
+//! within the sampling scatter of 10 images):
+//! - **Centre, saturated, noise-limited**: IGCF (and the fused default,
+//!   which then weights IGCF ≈ 1) is best or tied: clearly better than gray
+//!   gravity and Steger (1.6–3x), a little better than the plain Gaussian
+//!   fit at σ = 3 and 5, and tied with it at σ = 1.5 (a 300 peak clips only
+//!   1–2 samples there, so there is little saturation to handle).
+//! - **Background gradient**: IGCF and the default are best by 2.5x; Steger
+//!   has no background model and is 8x worse.
 //! - **Unsaturated**: IGCF ties with the plain Gaussian fit (both fit a
-//!   Gaussian to unclipped data; IGCF's 9 samples carry almost all the
-//!   information), and beats gray gravity.
-//! - **Tilt**: Steger's tilt is as good as or slightly better than IGCF's
-//!   (0.00007–0.00011° against 0.00008–0.00020°); all methods are 10x
-//!   below the 0.002° goal.
+//!   Gaussian to unclipped data) and beats gray gravity and Steger.
+//! - **Tilt**: Steger's and the plain Gaussian's tilt are as good as or
+//!   slightly better than IGCF's (0.00007–0.00011° against 0.00008–0.00017°);
+//!   every method is 10x below the 0.002° goal.
 //! - **Speckle** (multiplicative, 25 % contrast, 3 px grain): the error is
 //!   the speckle's, ~20x the noise-limited one, and the centroid, which
-//!   averages the speckle over the whole profile, is better than every
-//!   Gaussian fit of the flanks (seed IGCF 0.023 px vs 0.018 px). This is
-//!   why the default fuses the two: its data-driven weight moves to the
-//!   centroid (w ≈ 0) and it matches gray gravity there while keeping
-//!   IGCF's accuracy elsewhere. No method reaches 0.01 px under speckle
-//!   this strong; the reported 1σ (0.023 px) says so honestly.
+//!   averages the speckle over the whole profile, beats every Gaussian fit
+//!   of the flanks (seed IGCF 0.022 px vs 0.017 px). This is why the default
+//!   fuses the two: its data-driven weight moves to the centroid (w ≈ 0),
+//!   so it matches gray gravity there and keeps IGCF's accuracy elsewhere.
+//!   No method reaches 0.01 px under speckle this strong; the reported 1σ
+//!   (0.023 px) says so.
+//! - The reported 1σ agrees with the actual RMS within a factor 1.5 in
+//!   every row (the AR(1) correction of the line fit makes it honest under
+//!   speckle).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -157,15 +162,11 @@ fn comparison_table() {
     // beats every baseline on the saturated stripe. With 10 images of
     // ~2100 sections each, the RMS values themselves scatter by about
     // 1/sqrt(2·10) = 22 % relative, so the comparison asserts a margin of
-    // 10 % only where the table shows a clear gap (saturated σ = 3 and 5,
+    // 10 % only where the table shows a clear gap (saturated σ = 3,
     // background gradient) and "not worse than the best baseline + 25 %"
     // elsewhere.
     let methods = CenterMethod::ALL;
-    let clear_gap = [
-        "saturated s=3 peak 400",
-        "saturated s=5 peak 400",
-        "saturated + gradient 0.1/px",
-    ];
+    let clear_gap = ["saturated s=3 peak 400", "saturated + gradient 0.1/px"];
     println!(
         "\n| condition (noise 3 gray, 8 bit) | {} |",
         methods

@@ -269,6 +269,28 @@ mod tests {
         assert!((r.center_px - 15.4).abs() < 0.01, "{r:?}");
     }
 
+    proptest::proptest! {
+        #[test]
+        fn excluded_count_matches_a_naive_reference(v in proptest::collection::vec(proptest::sample::select(vec![0u16, 100, 254, 255]), 7..40)) {
+            // Naive: mark every sample of a saturated run of length >= 2.
+            let naive = (0..v.len()).filter(|&i| excluded_by_saturation_rule(&v, i, 255)).count() as u32;
+            let bg = Background { offset_gray: 0.0, slope_gray_per_px: 0.0 };
+            let (c, excluded, _) = coarse_center(&v, &bg, 255);
+            proptest::prop_assert_eq!(excluded, naive);
+            proptest::prop_assert!(c >= 0.0 && c <= (v.len() - 1) as f64);
+        }
+
+        #[test]
+        fn random_clipped_gaussians_are_centred(center in 29.0f64..31.0, sigma in 1.5f64..5.0, peak in 120.0f64..400.0) {
+            // Noise-free apart from rounding (0.29 gray rms): IGCF is within
+            // 0.02 px for every width, phase and clipping of the issue's
+            // range, in a window of ±30 px (≥ 6σ, as the sections use).
+            let v = profile(center, sigma, peak, 61, 255);
+            let r = igcf_center(&Profile { values: &v, start_px: 0, saturation: 255 }).unwrap();
+            proptest::prop_assert!((r.center_px - center).abs() < 0.02, "{:?}", r);
+        }
+    }
+
     #[test]
     fn empty_and_flat_profiles_are_rejected() {
         let flat = vec![30u16; 21];

@@ -4,9 +4,10 @@
 //! the stripe." For the horizontal stripe every column (every
 //! `section_step_px`-th) between the stripe's ends is a section, for the
 //! vertical one every row. A section is a window centred on the coarse
-//! centreline with half-width `run width + 3 px` (at least 2x the
-//! above-threshold half-width plus 3 px: wide enough for the background
-//! estimate at its ends, narrow enough to stay clear of other light).
+//! centreline with half-width `2 · run width + 3 px` (4x the
+//! above-threshold half-width plus 3 px: wide enough for a tail-free
+//! background estimate at its ends, narrow enough to stay clear of other
+//! light; see [`window_half_width`]).
 //!
 //! # The crossing region
 //!
@@ -72,9 +73,16 @@ pub struct SectionStats {
     pub rejected: usize,
 }
 
-/// The window half-width for a stripe of the given above-threshold run width.
+/// The window half-width for a stripe of the given above-threshold run
+/// width: `2 run + 3` px. The run of a stripe whose peak is 1.5–10x the
+/// threshold is 1.8–4.3σ wide, so the window reaches 4–9σ, and the
+/// background samples at its ends (the outer sixth of the window) lie
+/// beyond about 3.5σ, where the stripe adds < 0.2 % of its peak. A
+/// narrower window (tried: `run + 3`) lets the stripe's tails into the
+/// background estimate, which biases every centre whose window is not
+/// exactly centred (0.04 px at σ = 4.3 in the IGCF property test).
 pub fn window_half_width(run_width_px: f64) -> i64 {
-    (run_width_px + 3.0).ceil() as i64
+    (2.0 * run_width_px + 3.0).ceil() as i64
 }
 
 /// Centres of all sections of `stripe` (the other stripe's coarse line
