@@ -11,21 +11,25 @@
 //!
 //! | condition | igcf-fused (default) | igcf (seed) | gray gravity | plain Gaussian | Steger |
 //! |---|---|---|---|---|---|
-//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0008 | 0.0008 / 0.00008 / 0.0008 | 0.0013 / 0.00017 / 0.0016 | 0.0009 / 0.00010 / 0.0012 | 0.0013 / 0.00007 / 0.0030 |
-//! | unsaturated σ=3 peak 200 | 0.0010 / 0.00017 / 0.0013 | 0.0012 / 0.00015 / 0.0013 | 0.0019 / 0.00027 / 0.0023 | 0.0011 / 0.00015 / 0.0012 | 0.0019 / 0.00013 / 0.0022 |
-//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0010 / 0.00009 / 0.0012 | 0.0006 / 0.00008 / 0.0012 | 0.0008 / 0.00009 / 0.0020 |
-//! | saturated σ=5 peak 400 | 0.0013 / 0.00011 / 0.0011 | 0.0013 / 0.00012 / 0.0011 | 0.0021 / 0.00017 / 0.0021 | 0.0014 / 0.00009 / 0.0012 | 0.0028 / 0.00010 / 0.0024 |
-//! | saturated + gradient 0.1/px | 0.0010 / 0.00015 / 0.0010 | 0.0010 / 0.00015 / 0.0010 | 0.0025 / 0.00026 / 0.0018 | 0.0034 / 0.00018 / 0.0014 | 0.0081 / 0.00011 / 0.0052 |
-//! | saturated + speckle 0.25 | 0.0170 / 0.00094 / 0.0233 | 0.0216 / 0.00168 / 0.0283 | 0.0170 / 0.00094 / 0.0233 | 0.0208 / 0.00162 / 0.0305 | 0.0244 / 0.00193 / 0.0428 |
+//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0008 | 0.0008 / 0.00008 / 0.0008 | 0.0010 / 0.00014 / 0.0012 | 0.0009 / 0.00010 / 0.0012 | 0.0013 / 0.00007 / 0.0030 |
+//! | unsaturated σ=3 peak 200 | 0.0010 / 0.00016 / 0.0012 | 0.0012 / 0.00015 / 0.0013 | 0.0015 / 0.00020 / 0.0016 | 0.0011 / 0.00015 / 0.0012 | 0.0019 / 0.00013 / 0.0022 |
+//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0008 / 0.00010 / 0.0009 | 0.0006 / 0.00008 / 0.0012 | 0.0008 / 0.00009 / 0.0020 |
+//! | saturated σ=5 peak 400 | 0.0013 / 0.00010 / 0.0011 | 0.0013 / 0.00012 / 0.0011 | 0.0016 / 0.00012 / 0.0014 | 0.0014 / 0.00009 / 0.0012 | 0.0028 / 0.00010 / 0.0024 |
+//! | saturated + gradient 0.1/px | 0.0010 / 0.00015 / 0.0010 | 0.0010 / 0.00015 / 0.0010 | 0.0021 / 0.00023 / 0.0013 | 0.0034 / 0.00018 / 0.0014 | 0.0081 / 0.00011 / 0.0052 |
+//! | saturated + speckle 0.25 | 0.0179 / 0.00106 / 0.0259 | 0.0216 / 0.00168 / 0.0283 | 0.0179 / 0.00106 / 0.0259 | 0.0209 / 0.00162 / 0.0305 | 0.0244 / 0.00193 / 0.0428 |
 //!
 //! Where IGCF wins and where it does not (differences below ~20 % are
 //! within the sampling scatter of 10 images):
 //! - **Centre, saturated, noise-limited**: IGCF (and the fused default,
-//!   which then weights IGCF ≈ 1) is best or tied: clearly better than gray
-//!   gravity and Steger (1.6–3x), a little better than the plain Gaussian
-//!   fit at σ = 3 and 5, and tied with it at σ = 1.5 (a 300 peak clips only
-//!   1–2 samples there, so there is little saturation to handle).
-//! - **Background gradient**: IGCF and the default are best by 2.5x; Steger
+//!   which then weights IGCF ≈ 1) is best or tied: better than gray
+//!   gravity (1.2–1.3x) and Steger (1.6–2x), a little better than the
+//!   plain Gaussian fit at σ = 3 and 5, and tied with it at σ = 1.5 (a 300
+//!   peak clips only 1–2 samples there). On tilted lines every estimator's
+//!   pixel-phase bias averages out; on untilted ones it does not, and there
+//!   IGCF is the only unbiased one (see `untilted_stripes_phase_bias`:
+//!   IGCF ≤ 0.0003 px, gray gravity ≤ 0.011, plain Gaussian ≤ 0.019,
+//!   Steger ≤ 0.025 px on saturated stripes).
+//! - **Background gradient**: IGCF and the default are best by 2x; Steger
 //!   has no background model and is 8x worse.
 //! - **Unsaturated**: IGCF ties with the plain Gaussian fit (both fit a
 //!   Gaussian to unclipped data) and beats gray gravity and Steger.
@@ -35,11 +39,11 @@
 //! - **Speckle** (multiplicative, 25 % contrast, 3 px grain): the error is
 //!   the speckle's, ~20x the noise-limited one, and the centroid, which
 //!   averages the speckle over the whole profile, beats every Gaussian fit
-//!   of the flanks (seed IGCF 0.022 px vs 0.017 px). This is why the default
+//!   of the flanks (seed IGCF 0.022 px vs 0.018 px). This is why the default
 //!   fuses the two: its data-driven weight moves to the centroid (w ≈ 0),
 //!   so it matches gray gravity there and keeps IGCF's accuracy elsewhere.
 //!   No method reaches 0.01 px under speckle this strong; the reported 1σ
-//!   (0.023 px) says so.
+//!   (0.026 px) says so.
 //! - The reported 1σ agrees with the actual RMS within a factor 1.5 in
 //!   every row (the AR(1) correction of the line fit makes it honest under
 //!   speckle).
@@ -161,12 +165,13 @@ fn comparison_table() {
     // noise 3 with saturated cores, for the default method; and the default
     // beats every baseline on the saturated stripe. With 10 images of
     // ~2100 sections each, the RMS values themselves scatter by about
-    // 1/sqrt(2·10) = 22 % relative, so the comparison asserts a margin of
-    // 10 % only where the table shows a clear gap (saturated σ = 3,
-    // background gradient) and "not worse than the best baseline + 25 %"
-    // elsewhere.
+    // 1/sqrt(2·10) = 22 % relative, so the comparison asserts a 10 %
+    // margin only where the table shows a clear gap (background gradient),
+    // "better than every baseline" on the main saturated condition, and
+    // "not worse than the best baseline + 25 %" elsewhere.
     let methods = CenterMethod::ALL;
-    let clear_gap = ["saturated s=3 peak 400", "saturated + gradient 0.1/px"];
+    let clear_gap = ["saturated + gradient 0.1/px"];
+    let must_win = ["saturated s=3 peak 400"];
     println!(
         "\n| condition (noise 3 gray, 8 bit) | {} |",
         methods
@@ -192,6 +197,8 @@ fn comparison_table() {
         let best_baseline = row[2..].iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
         if clear_gap.contains(&cond.name) {
             assert!(default.0 < 0.9 * best_baseline, "{}: {row:?}", cond.name);
+        } else if must_win.contains(&cond.name) {
+            assert!(default.0 < best_baseline, "{}: {row:?}", cond.name);
         } else {
             assert!(default.0 <= 1.25 * best_baseline, "{}: {row:?}", cond.name);
         }
@@ -202,5 +209,56 @@ fn comparison_table() {
             "{}: {default:?}",
             cond.name
         );
+    }
+}
+
+/// Untilted stripes keep one pixel phase along the whole line, so no
+/// averaging hides a phase-dependent bias. Noise-free 400x300 crosses at
+/// 0° with the centre at phases 0..0.5 px: prints every method's centre-y
+/// error. Measured: IGCF ≤ 0.0003 px at every phase, σ and peak; gray
+/// gravity up to 0.011 px, plain Gaussian up to 0.019 px, Steger up to
+/// 0.025 px on saturated stripes.
+#[test]
+fn untilted_stripes_phase_bias() {
+    println!(
+        "\n| σ px | peak | phase px | {} |",
+        CenterMethod::ALL.map(|m| m.name()).join(" | ")
+    );
+    for sigma in [1.5, 3.0] {
+        for peak in [200.0, 400.0] {
+            for phase in [0.0, 0.125, 0.25, 0.375, 0.5] {
+                let mut scene = CrossScene::typical(1);
+                scene.sensor.width = 400;
+                scene.sensor.height = 300;
+                scene.sensor.noise_gray = 0.0;
+                scene.center_x_px = 200.0 + phase;
+                scene.center_y_px = 150.0 + phase;
+                scene.h_angle_deg = 0.0;
+                scene.v_angle_deg = 0.0;
+                scene.h_sigma_px = sigma;
+                scene.v_sigma_px = sigma;
+                scene.h_peak_gray = peak;
+                scene.v_peak_gray = peak;
+                let img = render_cross(&scene).unwrap();
+                let mut cells = Vec::new();
+                for method in CenterMethod::ALL {
+                    let params = CrossParams {
+                        method,
+                        ..Default::default()
+                    };
+                    let r = find_cross(&img, &params).unwrap();
+                    let err = r.geometry.center_y_px - scene.center_y_px;
+                    cells.push(format!("{err:+.4}"));
+                    if matches!(method, CenterMethod::Igcf | CenterMethod::IgcfFused) {
+                        // Rounding to integers is the only noise (0.29 gray).
+                        assert!(
+                            err.abs() < 0.002,
+                            "{method:?} σ {sigma} peak {peak} phase {phase}: {err}"
+                        );
+                    }
+                }
+                println!("| {sigma} | {peak} | {phase} | {} |", cells.join(" | "));
+            }
+        }
     }
 }

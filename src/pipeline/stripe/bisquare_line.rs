@@ -21,12 +21,14 @@
 //! convention the seed's wording follows) sets
 //!
 //! ```text
-//! s   = MAD(r) / 0.6745        (robust scale: median |r − median r|)
+//! s   = MAD(r) / 0.6745        (robust scale: median |r|, the MAD about 0)
 //! u_i = r_i / (4.685 s)
 //! w_i = (1 − u_i²)²  if |u_i| < 1,  else 0   (an outlier)
 //! ```
 //!
-//! 4.685 gives 95 % efficiency for Gaussian residuals. The scale is
+//! 4.685 gives 95 % efficiency for Gaussian residuals; `s` is floored at
+//! [`SCALE_FLOOR_PX`] (noise-free data would otherwise collapse it). The
+//! scale is
 //! re-estimated each iteration until it changes by less than 1 %, then held.
 //! Starting from equal
 //! weights, the fit and the weights are updated until the line moves by less
@@ -55,6 +57,13 @@ use thiserror::Error;
 
 /// Tukey's bisquare tuning constant (95 % Gaussian efficiency).
 pub const BISQUARE_C: f64 = 4.685;
+
+/// Smallest robust scale (px). On noise-free or quantised data (the coarse
+/// candidates are half-pixel run midpoints) the MAD can be 0 or shrink with
+/// every iteration together with the residuals, until the weights reject
+/// every point; a thousandth of a pixel is far below any real image's
+/// centre noise, so the floor only matters there.
+pub const SCALE_FLOOR_PX: f64 = 1e-3;
 
 /// Errors of the robust line fit.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -93,7 +102,7 @@ pub struct LineFit {
     pub weights: Vec<f64>,
     /// Number of points with non-zero weight.
     pub inliers: usize,
-    /// Robust residual scale MAD/0.6745 (px).
+    /// Robust residual scale median|r|/0.6745 (px).
     pub scale_px: f64,
     /// Weighted residual rms (px).
     pub rms_px: f64,
@@ -180,14 +189,9 @@ pub fn fit_line_bisquare_from(
         // held: the MAD's two selections are most of an iteration's cost,
         // and a fixed preliminary scale is the classical M-estimator anyway.
         if !scale_settled {
-            let next = mad_scale(&residuals, &mut scratch);
+            let next = median_abs_scale(&residuals, &mut scratch).max(SCALE_FLOOR_PX);
             scale_settled = iterations > 1 && (next - scale).abs() <= 0.01 * scale;
             scale = next;
-        }
-        if scale <= 1e-12 {
-            // Exact data: every point is on the line, nothing to reweight.
-            converged = true;
-            break;
         }
         let cut = c * scale;
         for (w, r) in weights.iter_mut().zip(&residuals) {
@@ -307,6 +311,18 @@ fn weighted_tls(points: &[(f64, f64)], weights: &[f64]) -> Option<RawLine> {
         dx: theta.cos(),
         dy: theta.sin(),
     })
+}
+
+/// `median |r| / 0.6745`: the MAD about zero, the scale the line fit uses.
+/// Residuals of a line fit are centred by construction, except early on
+/// when an outlier drags the line: then the spread about the *median* can
+/// be far smaller than the offset every inlier shares, and weights built
+/// from it would reject the inliers. About zero, the scale includes that
+/// offset.
+pub fn median_abs_scale(values: &[f64], scratch: &mut Vec<f64>) -> f64 {
+    scratch.clear();
+    scratch.extend(values.iter().map(|v| v.abs()));
+    median_in_place(scratch) / 0.6745
 }
 
 /// MAD/0.6745 of `values` (median absolute deviation from the median).
@@ -440,6 +456,18 @@ mod tests {
         assert!(fit.converged);
         assert!((fit.dir_y / fit.dir_x - 2.0).abs() < 1e-12);
         assert!(fit.sigma_angle_rad < 1e-12);
+    }
+
+    #[test]
+    fn quantised_points_with_one_step_keep_their_inliers() {
+        // 39 points exactly on y = 150 and one half a pixel off (the coarse
+        // candidates of a noise-free image): the outlier goes, the rest stay.
+        let mut pts: Vec<(f64, f64)> = (0..40).map(|i| (5.0 + 10.0 * i as f64, 150.0)).collect();
+        pts[19].1 = 150.5;
+        let fit = fit_line_bisquare(&pts, BISQUARE_C).unwrap();
+        assert_eq!(fit.inliers, 39);
+        assert_eq!(fit.weights[19], 0.0);
+        assert!((fit.point_y_px - 150.0).abs() < 1e-9 && fit.dir_y.abs() < 1e-12);
     }
 
     #[test]

@@ -347,7 +347,12 @@ pub struct FusedPoints {
 /// c_i = w a_i + (1 − w) b_i,   w = (C_bb − C_ab) / (C_aa + C_bb − 2 C_ab)
 /// ```
 ///
-/// clamped to [0, 1]. Both estimators are unbiased for a symmetric profile,
+/// clamped to [0, 1] (and 1 when IGCF's residual rms is below 0.01 px:
+/// then the image is practically noise-free and `C` undetermined). Both
+/// estimators are unbiased for a symmetric profile when averaged over pixel
+/// phases (a tilted line); on an untilted line the centroid keeps a
+/// phase-dependent bias of up to 0.01 px on saturated stripes, which the
+/// fused result inherits in proportion to `1 − w`. Otherwise,
 /// so any such combination is too; the weight only trades their variances,
 /// and it is estimated from the image itself (no tuning to a condition).
 /// On a noise-dominated image `w → 1` (IGCF), on a speckle-dominated one it
@@ -385,7 +390,9 @@ pub fn fused_points(
         }
     }
     let denom = caa + cbb - 2.0 * cab;
-    let w = if n >= 10.0 && denom > 0.0 {
+    // Below 0.01 px rms the image is practically noise-free and the
+    // covariance says nothing; IGCF (unbiased at every pixel phase) is kept.
+    let w = if n >= 10.0 && denom > 0.0 && caa / n > 1e-4 {
         ((cbb - cab) / denom).clamp(0.0, 1.0)
     } else {
         1.0

@@ -11,8 +11,13 @@
 //! with `z_i > 0.05 z_max` (Fisher & Naidu's classic comparison calls it
 //! the centre of mass). The 5 % cut keeps background noise (whose lever
 //! arm grows with distance) out while losing < 0.1 % of the stripe's light;
-//! a saturated plateau's middle is the peak. Unbiased for any symmetric
-//! profile, clipped or not; its noise grows with the window width.
+//! a saturated plateau's middle is the peak. A hard cut is not symmetric
+//! about the true centre, which biases the centroid with the pixel phase
+//! (up to 0.04 px on an untilted σ = 1.5 stripe), so the careful version
+//! re-centres twice: the same width, symmetric about the current centre,
+//! boundary pixels weighted by their overlap (a symmetric profile's
+//! windowed centroid is then at its centre). Clipped or not, the result is
+//! unbiased for a symmetric profile; its noise grows with the width.
 //!
 //! # Plain Gaussian fit
 //!
@@ -80,14 +85,36 @@ pub fn gray_gravity_prepared(
         // The stripe runs into the window edge: the centroid would be cut.
         return Err(SectionReject::BadFit);
     }
-    let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+    // First pass: the plain centroid of the samples above the cut.
+    let (mut s0, mut s1) = (0.0, 0.0);
     for i in lo..=hi {
-        let (x, zi) = (i as f64, z(i));
-        s0 += zi;
-        s1 += zi * x;
-        s2 += zi * x * x;
+        s0 += z(i);
+        s1 += z(i) * i as f64;
     }
-    let mean = s1 / s0;
+    let mut mean = s1 / s0;
+    // Re-centred passes over a window symmetric about the current centre,
+    // boundary pixels weighted by their overlap with it: removes the
+    // pixel-phase bias of a hard cut (up to 0.04 px at 0° tilt otherwise).
+    let half = 0.5 * (hi - lo + 1) as f64;
+    let mut s2 = 0.0;
+    for _ in 0..2 {
+        let (a, b) = (mean - half, mean + half);
+        let first = (a.round().max(0.0)) as usize;
+        let last = (b.round() as usize).min(v.len() - 1);
+        (s0, s1, s2) = (0.0, 0.0, 0.0);
+        for i in first..=last {
+            let x = i as f64;
+            let overlap = ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0);
+            let w = overlap * z(i);
+            s0 += w;
+            s1 += w * x;
+            s2 += w * x * x;
+        }
+        if s0 <= 0.0 {
+            return Err(SectionReject::BadFit);
+        }
+        mean = s1 / s0;
+    }
     Ok(SectionCenter {
         center_px: profile.start_px as f64 + mean,
         width_px: (s2 / s0 - mean * mean).max(0.0).sqrt(),

@@ -156,7 +156,10 @@ pub fn steger_center(
             (0.0, 1.0)
         };
         let t = -(ra * na + rc * nc) / lambda;
-        if (t * na).abs() <= 0.5 && (t * nc).abs() <= 0.5 && best.is_none_or(|b| lambda < b.2) {
+        // 1e-9 of slack: a line exactly on a pixel boundary gives |t| = 0.5
+        // in both neighbours, and rounding must not reject both.
+        let inside = |x: f64| x.abs() <= 0.5 + 1e-9;
+        if inside(t * na) && inside(t * nc) && best.is_none_or(|b| lambda < b.2) {
             best = Some((a as f64 + t * na, c as f64 + t * nc, lambda));
         }
     }
