@@ -282,12 +282,15 @@ mod tests {
 
         #[test]
         fn random_clipped_gaussians_are_centred(center in 29.0f64..31.0, sigma in 1.5f64..5.0, peak in 120.0f64..400.0) {
-            // Noise-free apart from rounding (0.29 gray rms): IGCF is within
-            // 0.02 px for every width, phase and clipping of the issue's
-            // range, in a window of ±30 px (≥ 6σ, as the sections use).
+            // Noise-free apart from rounding (0.29 gray rms), in a window of
+            // ±30 px (≥ 6σ, as the sections use). The worst case is a wide,
+            // dim, unsaturated stripe: 9 samples then cover only the top
+            // (±0.85σ at σ = 4.7), where the centre's sensitivity is
+            // 0.29/sqrt(A² Σu²/σ⁴) ≈ 0.006 px, ~0.01 px with the amplitude
+            // and width correlated: 0.03 px is 3 of those.
             let v = profile(center, sigma, peak, 61, 255);
             let r = igcf_center(&Profile { values: &v, start_px: 0, saturation: 255 }).unwrap();
-            proptest::prop_assert!((r.center_px - center).abs() < 0.02, "{:?}", r);
+            proptest::prop_assert!((r.center_px - center).abs() < 0.03, "{:?}", r);
         }
     }
 
