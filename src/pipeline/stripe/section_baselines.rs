@@ -85,39 +85,61 @@ pub fn gray_gravity_prepared(
         // The stripe runs into the window edge: the centroid would be cut.
         return Err(SectionReject::BadFit);
     }
+    // The background-free samples of lo-1..=hi+1 (the re-centred window
+    // never leaves that range), on the stack for the usual widths.
+    let (base, m) = (lo - 1, hi - lo + 3);
+    let mut stack = [0.0f64; 64];
+    let mut heap = Vec::new();
+    let zs: &mut [f64] = if m <= 64 {
+        &mut stack[..m]
+    } else {
+        heap.resize(m, 0.0);
+        &mut heap
+    };
+    for (k, zk) in zs.iter_mut().enumerate() {
+        *zk = z(base + k);
+    }
     // First pass: the plain centroid of the samples above the cut.
     let (mut s0, mut s1) = (0.0, 0.0);
-    for i in lo..=hi {
-        s0 += z(i);
-        s1 += z(i) * i as f64;
+    for (k, &zk) in zs.iter().enumerate().take(m - 1).skip(1) {
+        s0 += zk;
+        s1 += zk * k as f64;
     }
     let mut mean = s1 / s0;
-    // Re-centred passes over a window symmetric about the current centre,
-    // boundary pixels weighted by their overlap with it: removes the
-    // pixel-phase bias of a hard cut (up to 0.04 px at 0° tilt otherwise).
-    let half = 0.5 * (hi - lo + 1) as f64;
+    // Re-centred passes over a window of the same width symmetric about the
+    // current centre, the two boundary pixels weighted by their overlap:
+    // removes the pixel-phase bias of a hard cut (up to 0.04 px at 0° tilt
+    // otherwise).
+    let half = 0.5 * (m - 2) as f64;
     let mut s2 = 0.0;
-    for _ in 0..2 {
+    for pass in 0..2 {
         let (a, b) = (mean - half, mean + half);
-        let first = (a.round().max(0.0)) as usize;
-        let last = (b.round() as usize).min(v.len() - 1);
+        let first = a.round().clamp(0.0, (m - 1) as f64) as usize;
+        let last = b.round().clamp(0.0, (m - 1) as f64) as usize;
         (s0, s1, s2) = (0.0, 0.0, 0.0);
-        for i in first..=last {
-            let x = i as f64;
-            let overlap = ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0);
-            let w = overlap * z(i);
+        for (k, &zk) in zs.iter().enumerate().take(last + 1).skip(first) {
+            let x = k as f64;
+            let w = if k == first || k == last {
+                ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0) * zk
+            } else {
+                zk
+            };
             s0 += w;
             s1 += w * x;
-            s2 += w * x * x;
+            if pass == 1 {
+                s2 += w * x * x;
+            }
         }
         if s0 <= 0.0 {
             return Err(SectionReject::BadFit);
         }
         mean = s1 / s0;
     }
+    let width_px = (s2 / s0 - mean * mean).max(0.0).sqrt();
+    let mean = mean + base as f64;
     Ok(SectionCenter {
         center_px: profile.start_px as f64 + mean,
-        width_px: (s2 / s0 - mean * mean).max(0.0).sqrt(),
+        width_px,
         amplitude_gray: zmax,
         used: (hi - lo + 1) as u32,
         saturated_excluded: 0,
