@@ -127,7 +127,8 @@ pub fn steger_center(
         h1[idx] = s1;
         h2[idx] = s2;
     }
-    let mut best: Option<(f64, f64, f64)> = None;
+    // (along, across, λ, |t|) of every pixel with λ < 0.
+    let mut cands: Vec<(f64, f64, f64, f64)> = Vec::with_capacity((hi - lo + 1) as usize);
     for (ci, c) in (lo..=hi).enumerate() {
         let (mut ra, mut raa, mut rc, mut rcc, mut rac) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for t in 0..(2 * r + 1) as usize {
@@ -156,13 +157,27 @@ pub fn steger_center(
             (0.0, 1.0)
         };
         let t = -(ra * na + rc * nc) / lambda;
-        // 1e-9 of slack: a line exactly on a pixel boundary gives |t| = 0.5
-        // in both neighbours, and rounding must not reject both.
-        let inside = |x: f64| x.abs() <= 0.5 + 1e-9;
-        if inside(t * na) && inside(t * nc) && best.is_none_or(|b| lambda < b.2) {
-            best = Some((a as f64 + t * na, c as f64 + t * nc, lambda));
-        }
+        let reach = (t * na).abs().max((t * nc).abs());
+        cands.push((a as f64 + t * na, c as f64 + t * nc, lambda, reach));
     }
+    // Line points need a strong response (Steger thresholds the second
+    // derivative): at least half the window's strongest, so that the flat
+    // background, where λ and the gradient are both ~0 and t is arbitrary,
+    // never qualifies. Among those, the strongest with the peak inside its
+    // pixel (|t n| ≤ ½). A stripe centred exactly between two pixels puts
+    // the Taylor peak of both neighbours just outside (the Newton step
+    // overshoots: |t| = ½ σ²/(σ² − ¼)); then the strongest pixel with
+    // |t n| ≤ 1 is taken, which is what a ½ test with a tie rule would give.
+    let strongest = cands.iter().fold(0.0f64, |m, c| m.min(c.2));
+    let strong = cands.iter().filter(|c| c.2 <= 0.5 * strongest);
+    let pick = |limit: f64| {
+        strong
+            .clone()
+            .filter(|c| c.3 <= limit)
+            .min_by(|x, y| x.2.total_cmp(&y.2))
+            .copied()
+    };
+    let best = pick(0.5).or_else(|| pick(1.0)).map(|c| (c.0, c.1, c.2));
     let (pa, pc, lambda) = best.ok_or(SectionReject::NoSignal)?;
     Ok((
         pa,
