@@ -19,7 +19,7 @@
 //! The default, **IGCF-fused**, is our improvement of the seed's IGCF: the
 //! IGCF centre and the gray-gravity centre of every section, combined with
 //! the minimum-variance weight estimated from the image's own line
-//! residuals ([`fused_points`]). It equals IGCF where sensor noise limits
+//! residuals ([`igcf_fused`]). It equals IGCF where sensor noise limits
 //! (saturated or not) and the centroid where laser speckle does; the
 //! measured comparison with every baseline is in the `accuracy` test module
 //! (`cargo test accuracy -- --nocapture`).
@@ -35,6 +35,7 @@ pub mod bisquare_line;
 pub mod cross_geometry;
 pub mod gauss_fit;
 pub mod igcf;
+pub mod igcf_fused;
 pub mod profile;
 pub mod section_baselines;
 pub mod sections;
@@ -44,8 +45,9 @@ pub mod steger;
 use thiserror::Error;
 
 use crate::pipeline::image::GrayImage;
-use bisquare_line::{fit_line_bisquare, fit_line_bisquare_from, LineFit, LineFitError, BISQUARE_C};
+use bisquare_line::{fit_line_bisquare_from, LineFit, LineFitError, BISQUARE_C};
 use cross_geometry::cross_from_lines;
+use igcf_fused::fused_points;
 use sections::{section_points, SectionAxis, SectionPoint, SectionStats};
 use segment::{segment_cross, CoarseStripe, SegmentParams};
 
@@ -122,7 +124,7 @@ pub enum StripeError {
 pub enum CenterMethod {
     /// IGCF fused with the gray-gravity centre of the same section by
     /// minimum-variance weights estimated from the line residuals (see
-    /// [`fused_points`]); the default.
+    /// [`igcf_fused`]); the default.
     #[default]
     IgcfFused,
     /// The seed's IGCF: saturation rule, 5–9 samples, Gaussian fit.
@@ -319,98 +321,6 @@ pub fn find_cross(image: &GrayImage, params: &CrossParams) -> Result<CrossResult
     })
 }
 
-/// The output of [`fused_points`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct FusedPoints {
-    /// The fused section centres (x, y px), in section order.
-    pub points: Vec<(f64, f64)>,
-    /// The IGCF fit's bisquare weights (a warm start for the final fit).
-    pub start_weights: Vec<f64>,
-    /// The weight `w` of the IGCF centres (1 − w for gray gravity).
-    pub igcf_weight: f64,
-}
-
-/// The fused section centres of IGCF-F ("IGCF fused"), the default method.
-///
-/// IGCF's Gaussian fit of the flanks and the gray-gravity centroid of the
-/// whole profile respond differently to the two error sources of a real
-/// stripe: sensor noise (where IGCF's fit of the steep flanks is better,
-/// see the accuracy table) and the multiplicative speckle pattern of the
-/// laser on the screen (where the centroid, which averages the speckle over
-/// the whole profile, is better). Per stripe we have both centres `a_i`
-/// (IGCF) and `b_i` (gray gravity) of every section. Their residuals to
-/// their own bisquare lines estimate the 2x2 covariance `C` of the two
-/// estimators' errors (the common line offset drops out; the inliers of
-/// both fits are used), and the minimum-variance unbiased combination is
-///
-/// ```text
-/// c_i = w a_i + (1 − w) b_i,   w = (C_bb − C_ab) / (C_aa + C_bb − 2 C_ab)
-/// ```
-///
-/// clamped to [0, 1] (and 1 when IGCF's residual rms is below 0.01 px:
-/// then the image is practically noise-free and `C` undetermined). Both
-/// estimators are unbiased for a symmetric profile when averaged over pixel
-/// phases (a tilted line); on an untilted line the centroid keeps a
-/// phase-dependent bias of up to 0.01 px on saturated stripes, which the
-/// fused result inherits in proportion to `1 − w`. Otherwise,
-/// so any such combination is too; the weight only trades their variances,
-/// and it is estimated from the image itself (no tuning to a condition).
-/// On a noise-dominated image `w → 1` (IGCF), on a speckle-dominated one it
-/// moves towards the centroid.
-pub fn fused_points(
-    points: &[SectionPoint],
-    axis: SectionAxis,
-    c: f64,
-) -> Result<FusedPoints, LineFitError> {
-    let across = |p: &SectionPoint| match axis {
-        SectionAxis::Column => p.y_px,
-        SectionAxis::Row => p.x_px,
-    };
-    let compose = |p: &SectionPoint, v: f64| match axis {
-        SectionAxis::Column => (p.x_px, v),
-        SectionAxis::Row => (v, p.y_px),
-    };
-    let a: Vec<(f64, f64)> = points.iter().map(|p| compose(p, across(p))).collect();
-    let b: Vec<(f64, f64)> = points
-        .iter()
-        .map(|p| compose(p, p.gray_gravity_px.unwrap_or(across(p))))
-        .collect();
-    let fa = fit_line_bisquare(&a, c)?;
-    let fb = fit_line_bisquare_from(&b, c, Some(&fa.weights))?;
-    let (mut caa, mut cbb, mut cab, mut n) = (0.0, 0.0, 0.0, 0.0);
-    for i in 0..points.len() {
-        if fa.weights[i] > 0.0 && fb.weights[i] > 0.0 {
-            // Residuals share the sign convention only if the normals agree.
-            let sign = (fa.normal().0 * fb.normal().0 + fa.normal().1 * fb.normal().1).signum();
-            let (ra, rb) = (fa.residuals_px[i], sign * fb.residuals_px[i]);
-            caa += ra * ra;
-            cbb += rb * rb;
-            cab += ra * rb;
-            n += 1.0;
-        }
-    }
-    let denom = caa + cbb - 2.0 * cab;
-    // Below 0.01 px rms the image is practically noise-free and the
-    // covariance says nothing; IGCF (unbiased at every pixel phase) is kept.
-    let w = if n >= 10.0 && denom > 0.0 && caa / n > 1e-4 {
-        ((cbb - cab) / denom).clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
-    let fused = points
-        .iter()
-        .map(|p| {
-            let v = w * across(p) + (1.0 - w) * p.gray_gravity_px.unwrap_or(across(p));
-            compose(p, v)
-        })
-        .collect();
-    Ok(FusedPoints {
-        points: fused,
-        start_weights: fa.weights,
-        igcf_weight: w,
-    })
-}
-
 fn fit_stripe(
     image: &GrayImage,
     stripe: &CoarseStripe,
@@ -494,306 +404,4 @@ fn fit_stripe(
 mod accuracy;
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::pipeline::image::BitDepth;
-    use crate::sim::stripe_render::{render_cross, render_stripes, CrossScene, LaserStripe};
-
-    fn small_scene(seed: u64) -> CrossScene {
-        let mut s = CrossScene::typical(seed);
-        s.sensor.width = 400;
-        s.sensor.height = 300;
-        s.center_x_px = 210.4;
-        s.center_y_px = 140.7;
-        s.h_angle_deg = 2.0;
-        s.v_angle_deg = 2.2;
-        s
-    }
-
-    #[test]
-    fn small_cross_is_found_with_all_methods() {
-        // ~370 + ~270 sections at noise 3: the centre's 1-sigma is about
-        // 0.002 px (the full-size table has 0.001 px with 3x the sections);
-        // 0.01 px is 5 sigma.
-        let scene = small_scene(3);
-        let img = render_cross(&scene).unwrap();
-        let t = scene.truth();
-        for method in CenterMethod::ALL {
-            let r = find_cross(
-                &img,
-                &CrossParams {
-                    method,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-            let g = r.geometry;
-            assert!(
-                (g.center_x_px - t.center_x_px).abs() < 0.01,
-                "{method:?}: {g:?}"
-            );
-            assert!(
-                (g.center_y_px - t.center_y_px).abs() < 0.01,
-                "{method:?}: {g:?}"
-            );
-            assert!((g.tilt_deg - t.tilt_deg).abs() < 0.005, "{method:?}: {g:?}");
-            assert!(
-                (g.perpendicularity_deg - 0.2).abs() < 0.01,
-                "{method:?}: {g:?}"
-            );
-            assert!(r.warnings.is_empty(), "{:?}", r.warnings);
-            // The crossing region is excluded from both lines.
-            for p in r.h_line.points.iter() {
-                assert!(
-                    (p.point.x_px - t.center_x_px).abs() > 8.0,
-                    "{method:?}: {p:?}"
-                );
-            }
-            for p in r.v_line.points.iter() {
-                assert!(
-                    (p.point.y_px - t.center_y_px).abs() > 8.0,
-                    "{method:?}: {p:?}"
-                );
-            }
-        }
-    }
-
-    #[test]
-    fn extreme_tilts_widths_and_peaks() {
-        // The issue's ranges: tilt ±10°, σ 1.5–5 px, peak 120–400, a centre
-        // far from the image centre and 3° off perpendicular. 1280x960 at
-        // noise 3: the centre's 1-sigma is <= 0.003 px in all of these (the
-        // dim σ = 1.5 stripe being the worst); 0.015 px is 5 sigma.
-        let cases = [
-            (10.0, 1.5, 120.0),
-            (-10.0, 5.0, 400.0),
-            (7.0, 3.0, 250.0),
-            (-4.0, 1.5, 400.0),
-        ];
-        for (k, &(tilt, sigma, peak)) in cases.iter().enumerate() {
-            let mut scene = CrossScene::typical(20 + k as u64);
-            scene.center_x_px = 300.7;
-            scene.center_y_px = 650.2;
-            scene.h_angle_deg = tilt;
-            scene.v_angle_deg = tilt + 3.0;
-            scene.h_sigma_px = sigma;
-            scene.v_sigma_px = sigma;
-            scene.h_peak_gray = peak;
-            scene.v_peak_gray = peak;
-            let t = scene.truth();
-            let img = render_cross(&scene).unwrap();
-            let r = find_cross(&img, &CrossParams::default()).unwrap();
-            let g = r.geometry;
-            let what = format!(
-                "tilt {tilt} sigma {sigma} peak {peak}: {g:?} {:?}",
-                r.warnings
-            );
-            assert!((g.center_x_px - t.center_x_px).abs() < 0.015, "{what}");
-            assert!((g.center_y_px - t.center_y_px).abs() < 0.015, "{what}");
-            assert!((g.tilt_deg - t.tilt_deg).abs() < 0.003, "{what}");
-            assert!((g.perpendicularity_deg - 3.0).abs() < 0.006, "{what}");
-            assert!(
-                r.h_line.points_used > 1000 && r.v_line.points_used > 700,
-                "{what}"
-            );
-        }
-    }
-
-    #[test]
-    fn sixteen_bit_cross_keeps_its_range() {
-        // The same scene at 16 bit (all gray values x 257): same accuracy.
-        let mut scene = small_scene(4);
-        scene.sensor.depth = BitDepth::Sixteen;
-        scene.h_peak_gray *= 257.0;
-        scene.v_peak_gray *= 257.0;
-        scene.sensor.background_gray *= 257.0;
-        scene.sensor.noise_gray *= 257.0;
-        scene.sensor.gradient_x_gray_per_px *= 257.0;
-        scene.sensor.gradient_y_gray_per_px *= 257.0;
-        let img = render_cross(&scene).unwrap();
-        let r = find_cross(&img, &CrossParams::default()).unwrap();
-        let t = scene.truth();
-        assert!(
-            (r.geometry.center_x_px - t.center_x_px).abs() < 0.01,
-            "{:?}",
-            r.geometry
-        );
-        assert!(
-            (r.geometry.center_y_px - t.center_y_px).abs() < 0.01,
-            "{:?}",
-            r.geometry
-        );
-        assert!(r.threshold_gray > 255, "{}", r.threshold_gray);
-        // The saturation rule saw the 16-bit maximum.
-        assert!(r
-            .h_line
-            .points
-            .iter()
-            .all(|p| p.point.saturated_excluded >= 2));
-    }
-
-    #[test]
-    fn outliers_are_flagged() {
-        // A bright blob on the horizontal stripe, away from the crossing:
-        // its sections are shifted and must come out as outliers.
-        let scene = small_scene(5);
-        let mut img = render_cross(&scene).unwrap();
-        let w = img.width() as usize;
-        for x in 60..66 {
-            let y = (scene.center_y_px + (x as f64 - scene.center_x_px) * 2f64.to_radians().tan())
-                as usize;
-            for yy in y + 3..y + 7 {
-                img.data_mut()[yy * w + x] = 255;
-            }
-        }
-        let r = find_cross(
-            &img,
-            &CrossParams {
-                method: CenterMethod::Igcf,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        let flagged: Vec<f64> = r
-            .h_line
-            .points
-            .iter()
-            .filter(|p| !p.inlier)
-            .map(|p| p.point.x_px)
-            .collect();
-        assert!(
-            flagged.iter().any(|&x| (60.0..66.0).contains(&x)),
-            "{flagged:?}"
-        );
-        assert!((r.geometry.center_y_px - scene.center_y_px).abs() < 0.01);
-    }
-
-    fn err_of(img: &GrayImage) -> StripeError {
-        match find_cross(img, &CrossParams::default()) {
-            Err(e) => e,
-            Ok(r) => panic!("expected an error, got {:?}", r.geometry),
-        }
-    }
-
-    #[test]
-    fn blank_white_and_black_images_have_no_contrast() {
-        for v in [0, 255] {
-            let img = GrayImage::filled(320, 240, BitDepth::Eight, v).unwrap();
-            assert!(
-                matches!(err_of(&img), StripeError::NoContrast { .. }),
-                "{v}"
-            );
-        }
-        let img = GrayImage::filled(320, 240, BitDepth::Sixteen, 65535).unwrap();
-        assert!(matches!(err_of(&img), StripeError::NoContrast { .. }));
-    }
-
-    #[test]
-    fn noise_only_image_has_no_stripe() {
-        let mut scene = small_scene(6);
-        scene.h_peak_gray = 0.0;
-        scene.v_peak_gray = 0.0;
-        scene.sensor.gradient_x_gray_per_px = 0.05;
-        let img = render_cross(&scene).unwrap();
-        assert!(
-            matches!(err_of(&img), StripeError::NoStripe { .. }),
-            "{:?}",
-            err_of(&img)
-        );
-    }
-
-    #[test]
-    fn one_stripe_is_refused() {
-        for tilt in [0.0, 4.0] {
-            let mut scene = small_scene(7);
-            scene.v_peak_gray = 0.0;
-            scene.h_angle_deg = tilt;
-            let img = render_cross(&scene).unwrap();
-            assert_eq!(
-                err_of(&img),
-                StripeError::OneStripe {
-                    found: "horizontal"
-                },
-                "tilt {tilt}"
-            );
-            let mut scene = small_scene(7);
-            scene.h_peak_gray = 0.0;
-            scene.v_angle_deg = tilt;
-            let img = render_cross(&scene).unwrap();
-            assert_eq!(
-                err_of(&img),
-                StripeError::OneStripe { found: "vertical" },
-                "tilt {tilt}"
-            );
-        }
-    }
-
-    #[test]
-    fn parallel_stripes_are_refused() {
-        let scene = small_scene(8);
-        let line = |y: f64, dir: f64| LaserStripe {
-            point_x_px: 200.0,
-            point_y_px: y,
-            direction_deg: dir,
-            sigma_px: 3.0,
-            peak_gray: 400.0,
-        };
-        let img = render_stripes(&[line(100.0, 1.0), line(180.0, 1.0)], &scene.sensor).unwrap();
-        assert_eq!(
-            err_of(&img),
-            StripeError::ParallelStripes {
-                direction: "horizontal"
-            }
-        );
-        // With a vertical stripe as well: still not one cross.
-        let img = render_stripes(
-            &[line(100.0, 1.0), line(180.0, 1.0), line(150.0, 91.0)],
-            &scene.sensor,
-        )
-        .unwrap();
-        assert_eq!(
-            err_of(&img),
-            StripeError::ParallelStripes {
-                direction: "horizontal"
-            }
-        );
-        let img = render_stripes(
-            &[
-                line(150.0, 90.0),
-                LaserStripe {
-                    point_x_px: 300.0,
-                    ..line(150.0, 90.0)
-                },
-            ],
-            &scene.sensor,
-        )
-        .unwrap();
-        assert_eq!(
-            err_of(&img),
-            StripeError::ParallelStripes {
-                direction: "vertical"
-            }
-        );
-    }
-
-    #[test]
-    fn tiny_images_and_bad_parameters_are_errors() {
-        for (w, h) in [(1, 1), (3, 200), (200, 3), (12, 12)] {
-            let data: Vec<u16> = (0..w * h).map(|i| ((i * 37) % 256) as u16).collect();
-            let img = GrayImage::from_vec(w, h, BitDepth::Eight, data).unwrap();
-            assert!(
-                find_cross(&img, &CrossParams::default()).is_err(),
-                "{w}x{h}"
-            );
-        }
-        let img = render_cross(&small_scene(9)).unwrap();
-        let bad = CrossParams {
-            bisquare_c: f64::NAN,
-            ..Default::default()
-        };
-        assert!(matches!(
-            find_cross(&img, &bad),
-            Err(StripeError::InvalidParameter { .. })
-        ));
-    }
-}
+mod tests;
