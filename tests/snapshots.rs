@@ -314,3 +314,32 @@ fn repeatability_run_on_the_virtual_irb2600() {
     }
     snapshot(&mut h, "repeatability_results");
 }
+
+#[test]
+fn laser_cross_panel_on_a_virtual_image() {
+    let mut h = workbench_harness(demo_workbench(), 1400.0, 900.0);
+    h.state_mut().command(Command::ShowTab(poselab::app::tabs::Tab::LaserCross));
+    h.run();
+    h.state_mut().panels.stripe.finish_jobs_blocking();
+    h.run();
+    let panel = &h.state().panels.stripe;
+    let outcome = panel.outcome.as_ref().expect("measured");
+    let (r, t) = (outcome.result.as_ref().unwrap(), outcome.truth.unwrap());
+    // Typical saturated cross at noise 3: centre error far below 0.01 px.
+    assert!((r.geometry.center_x_px - t.center_x_px).abs() < 0.01);
+    assert!((r.geometry.center_y_px - t.center_y_px).abs() < 0.01);
+    snapshot(&mut h, "laser_cross");
+}
+
+#[test]
+fn targets_panel_compares_all_methods() {
+    let mut h = workbench_harness(demo_workbench(), 1400.0, 1000.0);
+    h.state_mut().command(Command::ShowTab(poselab::app::tabs::Tab::Targets));
+    h.run();
+    h.state_mut().panels.targets.finish_jobs_blocking();
+    h.run();
+    let outcome = h.state().panels.targets.outcome.as_ref().expect("located");
+    assert_eq!(outcome.reports.len(), 6, "all methods");
+    assert!(outcome.reports[0].targets.len() >= 25, "the demo frame has about 30 targets");
+    snapshot(&mut h, "targets");
+}

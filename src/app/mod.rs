@@ -11,6 +11,8 @@ pub mod project_panel;
 pub mod project_tree;
 pub mod recent;
 pub mod repeatability_panel;
+pub mod stripe_panel;
+pub mod targets_panel;
 pub mod tabs;
 pub mod view_transform;
 pub mod workbench;

@@ -15,11 +15,15 @@ pub enum Tab {
     Project,
     /// ISO 9283 pose repeatability test.
     Repeatability,
+    /// Laser cross in one image (stripe centres, lines, centre, tilt).
+    LaserCross,
+    /// Circular targets (five localization methods).
+    Targets,
 }
 
 impl Tab {
     /// Every tab, in menu order.
-    pub const ALL: [Tab; 3] = [Tab::Camera, Tab::Project, Tab::Repeatability];
+    pub const ALL: [Tab; 5] = [Tab::Camera, Tab::Project, Tab::Repeatability, Tab::LaserCross, Tab::Targets];
 
     /// The tab's title.
     pub fn title(self) -> &'static str {
@@ -27,6 +31,8 @@ impl Tab {
             Tab::Camera => "Camera view",
             Tab::Project => "Project",
             Tab::Repeatability => "Repeatability",
+            Tab::LaserCross => "Laser cross",
+            Tab::Targets => "Targets",
         }
     }
 }
@@ -56,10 +62,15 @@ impl TabViewer for Viewer<'_> {
         match tab {
             Tab::Camera => self.panels.camera.ui(ui),
             Tab::Project => super::project_panel::ui(ui, self.project, self.commands),
-            Tab::Repeatability => self
-                .panels
-                .repeatability
-                .ui(ui, self.project, self.commands),
+            Tab::Repeatability => self.panels.repeatability.ui(ui, self.project, self.commands),
+            Tab::LaserCross => {
+                let image = self.panels.camera.image().cloned();
+                self.panels.stripe.ui(ui, image)
+            }
+            Tab::Targets => {
+                let image = self.panels.camera.image().cloned();
+                self.panels.targets.ui(ui, image)
+            }
         }
     }
 }

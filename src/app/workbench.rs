@@ -25,6 +25,10 @@ pub struct Panels {
     pub camera: CameraView,
     /// ISO 9283 repeatability test.
     pub repeatability: super::repeatability_panel::RepeatabilityPanel,
+    /// Laser-cross centre and tilt in one image.
+    pub stripe: super::stripe_panel::StripePanel,
+    /// Circular target localisation.
+    pub targets: super::targets_panel::TargetsPanel,
 }
 
 /// What a background job hands back to the shell.

@@ -1,0 +1,313 @@
+//! The "Laser cross" tab: find the laser cross in an image (a rendered
+//! virtual-rig image, or the image of the Camera view) with a selectable
+//! centre method, and show the section centres (bisquare inliers and
+//! rejected outliers), both fitted centrelines, the cross centre, the tilt
+//! with its uncertainty, and the residuals along each line.
+//!
+//! All numbers come from `pipeline::stripe` (and `sim::stripe_render` for
+//! the demo image); this file arranges and draws them.
+
+use std::sync::Arc;
+
+use egui::Color32;
+use egui_plot::{Legend, Plot, PlotPoints, Points};
+
+use super::camera_view::CameraView;
+use super::overlay::Shape;
+use crate::jobs::{Job, JobError, JobState};
+use crate::pipeline::image::GrayImage;
+use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult, LineResult};
+use crate::sim::stripe_render::{render_cross, CrossScene, CrossTruth};
+
+/// What a finished job hands back.
+pub struct CrossOutcome {
+    /// The image measured.
+    pub image: Arc<GrayImage>,
+    /// The exact cross, for a rendered image.
+    pub truth: Option<CrossTruth>,
+    /// The measurement, or why there is none.
+    pub result: Result<CrossResult, String>,
+}
+
+/// The tab's state.
+pub struct StripePanel {
+    /// The centre estimator.
+    pub method: CenterMethod,
+    /// Seed of the demo image.
+    pub seed: u64,
+    /// Demo image: add laser speckle (contrast 0.25).
+    pub speckle: bool,
+    /// The image with overlays.
+    pub view: CameraView,
+    /// The last outcome.
+    pub outcome: Option<CrossOutcome>,
+    /// Why the last job failed.
+    pub error: Option<String>,
+    job: Option<Job<CrossOutcome>>,
+}
+
+impl Default for StripePanel {
+    fn default() -> Self {
+        Self {
+            method: CenterMethod::default(),
+            seed: 1,
+            speckle: false,
+            view: CameraView::default(),
+            outcome: None,
+            error: None,
+            job: None,
+        }
+    }
+}
+
+impl StripePanel {
+    /// Renders the demo cross and measures it in the background.
+    pub fn measure_demo(&mut self, repaint: impl Fn() + Send + Sync + 'static) {
+        let mut scene = CrossScene::typical(self.seed);
+        if self.speckle {
+            scene.sensor.speckle_contrast = 0.25;
+        }
+        let method = self.method;
+        self.job = Some(Job::spawn("Laser cross (virtual rig image)", repaint, move |ctx| {
+            ctx.progress(0.1, "rendering");
+            let image = Arc::new(render_cross(&scene).map_err(|e| JobError::Failed(e.to_string()))?);
+            ctx.progress(0.6, "finding the cross");
+            let result = measure(&image, method);
+            Ok(CrossOutcome {
+                image,
+                truth: Some(scene.truth()),
+                result,
+            })
+        }));
+    }
+
+    /// Measures `image` in the background.
+    pub fn measure_image(&mut self, image: Arc<GrayImage>, repaint: impl Fn() + Send + Sync + 'static) {
+        let method = self.method;
+        self.job = Some(Job::spawn("Laser cross", repaint, move |_| {
+            let result = measure(&image, method);
+            Ok(CrossOutcome {
+                image,
+                truth: None,
+                result,
+            })
+        }));
+    }
+
+    /// Waits for the running job and applies it (tests only).
+    pub fn finish_jobs_blocking(&mut self) {
+        if let Some(job) = self.job.take() {
+            self.apply(job.wait());
+        }
+    }
+
+    fn apply(&mut self, result: Result<CrossOutcome, JobError>) {
+        match result {
+            Ok(outcome) => {
+                self.error = None;
+                self.view.set_image(outcome.image.clone());
+                self.view.overlays = overlays(outcome.result.as_ref().ok());
+                self.outcome = Some(outcome);
+            }
+            Err(e) => {
+                self.outcome = None;
+                self.view.overlays = Default::default();
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+
+    /// Draws the tab; `camera_image` is the Camera view's image, if any.
+    pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
+        if let Some(job) = &mut self.job {
+            match job.poll() {
+                JobState::Finished(r) => {
+                    self.job = None;
+                    self.apply(r);
+                }
+                JobState::Done => self.job = None,
+                JobState::Running(_) => {}
+            }
+        }
+        if self.outcome.is_none() && self.job.is_none() && self.error.is_none() {
+            let c = ui.ctx().clone();
+            self.measure_demo(move || c.request_repaint());
+        }
+        let repaint = {
+            let c = ui.ctx().clone();
+            move || c.request_repaint()
+        };
+        ui.horizontal(|ui| {
+            egui::ComboBox::new("cross-method", "Method")
+                .selected_text(self.method.name())
+                .show_ui(ui, |ui| {
+                    for m in CenterMethod::ALL {
+                        ui.selectable_value(&mut self.method, m, m.name());
+                    }
+                });
+            ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "));
+            ui.checkbox(&mut self.speckle, "speckle");
+            if ui.button("Render and measure").clicked() {
+                self.measure_demo(repaint.clone());
+            }
+            if ui
+                .add_enabled(camera_image.is_some(), egui::Button::new("Measure Camera view image"))
+                .clicked()
+            {
+                if let Some(img) = camera_image {
+                    self.measure_image(img, repaint);
+                }
+            }
+            if self.job.is_some() {
+                ui.spinner();
+            }
+        });
+        egui::Panel::right("cross-readout")
+            .resizable(true)
+            .default_size(380.0)
+            .show(ui, |ui| self.readout_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.view.ui(ui));
+    }
+
+    fn readout_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(outcome) = &self.outcome else {
+            match &self.error {
+                Some(e) => ui.colored_label(ui.visuals().error_fg_color, e),
+                None => ui.label("Measuring…"),
+            };
+            return;
+        };
+        let r = match &outcome.result {
+            Ok(r) => r,
+            Err(e) => {
+                ui.colored_label(ui.visuals().error_fg_color, format!("No cross: {e}"));
+                return;
+            }
+        };
+        let g = &r.geometry;
+        ui.heading(format!("Cross ({})", r.method.name()));
+        egui::Grid::new("cross-grid").striped(true).num_columns(3).show(ui, |ui| {
+            let mut row = |name: &str, value: String, truth: Option<String>| {
+                ui.label(name);
+                ui.monospace(value);
+                ui.monospace(truth.unwrap_or_default());
+                ui.end_row();
+            };
+            let t = outcome.truth;
+            row("", "measured ± 1σ".into(), t.map(|_| "error".into()));
+            row(
+                "centre x (px)",
+                format!("{:.4} ± {:.4}", g.center_x_px, g.sigma_center_x_px),
+                t.map(|t| format!("{:+.4}", g.center_x_px - t.center_x_px)),
+            );
+            row(
+                "centre y (px)",
+                format!("{:.4} ± {:.4}", g.center_y_px, g.sigma_center_y_px),
+                t.map(|t| format!("{:+.4}", g.center_y_px - t.center_y_px)),
+            );
+            row(
+                "tilt (°)",
+                format!("{:.5} ± {:.5}", g.tilt_deg, g.sigma_tilt_deg),
+                t.map(|t| format!("{:+.1}″", (g.tilt_deg - t.tilt_deg) * 3600.0)),
+            );
+            row(
+                "h line (° from +x)",
+                format!("{:.5} ± {:.5}", g.h_angle_deg, g.sigma_h_angle_deg),
+                t.map(|t| format!("{:+.1}″", (g.h_angle_deg - t.h_angle_deg) * 3600.0)),
+            );
+            row(
+                "v line (° from +y)",
+                format!("{:.5} ± {:.5}", g.v_angle_deg, g.sigma_v_angle_deg),
+                t.map(|t| format!("{:+.1}″", (g.v_angle_deg - t.v_angle_deg) * 3600.0)),
+            );
+            row(
+                "perpendicularity (″)",
+                format!("{:.1} ± {:.1}", g.perpendicularity_deg * 3600.0, g.sigma_perpendicularity_deg * 3600.0),
+                None,
+            );
+            for (name, line) in [("h", &r.h_line), ("v", &r.v_line)] {
+                row(
+                    &format!("{name} sections used / rejected"),
+                    format!("{} / {}", line.points_used, line.outliers),
+                    None,
+                );
+            }
+            row("threshold (gray)", r.threshold_gray.to_string(), None);
+        });
+        for w in &r.warnings {
+            ui.colored_label(ui.visuals().warn_fg_color, w);
+        }
+        ui.separator();
+        ui.label("Residuals along each centreline (px; red: rejected by bisquare)");
+        residual_plot(ui, "h-residuals", "h line", &r.h_line, true);
+        residual_plot(ui, "v-residuals", "v line", &r.v_line, false);
+    }
+}
+
+fn measure(image: &GrayImage, method: CenterMethod) -> Result<CrossResult, String> {
+    let params = CrossParams {
+        method,
+        ..CrossParams::default()
+    };
+    find_cross(image, &params).map_err(|e| e.to_string())
+}
+
+const INLIER: Color32 = Color32::from_rgb(60, 220, 90);
+const OUTLIER: Color32 = Color32::from_rgb(240, 60, 60);
+const LINE: Color32 = Color32::from_rgb(80, 170, 255);
+
+/// The overlay of a measurement: section centres, both lines, the centre.
+fn overlays(result: Option<&CrossResult>) -> super::overlay::OverlayLayer {
+    let mut layer = super::overlay::OverlayLayer::default();
+    let Some(r) = result else { return layer };
+    for line in [&r.h_line, &r.v_line] {
+        for p in &line.points {
+            let color = if p.inlier { INLIER } else { OUTLIER };
+            layer.push(Shape::Point { x: p.point.x_px, y: p.point.y_px }, color, 1.0);
+        }
+    }
+    let g = &r.geometry;
+    layer.push(
+        Shape::Line {
+            point: (g.center_x_px, g.center_y_px),
+            angle_deg: g.h_angle_deg,
+        },
+        LINE,
+        1.0,
+    );
+    layer.push(
+        Shape::Line {
+            point: (g.center_x_px, g.center_y_px),
+            angle_deg: 90.0 + g.v_angle_deg,
+        },
+        LINE,
+        1.0,
+    );
+    layer.push(Shape::Point { x: g.center_x_px, y: g.center_y_px }, Color32::YELLOW, 2.0);
+    layer.push(
+        Shape::Label {
+            x: g.center_x_px + 8.0,
+            y: g.center_y_px + 8.0,
+            text: format!("({:.3}, {:.3})", g.center_x_px, g.center_y_px),
+        },
+        Color32::YELLOW,
+        1.0,
+    );
+    layer
+}
+
+fn residual_plot(ui: &mut egui::Ui, id: &str, name: &str, line: &LineResult, along_x: bool) {
+    let coordinate = |p: &crate::pipeline::stripe::FittedPoint| if along_x { p.point.x_px } else { p.point.y_px };
+    let inliers: PlotPoints = line.points.iter().filter(|p| p.inlier).map(|p| [coordinate(p), p.residual_px]).collect();
+    let outliers: PlotPoints = line.points.iter().filter(|p| !p.inlier).map(|p| [coordinate(p), p.residual_px]).collect();
+    Plot::new(id)
+        .height(150.0)
+        .legend(Legend::default())
+        .x_axis_label(if along_x { "x (px)" } else { "y (px)" })
+        .y_axis_label("residual (px)")
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            plot.points(Points::new(format!("{name} inliers"), inliers).color(INLIER).radius(1.2));
+            plot.points(Points::new(format!("{name} rejected"), outliers).color(OUTLIER).radius(2.0));
+        });
+}

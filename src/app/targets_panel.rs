@@ -1,0 +1,294 @@
+//! The "Targets" tab: circular (retro-reflective) targets in an image — a
+//! virtual-rig frame or the Camera view's image — located with one of the
+//! five methods of seed 001 or all of them, drawn (ellipse, centre, id) over
+//! the image, listed with their 1σ centre uncertainty, and compared between
+//! methods (centre differences per target, and the error against the
+//! renderer's truth for a virtual frame, like the seed's study).
+//!
+//! All numbers come from `pipeline::targets` and `sim::ellipse_render`.
+
+use std::sync::Arc;
+
+use egui::Color32;
+
+use super::camera_view::CameraView;
+use super::overlay::{OverlayLayer, Shape};
+use crate::jobs::{Job, JobError, JobState};
+use crate::pipeline::image::GrayImage;
+use crate::pipeline::targets::{locate_all_methods, locate_targets, Method, Params, TargetReport};
+use crate::sim::ellipse_render::{demo_target_frame, EllipseSpec};
+
+/// What a finished job hands back.
+pub struct TargetsOutcome {
+    /// The image measured.
+    pub image: Arc<GrayImage>,
+    /// The rendered ellipses, for a virtual frame.
+    pub truth: Vec<EllipseSpec>,
+    /// One report per method run (the selected one, or all six).
+    pub reports: Vec<TargetReport>,
+}
+
+/// The tab's state.
+pub struct TargetsPanel {
+    /// The method shown; `None` runs all of them.
+    pub method: Option<Method>,
+    /// Seed of the virtual frame.
+    pub seed: u64,
+    /// The image with overlays.
+    pub view: CameraView,
+    /// The last outcome.
+    pub outcome: Option<TargetsOutcome>,
+    /// Why the last job failed.
+    pub error: Option<String>,
+    job: Option<Job<TargetsOutcome>>,
+}
+
+impl Default for TargetsPanel {
+    fn default() -> Self {
+        Self {
+            method: None,
+            seed: 1,
+            view: CameraView::default(),
+            outcome: None,
+            error: None,
+            job: None,
+        }
+    }
+}
+
+fn run(image: &GrayImage, method: Option<Method>) -> Result<Vec<TargetReport>, JobError> {
+    let params = Params::default();
+    match method {
+        Some(m) => locate_targets(image, m, &params).map(|r| vec![r]),
+        None => locate_all_methods(image, &params),
+    }
+    .map_err(|e| JobError::Failed(e.to_string()))
+}
+
+impl TargetsPanel {
+    /// Renders a virtual-rig frame and locates its targets in the background.
+    pub fn measure_demo(&mut self, repaint: impl Fn() + Send + Sync + 'static) {
+        let (seed, method) = (self.seed, self.method);
+        self.job = Some(Job::spawn("Targets (virtual frame)", repaint, move |ctx| {
+            ctx.progress(0.1, "rendering");
+            let (image, truth) = demo_target_frame(seed).map_err(|e| JobError::Failed(e.to_string()))?;
+            ctx.progress(0.7, "locating");
+            let reports = run(&image, method)?;
+            Ok(TargetsOutcome {
+                image: Arc::new(image),
+                truth,
+                reports,
+            })
+        }));
+    }
+
+    /// Locates the targets of `image` in the background.
+    pub fn measure_image(&mut self, image: Arc<GrayImage>, repaint: impl Fn() + Send + Sync + 'static) {
+        let method = self.method;
+        self.job = Some(Job::spawn("Targets", repaint, move |_| {
+            let reports = run(&image, method)?;
+            Ok(TargetsOutcome {
+                image,
+                truth: Vec::new(),
+                reports,
+            })
+        }));
+    }
+
+    /// Waits for the running job and applies it (tests only).
+    pub fn finish_jobs_blocking(&mut self) {
+        if let Some(job) = self.job.take() {
+            self.apply(job.wait());
+        }
+    }
+
+    fn apply(&mut self, result: Result<TargetsOutcome, JobError>) {
+        match result {
+            Ok(outcome) => {
+                self.error = None;
+                self.view.set_image(outcome.image.clone());
+                self.view.overlays = overlays(outcome.reports.iter().find(|r| r.method == Method::PointLine).or(outcome.reports.first()));
+                self.outcome = Some(outcome);
+            }
+            Err(e) => {
+                self.outcome = None;
+                self.view.overlays = OverlayLayer::default();
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+
+    /// Draws the tab; `camera_image` is the Camera view's image, if any.
+    pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
+        if let Some(job) = &mut self.job {
+            match job.poll() {
+                JobState::Finished(r) => {
+                    self.job = None;
+                    self.apply(r);
+                }
+                JobState::Done => self.job = None,
+                JobState::Running(_) => {}
+            }
+        }
+        if self.outcome.is_none() && self.job.is_none() && self.error.is_none() {
+            let c = ui.ctx().clone();
+            self.measure_demo(move || c.request_repaint());
+        }
+        let repaint = {
+            let c = ui.ctx().clone();
+            move || c.request_repaint()
+        };
+        ui.horizontal(|ui| {
+            egui::ComboBox::new("targets-method", "Method")
+                .selected_text(self.method.map_or("all methods", |m| m.name()))
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.method, None, "all methods");
+                    for m in Method::ALL {
+                        ui.selectable_value(&mut self.method, Some(m), m.name());
+                    }
+                });
+            ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "));
+            if ui.button("Render and locate").clicked() {
+                self.measure_demo(repaint.clone());
+            }
+            if ui
+                .add_enabled(camera_image.is_some(), egui::Button::new("Locate in Camera view image"))
+                .clicked()
+            {
+                if let Some(img) = camera_image {
+                    self.measure_image(img, repaint);
+                }
+            }
+            if self.job.is_some() {
+                ui.spinner();
+            }
+        });
+        egui::Panel::bottom("targets-table")
+            .resizable(true)
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::both().show(ui, |ui| self.tables_ui(ui));
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.view.ui(ui));
+    }
+
+    fn tables_ui(&self, ui: &mut egui::Ui) {
+        if let Some(e) = &self.error {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+        }
+        let Some(outcome) = &self.outcome else {
+            ui.label("Locating…");
+            return;
+        };
+        let Some(main) = outcome.reports.iter().find(|r| r.method == Method::PointLine).or(outcome.reports.first()) else {
+            return;
+        };
+        for w in &main.warnings {
+            ui.colored_label(ui.visuals().warn_fg_color, w);
+        }
+        ui.horizontal_top(|ui| {
+            ui.vertical(|ui| {
+                ui.strong(format!("{} targets ({})", main.targets.len(), main.method.name()));
+                egui::Grid::new("targets-grid").striped(true).show(ui, |ui| {
+                    for h in ["id", "x (px)", "y (px)", "a (px)", "b (px)", "angle (°)", "σ centre (px)", "area", ""] {
+                        ui.strong(h);
+                    }
+                    ui.end_row();
+                    for t in &main.targets {
+                        ui.monospace(format!("T{}", t.id));
+                        ui.monospace(format!("{:.4}", t.x));
+                        ui.monospace(format!("{:.4}", t.y));
+                        ui.monospace(format!("{:.3}", t.semi_major));
+                        ui.monospace(format!("{:.3}", t.semi_minor));
+                        ui.monospace(format!("{:.2}", t.angle_deg));
+                        ui.monospace(t.sigma_px.map_or("-".into(), |s| format!("{s:.4}")));
+                        ui.monospace(t.area_px.to_string());
+                        ui.monospace(if t.partial.is_some() { "partial" } else { "" });
+                        ui.end_row();
+                    }
+                });
+            });
+            if outcome.reports.len() > 1 {
+                ui.separator();
+                ui.vertical(|ui| comparison_ui(ui, outcome, main));
+            }
+        });
+    }
+}
+
+/// Per target, each method's centre minus the point-line centre (px), and,
+/// for a virtual frame, each method's RMS error against the truth.
+fn comparison_ui(ui: &mut egui::Ui, outcome: &TargetsOutcome, main: &TargetReport) {
+    ui.strong("Method comparison: centre minus point-line (px)");
+    egui::Grid::new("targets-compare").striped(true).show(ui, |ui| {
+        ui.strong("id");
+        for r in &outcome.reports {
+            ui.strong(r.method.name());
+        }
+        ui.end_row();
+        for t in &main.targets {
+            ui.monospace(format!("T{}", t.id));
+            for r in &outcome.reports {
+                let text = r.targets.iter().find(|u| u.id == t.id).map_or("-".into(), |u| {
+                    format!("{:+.3} {:+.3}", u.x - t.x, u.y - t.y)
+                });
+                ui.monospace(text);
+            }
+            ui.end_row();
+        }
+        if !outcome.truth.is_empty() {
+            ui.strong("RMS vs truth");
+            for r in &outcome.reports {
+                ui.monospace(truth_rms(r, &outcome.truth).map_or("-".into(), |e| format!("{e:.4}")));
+            }
+            ui.end_row();
+        }
+    });
+}
+
+/// RMS centre error (px) of the whole (non-partial) targets against the
+/// nearest rendered ellipse within 1 px.
+fn truth_rms(report: &TargetReport, truth: &[EllipseSpec]) -> Option<f64> {
+    let errors: Vec<f64> = report
+        .targets
+        .iter()
+        .filter(|t| t.partial.is_none())
+        .filter_map(|t| {
+            truth
+                .iter()
+                .map(|e| (e.x - t.x).hypot(e.y - t.y))
+                .min_by(f64::total_cmp)
+                .filter(|d| *d < 1.0)
+        })
+        .collect();
+    (!errors.is_empty()).then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt())
+}
+
+fn overlays(report: Option<&TargetReport>) -> OverlayLayer {
+    let mut layer = OverlayLayer::default();
+    let Some(r) = report else { return layer };
+    for t in &r.targets {
+        let color = if t.partial.is_some() { Color32::from_rgb(240, 160, 40) } else { Color32::from_rgb(60, 220, 90) };
+        layer.push(
+            Shape::Ellipse {
+                center: (t.x, t.y),
+                semi_major: t.semi_major,
+                semi_minor: t.semi_minor,
+                angle_deg: t.angle_deg,
+            },
+            color,
+            1.0,
+        );
+        layer.point(t.x, t.y, Color32::YELLOW);
+        layer.push(
+            Shape::Label {
+                x: t.x + t.semi_major + 2.0,
+                y: t.y - t.semi_major - 2.0,
+                text: format!("T{}", t.id),
+            },
+            color,
+            1.0,
+        );
+    }
+    layer
+}
