@@ -1,7 +1,14 @@
 //! Speed of target localisation (issue 3): every method on one target of
 //! ~14 px radius (ROI gradient and edges included), and the whole
 //! 2048x1536 demo frame (30 targets, noise 2) detected and fitted.
+//!
+//! Measured in *thread CPU time* (CLOCK_THREAD_CPUTIME_ID), not wall time:
+//! the goals are single-core processing times, and on a shared machine
+//! (CI, parallel builds) wall time mostly measures the other processes.
 
+use std::time::Duration;
+
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use poselab::pipeline::targets::detection::otsu_threshold;
 use poselab::pipeline::targets::{
@@ -9,7 +16,7 @@ use poselab::pipeline::targets::{
 };
 use poselab::sim::ellipse_render::{demo_target_frame, render_targets, EllipseSpec, RenderParams};
 
-fn per_target(c: &mut Criterion) {
+fn per_target(c: &mut Criterion<ThreadCpuTime>) {
     let spec = EllipseSpec {
         x: 40.3,
         y: 39.7,
@@ -33,10 +40,18 @@ fn per_target(c: &mut Criterion) {
             b.iter(|| fit_blob(&img, blob, m, &p.fit, &mut ws).expect("fit"))
         });
     }
+    let mut fast = p.fit.clone();
+    fast.centre_uncertainty = false;
+    for m in [Method::Line, Method::PointLine] {
+        let name = format!("{}_without_uncertainty", m.name());
+        group.bench_function(name, |b| {
+            b.iter(|| fit_blob(&img, blob, m, &fast, &mut ws).expect("fit"))
+        });
+    }
     group.finish();
 }
 
-fn whole_frame(c: &mut Criterion) {
+fn whole_frame(c: &mut Criterion<ThreadCpuTime>) {
     let (img, truth) = demo_target_frame(1).expect("demo frame");
     let p = Params::default();
     let mut ws = TargetWorkspace::default();
@@ -61,5 +76,50 @@ fn whole_frame(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, per_target, whole_frame);
+/// Criterion measurement of the calling thread's CPU time.
+struct ThreadCpuTime;
+
+fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes a timespec through a valid pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = Duration;
+
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> Duration {
+        Duration::from_nanos(thread_cpu_ns().saturating_sub(start))
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WallTime.formatter()
+    }
+}
+
+fn config() -> Criterion<ThreadCpuTime> {
+    Criterion::default().with_measurement(ThreadCpuTime)
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = per_target, whole_frame
+}
 criterion_main!(benches);

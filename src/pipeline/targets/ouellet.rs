@@ -184,12 +184,13 @@ fn propagate(
         let e: f64 = r.iter().zip(theta).map(|(x, t)| x * t).sum();
         let de: f64 = dr.iter().zip(theta).map(|(x, t)| x * t).sum();
         // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
-        // δm = n·δg, δφ = t·δg/m with t = (−b, a).
-        let (cm, cphi) = (2.0 * m * e, m);
-        let vm: [f64; 6] = std::array::from_fn(|i| cm * r[i]);
-        let vphi: [f64; 6] = std::array::from_fn(|i| cphi * (e * dr[i] + de * r[i]));
-        let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * a - vphi[i] * b);
-        let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * b + vphi[i] * a);
-        prop.add(px.x as usize, px.y as usize, g(&vx), g(&vy));
+        // δm = n·δg, δφ = t·δg/m with t = (−b, a); G is linear, so apply
+        // it to r and r′ once.
+        let (gr, gdr) = (g(&r), g(&dr));
+        let gm = [2.0 * m * e * gr[0], 2.0 * m * e * gr[1]];
+        let gphi = [m * (e * gdr[0] + de * gr[0]), m * (e * gdr[1] + de * gr[1])];
+        let ax = [gm[0] * a - gphi[0] * b, gm[1] * a - gphi[1] * b];
+        let ay = [gm[0] * b + gphi[0] * a, gm[1] * b + gphi[1] * a];
+        prop.add(px.x as usize, px.y as usize, ax, ay);
     }
 }

@@ -150,8 +150,17 @@ fn propagate(
     max2: f64,
     prop: &mut NoisePropagation,
 ) {
+    let (g0, g1): ([f64; 6], [f64; 6]) = (
+        std::array::from_fn(|c| g[(0, c)]),
+        std::array::from_fn(|c| g[(1, c)]),
+    );
     let apply = |v: &[f64; 6]| -> [f64; 2] {
-        std::array::from_fn(|r| (0..6).map(|c| g[(r, c)] * v[c]).sum())
+        let (mut a, mut b) = (0.0, 0.0);
+        for c in 0..6 {
+            a += g0[c] * v[c];
+            b += g1[c] * v[c];
+        }
+        [a, b]
     };
     let dot = |a: &[f64; 6]| a.iter().zip(theta).map(|(x, t)| x * t).sum::<f64>();
     let kw = TANGENT_WEIGHT;
@@ -165,12 +174,15 @@ fn propagate(
         let dq = tangent_row(x, y, -ny, nx);
         let (ep, eq, deq) = (dot(&pr), dot(&q), dot(&dq));
         // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ with w = m²/max²,
-        // δm = n·δg, δφ = t·δg/m, t = (−ny, nx).
+        // δm = n·δg, δφ = t·δg/m, t = (−ny, nx); G is linear, so apply it
+        // to the three rows once.
         let (wt, dw) = (m * m / max2, 2.0 * m / max2);
-        let vm: [f64; 6] = std::array::from_fn(|i| dw * (ep * pr[i] + kw * eq * q[i]));
-        let vphi: [f64; 6] = std::array::from_fn(|i| kw * wt * (eq * dq[i] + deq * q[i]) / m);
-        let vx: [f64; 6] = std::array::from_fn(|i| vm[i] * nx - vphi[i] * ny);
-        let vy: [f64; 6] = std::array::from_fn(|i| vm[i] * ny + vphi[i] * nx);
-        prop.add(p.x as usize, p.y as usize, apply(&vx), apply(&vy));
+        let (gp, gq, gdq) = (apply(&pr), apply(&q), apply(&dq));
+        let gm: [f64; 2] = std::array::from_fn(|i| dw * (ep * gp[i] + kw * eq * gq[i]));
+        let kphi = kw * wt / m;
+        let gphi: [f64; 2] = std::array::from_fn(|i| kphi * (eq * gdq[i] + deq * gq[i]));
+        let ax = [gm[0] * nx - gphi[0] * ny, gm[1] * nx - gphi[1] * ny];
+        let ay = [gm[0] * ny + gphi[0] * nx, gm[1] * ny + gphi[1] * nx];
+        prop.add(p.x as usize, p.y as usize, ax, ay);
     }
 }

@@ -217,17 +217,20 @@ impl NoisePropagation {
         if x == 0 || y == 0 || x + 1 >= self.width || y + 1 >= self.height {
             return;
         }
+        // Sobel/8 coefficients of the samples around (x, y): x-derivative
+        // [−1 0 1; −2 0 2; −1 0 1]/8, y-derivative its transpose.
+        const KX: [f64; 9] = [-0.125, 0.0, 0.125, -0.25, 0.0, 0.25, -0.125, 0.0, 0.125];
+        const KY: [f64; 9] = [-0.125, -0.25, -0.125, 0.0, 0.0, 0.0, 0.125, 0.25, 0.125];
+        let w = self.width;
         for dy in 0..3 {
-            for dx in 0..3 {
-                // Sobel/8 coefficients of sample (x + dx − 1, y + dy − 1).
-                let kx = (dx as f64 - 1.0) * if dy == 1 { 2.0 } else { 1.0 } / 8.0;
-                let ky = (dy as f64 - 1.0) * if dx == 1 { 2.0 } else { 1.0 } / 8.0;
-                if kx == 0.0 && ky == 0.0 {
-                    continue;
-                }
-                let k = (y + dy - 1) * self.width + (x + dx - 1);
-                self.dx[k] += ax[0] * kx + ay[0] * ky;
-                self.dy[k] += ax[1] * kx + ay[1] * ky;
+            let row = (y + dy - 1) * w + x - 1;
+            let dx_row = &mut self.dx[row..row + 3];
+            for (i, d) in dx_row.iter_mut().enumerate() {
+                *d += ax[0] * KX[dy * 3 + i] + ay[0] * KY[dy * 3 + i];
+            }
+            let dy_row = &mut self.dy[row..row + 3];
+            for (i, d) in dy_row.iter_mut().enumerate() {
+                *d += ax[1] * KX[dy * 3 + i] + ay[1] * KY[dy * 3 + i];
             }
         }
     }
