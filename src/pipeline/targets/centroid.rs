@@ -39,34 +39,46 @@ pub fn gray_centroid(
     background: f64,
     noise_sigma: f64,
 ) -> Result<EllipseFit, FitError> {
-    let (mut w, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
+    // Raw sums in exact integer arithmetic (vectorisable), the background
+    // subtracted afterwards: Σ(I − b)·f = ΣI·f − b·Σf.
+    let (mut s0, mut s1, mut s2) = (0u64, 0u64, 0u64);
+    let (mut sy, mut sxy, mut syy) = (0.0f64, 0.0f64, 0.0f64);
     for r in 0..roi.height {
-        let y = (roi.y0 + r) as f64;
+        let y = r as f64;
         let row = &image.row(roi.y0 + r)[roi.x0 as usize..(roi.x0 + roi.width) as usize];
-        // Row sums first (local x), which keeps the inner loop simple.
-        let (mut rw, mut rx, mut rxx) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut r0, mut r1, mut r2) = (0u64, 0u64, 0u64);
         for (c, &v) in row.iter().enumerate() {
-            let wt = v as f64 - background;
-            let xl = c as f64;
-            rw += wt;
-            rx += wt * xl;
-            rxx += wt * xl * xl;
+            let (v, c) = (v as u64, c as u64);
+            r0 += v;
+            r1 += v * c;
+            r2 += v * c * c;
         }
-        w += rw;
-        sx += rx;
-        sy += rw * y;
-        sxx += rxx;
-        sxy += rx * y;
-        syy += rw * y * y;
+        s0 += r0;
+        s1 += r1;
+        s2 += r2;
+        sy += r0 as f64 * y;
+        sxy += r1 as f64 * y;
+        syy += r0 as f64 * y * y;
     }
+    // Σ over the ROI of 1, x, x², y, xy, y² (local coordinates).
+    let (nw, nh) = (roi.width as f64, roi.height as f64);
+    let sum_j = |n: f64| n * (n - 1.0) / 2.0;
+    let sum_j2 = |n: f64| n * (n - 1.0) * (2.0 * n - 1.0) / 6.0;
+    let b = background;
+    let w = s0 as f64 - b * nw * nh;
+    let sx = s1 as f64 - b * sum_j(nw) * nh;
+    let sxx = s2 as f64 - b * sum_j2(nw) * nh;
+    let sy = sy - b * nw * sum_j(nh);
+    let sxy = sxy - b * sum_j(nw) * sum_j(nh);
+    let syy = syy - b * nw * sum_j2(nh);
     if w.is_nan() || w <= 0.0 || !w.is_finite() {
         return Err(FitError::Degenerate("no signal above the background"));
     }
-    let (xl, yc) = (sx / w, sy / w);
+    let (xl, yl) = (sx / w, sy / w);
     let cxx = sxx / w - xl * xl;
-    let cyy = syy / w - yc * yc;
-    let cxy = sxy / w - xl * yc;
-    let xc = xl + roi.x0 as f64;
+    let cyy = syy / w - yl * yl;
+    let cxy = sxy / w - xl * yl;
+    let (xc, yc) = (xl + roi.x0 as f64, yl + roi.y0 as f64);
     let (semi_major, semi_minor, angle_deg) = moment_axes(cxx.max(0.0), cxy, cyy.max(0.0));
     // Σ (x_j − x_c)² over the ROI in closed form for the columns and rows.
     let spread = |n: u32, c: f64| -> f64 {
