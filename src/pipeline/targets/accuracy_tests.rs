@@ -296,3 +296,32 @@ fn demo_frame_every_target_found_and_located() {
         }
     }
 }
+
+#[test]
+fn border_targets_are_reported_partial_and_not_fitted() {
+    let specs = [
+        EllipseSpec {
+            x: 1.5,
+            y: 30.0,
+            semi_major: 8.0,
+            semi_minor: 7.0,
+            angle_deg: 0.0,
+        },
+        EllipseSpec {
+            x: 40.0,
+            y: 30.0,
+            semi_major: 8.0,
+            semi_minor: 7.0,
+            angle_deg: 0.0,
+        },
+    ];
+    let img = render_targets(70, 60, &specs, &RenderParams::default(), 0).unwrap();
+    for m in Method::ALL {
+        let r = locate_targets(&img, m, &Params::default()).unwrap();
+        assert_eq!(r.targets.len(), 2, "{m}");
+        let border: Vec<&Target> = r.targets.iter().filter(|t| t.partial.is_some()).collect();
+        assert_eq!(border.len(), 1, "{m}");
+        assert_eq!(border[0].partial, Some(PartialReason::Border));
+        assert!(border[0].sigma_px.is_none() && border[0].x < 8.0);
+    }
+}
