@@ -325,3 +325,37 @@ fn border_targets_are_reported_partial_and_not_fitted() {
         assert!(border[0].sigma_px.is_none() && border[0].x < 8.0);
     }
 }
+
+#[test]
+fn saturated_targets_keep_their_centre() {
+    // Radiance 2.5x the 8-bit range: a flat clipped plateau. Clipping is
+    // point-symmetric, so every ellipse method stays within the noise-free
+    // accuracy (0.02 px; the centroid loses weight in the plateau but not
+    // symmetry).
+    let spec = EllipseSpec {
+        x: 30.4,
+        y: 29.3,
+        semi_major: 11.0,
+        semi_minor: 9.0,
+        angle_deg: -35.0,
+    };
+    let params = RenderParams {
+        amplitude: 600.0,
+        noise_sigma: 1.0,
+        ..RenderParams::default()
+    };
+    let img = render_targets(60, 60, &[spec], &params, 9).unwrap();
+    assert_eq!(img.get(30, 29), Some(255));
+    for m in [
+        Method::Centroid,
+        Method::Point,
+        Method::Line,
+        Method::PointLine,
+    ] {
+        let r = locate_targets(&img, m, &Params::default()).unwrap();
+        let t = &r.targets[0];
+        let err = (t.x - spec.x).hypot(t.y - spec.y);
+        println!("saturated {m}: {err:.4}");
+        assert!(err < 0.02, "{m}: {t:?}");
+    }
+}
