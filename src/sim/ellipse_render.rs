@@ -44,20 +44,9 @@ use thiserror::Error;
 
 use crate::pipeline::image::{BitDepth, GrayImage, ImageError};
 
-/// One target's true image ellipse (pixels, degrees).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct EllipseSpec {
-    /// Centre column (px).
-    pub x: f64,
-    /// Centre row (px).
-    pub y: f64,
-    /// Semi-major axis (px).
-    pub semi_major: f64,
-    /// Semi-minor axis (px).
-    pub semi_minor: f64,
-    /// Major-axis direction from +x towards +y (degrees).
-    pub angle_deg: f64,
-}
+/// One target's true image ellipse (pixels, degrees): the same type the
+/// pipeline reports, so truth and measurement compare field by field.
+pub type EllipseSpec = crate::pipeline::targets::Ellipse;
 
 /// Sensor and optics of the renderer.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
