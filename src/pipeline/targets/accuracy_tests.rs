@@ -359,3 +359,46 @@ fn saturated_targets_keep_their_centre() {
         assert!(err < 0.02, "{m}: {t:?}");
     }
 }
+
+#[test]
+fn close_neighbours_do_not_pull_each_other() {
+    // Two discs of radius 8 whose edges are 4 px apart: each ROI (margin
+    // 5 px) holds part of the other's edge, which must not enter the fit
+    // (without `ownership.rs` the centroid was 0.35 px off). The blurred
+    // tails still overlap a little in the gap; 0.03 px allows for that.
+    let specs = [
+        EllipseSpec {
+            x: 20.3,
+            y: 25.2,
+            semi_major: 8.0,
+            semi_minor: 7.5,
+            angle_deg: 10.0,
+        },
+        EllipseSpec {
+            x: 40.6,
+            y: 25.7,
+            semi_major: 8.0,
+            semi_minor: 7.5,
+            angle_deg: -30.0,
+        },
+    ];
+    let params = RenderParams {
+        noise_sigma: 1.0,
+        ..RenderParams::default()
+    };
+    let img = render_targets(62, 50, &specs, &params, 2).unwrap();
+    for m in Method::ALL {
+        let r = locate_targets(&img, m, &Params::default()).unwrap();
+        assert_eq!(r.targets.len(), 2, "{m}: {:?}", r.warnings);
+        for (t, s) in r.targets.iter().zip(&specs) {
+            let err = (t.x - s.x).hypot(t.y - s.y);
+            println!("neighbour {m}: {err:.4}");
+            let tol = if m == Method::BinaryCentroid {
+                0.15
+            } else {
+                0.03
+            };
+            assert!(err < tol, "{m}: {t:?}");
+        }
+    }
+}

@@ -11,15 +11,18 @@
 
 use super::conic::Ellipse;
 use super::detection::{moment_axes, Roi};
+use super::ownership::Ownership;
 use super::{EllipseFit, FitError};
 use crate::pipeline::image::GrayImage;
 
-/// The binary centroid of `roi` at the level (background + peak)/2.
+/// The binary centroid of `roi` at the level (background + peak)/2, over
+/// the pixels that `owner` assigns to the target.
 pub fn binary_centroid(
     image: &GrayImage,
     roi: Roi,
     background: f64,
     peak: f64,
+    owner: &Ownership,
 ) -> Result<EllipseFit, FitError> {
     let level = 0.5 * (background + peak);
     let (mut n, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0u64, 0.0f64, 0.0, 0.0, 0.0, 0.0);
@@ -27,8 +30,8 @@ pub fn binary_centroid(
         let y = (roi.y0 + r) as f64;
         let row = &image.row(roi.y0 + r)[roi.x0 as usize..(roi.x0 + roi.width) as usize];
         for (c, &v) in row.iter().enumerate() {
-            if v as f64 > level {
-                let x = (roi.x0 as usize + c) as f64;
+            let x = (roi.x0 as usize + c) as f64;
+            if v as f64 > level && (owner.is_alone() || owner.owns(x, y)) {
                 n += 1;
                 sx += x;
                 sy += y;
@@ -67,6 +70,7 @@ pub fn binary_centroid(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::targets::ownership::Disc;
     use crate::sim::ellipse_render::{render_targets, EllipseSpec, RenderParams};
 
     #[test]
@@ -86,7 +90,15 @@ mod tests {
             width: 34,
             height: 34,
         };
-        let fit = binary_centroid(&img, roi, 20.0, 200.0).unwrap();
+        let alone = Ownership {
+            own: Disc {
+                x: 20.0,
+                y: 20.0,
+                radius: 10.0,
+            },
+            others: &[],
+        };
+        let fit = binary_centroid(&img, roi, 20.0, 200.0, &alone).unwrap();
         assert!((fit.ellipse.x - 20.3).abs() < 0.1 && (fit.ellipse.y - 19.6).abs() < 0.1);
         assert!(
             (fit.ellipse.semi_major - 10.0).abs() < 0.3,
@@ -94,6 +106,6 @@ mod tests {
             fit.ellipse
         );
         assert!(fit.centre_cov_px2.is_none());
-        assert!(binary_centroid(&img, roi, 20.0, 1000.0).is_err());
+        assert!(binary_centroid(&img, roi, 20.0, 1000.0, &alone).is_err());
     }
 }

@@ -29,16 +29,90 @@ use nalgebra::Matrix2;
 
 use super::conic::Ellipse;
 use super::detection::{moment_axes, Roi};
+use super::ownership::Ownership;
 use super::{EllipseFit, FitError};
 use crate::pipeline::image::GrayImage;
 
-/// The background-subtracted gray-weighted centroid of `roi`.
+/// The background-subtracted gray-weighted centroid of `roi`, over the
+/// pixels that `owner` assigns to the target.
 pub fn gray_centroid(
     image: &GrayImage,
     roi: Roi,
     background: f64,
     noise_sigma: f64,
+    owner: &Ownership,
 ) -> Result<EllipseFit, FitError> {
+    let m = if owner.is_alone() {
+        moments_whole_roi(image, roi, background)
+    } else {
+        moments_owned(image, roi, background, owner)
+    };
+    let Moments {
+        w,
+        sx,
+        sy,
+        sxx,
+        sxy,
+        syy,
+        n,
+        px,
+        px2,
+        py,
+        py2,
+    } = m;
+    if w.is_nan() || w <= 0.0 || !w.is_finite() {
+        return Err(FitError::Degenerate("no signal above the background"));
+    }
+    let (xl, yl) = (sx / w, sy / w);
+    let cxx = sxx / w - xl * xl;
+    let cyy = syy / w - yl * yl;
+    let cxy = sxy / w - xl * yl;
+    let (xc, yc) = (xl + roi.x0 as f64, yl + roi.y0 as f64);
+    let (semi_major, semi_minor, angle_deg) = moment_axes(cxx.max(0.0), cxy, cyy.max(0.0));
+    // Σ(x_j − x_c)² = Σx² − 2x_cΣx + n x_c² over the pixels used.
+    let var_x = noise_sigma * noise_sigma * (px2 - 2.0 * xl * px + n * xl * xl) / (w * w);
+    let var_y = noise_sigma * noise_sigma * (py2 - 2.0 * yl * py + n * yl * yl) / (w * w);
+    let cov = Matrix2::new(var_x, 0.0, 0.0, var_y);
+    Ok(EllipseFit {
+        ellipse: Ellipse {
+            x: xc,
+            y: yc,
+            semi_major,
+            semi_minor,
+            angle_deg,
+        },
+        centre_cov_px2: (noise_sigma.is_finite() && noise_sigma >= 0.0).then_some(cov),
+        points_used: n as usize,
+    })
+}
+
+/// Background-subtracted moments in ROI-local coordinates, and the plain
+/// coordinate sums of the pixels used (for Σ(x − c)²).
+struct Moments {
+    w: f64,
+    sx: f64,
+    sy: f64,
+    sxx: f64,
+    sxy: f64,
+    syy: f64,
+    /// Pixels used, Σx, Σx², Σy, Σy² over them.
+    n: f64,
+    px: f64,
+    px2: f64,
+    py: f64,
+    py2: f64,
+}
+
+/// Σ of 1, j, j² over j = 0..n−1.
+fn power_sums(n: f64) -> (f64, f64, f64) {
+    (
+        n,
+        n * (n - 1.0) / 2.0,
+        n * (n - 1.0) * (2.0 * n - 1.0) / 6.0,
+    )
+}
+
+fn moments_whole_roi(image: &GrayImage, roi: Roi, background: f64) -> Moments {
     // Raw sums in exact integer arithmetic (vectorisable), the background
     // subtracted afterwards: Σ(I − b)·f = ΣI·f − b·Σf.
     let (mut s0, mut s1, mut s2) = (0u64, 0u64, 0u64);
@@ -60,54 +134,80 @@ pub fn gray_centroid(
         sxy += r1 as f64 * y;
         syy += r0 as f64 * y * y;
     }
-    // Σ over the ROI of 1, x, x², y, xy, y² (local coordinates).
-    let (nw, nh) = (roi.width as f64, roi.height as f64);
-    let sum_j = |n: f64| n * (n - 1.0) / 2.0;
-    let sum_j2 = |n: f64| n * (n - 1.0) * (2.0 * n - 1.0) / 6.0;
+    let (nx, jx, jx2) = power_sums(roi.width as f64);
+    let (ny, jy, jy2) = power_sums(roi.height as f64);
     let b = background;
-    let w = s0 as f64 - b * nw * nh;
-    let sx = s1 as f64 - b * sum_j(nw) * nh;
-    let sxx = s2 as f64 - b * sum_j2(nw) * nh;
-    let sy = sy - b * nw * sum_j(nh);
-    let sxy = sxy - b * sum_j(nw) * sum_j(nh);
-    let syy = syy - b * nw * sum_j2(nh);
-    if w.is_nan() || w <= 0.0 || !w.is_finite() {
-        return Err(FitError::Degenerate("no signal above the background"));
+    Moments {
+        w: s0 as f64 - b * nx * ny,
+        sx: s1 as f64 - b * jx * ny,
+        sy: sy - b * nx * jy,
+        sxx: s2 as f64 - b * jx2 * ny,
+        sxy: sxy - b * jx * jy,
+        syy: syy - b * nx * jy2,
+        n: nx * ny,
+        px: jx * ny,
+        px2: jx2 * ny,
+        py: jy * nx,
+        py2: jy2 * nx,
     }
-    let (xl, yl) = (sx / w, sy / w);
-    let cxx = sxx / w - xl * xl;
-    let cyy = syy / w - yl * yl;
-    let cxy = sxy / w - xl * yl;
-    let (xc, yc) = (xl + roi.x0 as f64, yl + roi.y0 as f64);
-    let (semi_major, semi_minor, angle_deg) = moment_axes(cxx.max(0.0), cxy, cyy.max(0.0));
-    // Σ (x_j − x_c)² over the ROI in closed form for the columns and rows.
-    let spread = |n: u32, c: f64| -> f64 {
-        let n = n as f64;
-        // Σ_{j=0}^{n−1} (j − c)² = n(n−1)(2n−1)/6 − 2c·n(n−1)/2 + n c².
-        n * (n - 1.0) * (2.0 * n - 1.0) / 6.0 - c * n * (n - 1.0) + n * c * c
-    };
-    let var_x = noise_sigma * noise_sigma * spread(roi.width, xl) * roi.height as f64 / (w * w);
-    let var_y =
-        noise_sigma * noise_sigma * spread(roi.height, yc - roi.y0 as f64) * roi.width as f64
-            / (w * w);
-    let cov = Matrix2::new(var_x, 0.0, 0.0, var_y);
-    Ok(EllipseFit {
-        ellipse: Ellipse {
-            x: xc,
-            y: yc,
-            semi_major,
-            semi_minor,
-            angle_deg,
-        },
-        centre_cov_px2: (noise_sigma.is_finite() && noise_sigma >= 0.0).then_some(cov),
-        points_used: (roi.width * roi.height) as usize,
-    })
+}
+
+fn moments_owned(image: &GrayImage, roi: Roi, background: f64, owner: &Ownership) -> Moments {
+    let (mut w, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut n, mut px, mut px2, mut py, mut py2) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    for r in 0..roi.height {
+        let y = r as f64;
+        let row = &image.row(roi.y0 + r)[roi.x0 as usize..(roi.x0 + roi.width) as usize];
+        for (c, &v) in row.iter().enumerate() {
+            let x = c as f64;
+            if !owner.owns(x + roi.x0 as f64, y + roi.y0 as f64) {
+                continue;
+            }
+            let wt = v as f64 - background;
+            w += wt;
+            sx += wt * x;
+            sy += wt * y;
+            sxx += wt * x * x;
+            sxy += wt * x * y;
+            syy += wt * y * y;
+            n += 1.0;
+            px += x;
+            px2 += x * x;
+            py += y;
+            py2 += y * y;
+        }
+    }
+    Moments {
+        w,
+        sx,
+        sy,
+        sxx,
+        sxy,
+        syy,
+        n,
+        px,
+        px2,
+        py,
+        py2,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::targets::ownership::Disc;
     use crate::sim::ellipse_render::{render_targets, EllipseSpec, RenderParams};
+
+    fn alone() -> Ownership<'static> {
+        Ownership {
+            own: Disc {
+                x: 0.0,
+                y: 0.0,
+                radius: 1.0,
+            },
+            others: &[],
+        }
+    }
 
     #[test]
     fn noise_free_centroid_is_exact_and_axes_follow_the_blur() {
@@ -134,7 +234,7 @@ mod tests {
             width: 31,
             height: 29,
         };
-        let fit = gray_centroid(&img, roi, 1000.0, 0.0).unwrap();
+        let fit = gray_centroid(&img, roi, 1000.0, 0.0, &alone()).unwrap();
         assert!((fit.ellipse.x - 20.37).abs() < 1e-3 && (fit.ellipse.y - 18.81).abs() < 1e-3);
         // Unblurred flat ellipse: moment axes are the true ones, except that
         // the pixel integration adds 1/12 px² to the variances (a/2)²:
@@ -158,7 +258,7 @@ mod tests {
             height: 10,
         };
         assert!(matches!(
-            gray_centroid(&img, roi, 20.0, 1.0),
+            gray_centroid(&img, roi, 20.0, 1.0, &alone()),
             Err(FitError::Degenerate(_))
         ));
     }

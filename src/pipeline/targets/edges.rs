@@ -27,6 +27,7 @@
 //! no tuning for contrast or bit depth.
 
 use super::gradient::GradientField;
+use super::ownership::Ownership;
 
 /// An edge point in image coordinates with its unit gradient direction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,10 +74,11 @@ const CANDIDATE: u8 = 1;
 const EDGE: u8 = 2;
 
 /// Appends the sub-pixel Canny edge points of the field's ROI to `out`
-/// (cleared first).
+/// (cleared first), except those that `owner` gives to a neighbour.
 pub fn canny_edges(
     field: &GradientField,
     params: &EdgeParams,
+    owner: &Ownership,
     scratch: &mut EdgeScratch,
     out: &mut Vec<EdgePoint>,
 ) {
@@ -150,13 +152,16 @@ pub fn canny_edges(
             } else {
                 (0.0, t)
             };
-            out.push(EdgePoint {
+            let point = EdgePoint {
                 x: (roi.x0 as usize + x) as f64 + tx,
                 y: (roi.y0 as usize + y) as f64 + ty,
                 nx,
                 ny,
                 mag: m0,
-            });
+            };
+            if owner.is_alone() || owner.owns(point.x, point.y) {
+                out.push(point);
+            }
         }
     }
 }
@@ -194,6 +199,7 @@ mod tests {
         canny_edges(
             &field,
             &EdgeParams::default(),
+            &Ownership::alone_at(0.0, 0.0),
             &mut EdgeScratch::default(),
             &mut pts,
         );
@@ -239,6 +245,7 @@ mod tests {
         canny_edges(
             &field,
             &EdgeParams::default(),
+            &Ownership::alone_at(0.0, 0.0),
             &mut EdgeScratch::default(),
             &mut pts,
         );

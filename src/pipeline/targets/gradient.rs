@@ -14,6 +14,7 @@
 //! only when a larger ROI than before comes along.
 
 use super::detection::Roi;
+use super::ownership::Ownership;
 use crate::pipeline::image::GrayImage;
 
 /// A pixel with a significant gradient, in ROI-local coordinates.
@@ -90,17 +91,20 @@ impl GradientField {
 
     /// Collects the pixels whose magnitude is at least `min_fraction` of the
     /// ROI's maximum (and non-zero) into `out` (cleared first), with their
-    /// unit gradients: the input of the line and point-line fits.
-    pub fn strong_pixels(&self, min_fraction: f32, out: &mut Vec<GradPixel>) {
+    /// unit gradients: the input of the line and point-line fits. Pixels
+    /// that `owner` gives to a neighbour are left out.
+    pub fn strong_pixels(&self, min_fraction: f32, owner: &Ownership, out: &mut Vec<GradPixel>) {
         out.clear();
         let w = self.width();
+        let (x0, y0) = self.roi.map_or((0.0, 0.0), |r| (r.x0 as f64, r.y0 as f64));
         let cut = (min_fraction * self.max_mag).max(f32::MIN_POSITIVE);
         for (k, &m) in self.mag.iter().enumerate() {
-            if m >= cut {
+            let (x, y) = ((k % w) as f64, (k / w) as f64);
+            if m >= cut && (owner.is_alone() || owner.owns(x + x0, y + y0)) {
                 let inv = 1.0 / m as f64;
                 out.push(GradPixel {
-                    x: (k % w) as f64,
-                    y: (k / w) as f64,
+                    x,
+                    y,
                     nx: self.gx[k] as f64 * inv,
                     ny: self.gy[k] as f64 * inv,
                     mag: m as f64,

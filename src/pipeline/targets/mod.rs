@@ -21,9 +21,13 @@
 //!      pixels (eq. 8–10, `ouellet.rs`);
 //!    * `point-line` — Pătrăucean's stacked point and gradient equations
 //!      (eq. 11–12) written for every edge-region pixel (`patraucean.rs`).
+//!
+//!    ROI pixels nearer to a neighbouring blob are left out
+//!    (`ownership.rs`).
 //! 3. A [`TargetReport`]: one [`Target`] per blob with centre, axes, angle,
-//!    area, 1-sigma centre uncertainty from the method's residuals
-//!    (`uncertainty.rs`) and the partial flag; per-target failures become
+//!    area, 1-sigma centre uncertainty (residual-based for the point fits,
+//!    propagated from the pixel noise for the centroid and the gradient
+//!    methods, `uncertainty.rs`) and the partial flag; per-target failures become
 //!    warnings, not an aborted frame.
 //!
 //! Conic ↔ ellipse conversions and the rejection of non-ellipses live in
@@ -75,6 +79,7 @@ pub mod fitzgibbon;
 pub mod gradient;
 pub mod heikkila;
 pub mod ouellet;
+pub mod ownership;
 pub mod patraucean;
 pub mod uncertainty;
 
@@ -302,6 +307,7 @@ pub struct TargetWorkspace {
     propagation: uncertainty::NoisePropagation,
     values: Vec<f64>,
     strong: Vec<gradient::GradPixel>,
+    neighbours: Vec<ownership::Disc>,
 }
 
 /// Detects every target and locates it with `method`.
@@ -351,8 +357,10 @@ pub fn locate_blobs(
 ) -> TargetReport {
     let mut targets = Vec::with_capacity(blobs.len());
     let mut warnings = Vec::new();
-    for blob in blobs {
-        match fit_blob(image, blob, method, params, ws) {
+    let mut neighbours = std::mem::take(&mut ws.neighbours);
+    for (index, blob) in blobs.iter().enumerate() {
+        ownership::neighbours_of(blobs, index, &mut neighbours);
+        match fit_blob_among(image, blob, &neighbours, method, params, ws) {
             Ok(t) => targets.push(t),
             Err(e) => warnings.push(format!(
                 "target {} near ({:.1}, {:.1}): {method} fit failed: {e}",
@@ -360,6 +368,7 @@ pub fn locate_blobs(
             )),
         }
     }
+    ws.neighbours = neighbours;
     TargetReport {
         method,
         width: image.width(),
@@ -369,8 +378,8 @@ pub fn locate_blobs(
     }
 }
 
-/// Locates one blob with `method` (partial blobs keep their binary moments
-/// and are not fitted).
+/// Locates one blob with `method`, as if it had no neighbours (partial blobs
+/// keep their binary moments and are not fitted).
 pub fn fit_blob(
     image: &GrayImage,
     blob: &Blob,
@@ -378,6 +387,23 @@ pub fn fit_blob(
     params: &FitParams,
     ws: &mut TargetWorkspace,
 ) -> Result<Target, FitError> {
+    fit_blob_among(image, blob, &[], method, params, ws)
+}
+
+/// Locates one blob with `method`; the ROI pixels nearer to one of the
+/// `neighbours` (`ownership.rs`) are left out.
+pub fn fit_blob_among(
+    image: &GrayImage,
+    blob: &Blob,
+    neighbours: &[ownership::Disc],
+    method: Method,
+    params: &FitParams,
+    ws: &mut TargetWorkspace,
+) -> Result<Target, FitError> {
+    let owner = ownership::Ownership {
+        own: ownership::Disc::of(blob),
+        others: neighbours,
+    };
     if blob.partial.is_some() {
         return Ok(Target {
             id: blob.id,
@@ -395,15 +421,19 @@ pub fn fit_blob(
     }
     let fit = match method {
         Method::Centroid => {
-            centroid::gray_centroid(image, blob.roi, blob.background, blob.noise_sigma)?
+            centroid::gray_centroid(image, blob.roi, blob.background, blob.noise_sigma, &owner)?
         }
-        Method::BinaryCentroid => {
-            binary_centroid::binary_centroid(image, blob.roi, blob.background, blob.peak as f64)?
-        }
+        Method::BinaryCentroid => binary_centroid::binary_centroid(
+            image,
+            blob.roi,
+            blob.background,
+            blob.peak as f64,
+            &owner,
+        )?,
         Method::Line | Method::PointLine => {
             ws.field.compute(image, blob.roi);
             ws.field
-                .strong_pixels(params.line_min_fraction, &mut ws.strong);
+                .strong_pixels(params.line_min_fraction, &owner, &mut ws.strong);
             let noise = params.centre_uncertainty.then_some(blob.noise_sigma);
             if method == Method::Line {
                 ouellet::fit_line_ellipse(&ws.strong, blob.roi, noise, &mut ws.propagation)?
@@ -416,6 +446,7 @@ pub fn fit_blob(
             edges::canny_edges(
                 &ws.field,
                 &params.edges,
+                &owner,
                 &mut ws.edge_scratch,
                 &mut ws.edges,
             );
