@@ -98,9 +98,20 @@ impl GradientField {
         let w = self.width();
         let (x0, y0) = self.roi.map_or((0.0, 0.0), |r| (r.x0 as f64, r.y0 as f64));
         let cut = (min_fraction * self.max_mag).max(f32::MIN_POSITIVE);
-        for (k, &m) in self.mag.iter().enumerate() {
-            let (x, y) = ((k % w) as f64, (k / w) as f64);
-            if m >= cut && (owner.is_alone() || owner.owns(x + x0, y + y0)) {
+        if w == 0 {
+            return;
+        }
+        for (row, mags) in self.mag.chunks_exact(w).enumerate() {
+            let y = row as f64;
+            for (col, &m) in mags.iter().enumerate() {
+                if m < cut {
+                    continue;
+                }
+                let x = col as f64;
+                if !(owner.is_alone() || owner.owns(x + x0, y + y0)) {
+                    continue;
+                }
+                let k = row * w + col;
                 let inv = 1.0 / m as f64;
                 out.push(GradPixel {
                     x,
