@@ -31,7 +31,7 @@ use super::conic::Ellipse;
 use super::detection::{moment_axes, Roi};
 use super::ownership::Ownership;
 use super::{EllipseFit, FitError};
-use crate::pipeline::image::GrayImage;
+use crate::pipeline::image::{BitDepth, GrayImage};
 
 /// The background-subtracted gray-weighted centroid of `roi`, over the
 /// pixels that `owner` assigns to the target.
@@ -112,7 +112,33 @@ fn power_sums(n: f64) -> (f64, f64, f64) {
     )
 }
 
+/// Σv, Σv·c, Σv·c² of one row in u32: exact for 8-bit rows of at most 256
+/// samples (Σv·c² ≤ 255·256³/3 < 2³²), and twice as many lanes per vector.
+fn row_sums_u32(row: &[u16]) -> (u64, u64, u64) {
+    let (mut r0, mut r1, mut r2) = (0u32, 0u32, 0u32);
+    for (c, &v) in row.iter().enumerate() {
+        let (v, c) = (v as u32, c as u32);
+        r0 += v;
+        r1 += v * c;
+        r2 += v * c * c;
+    }
+    (r0 as u64, r1 as u64, r2 as u64)
+}
+
+/// Σv, Σv·c, Σv·c² of one row in u64 (any depth and width).
+fn row_sums_u64(row: &[u16]) -> (u64, u64, u64) {
+    let (mut r0, mut r1, mut r2) = (0u64, 0u64, 0u64);
+    for (c, &v) in row.iter().enumerate() {
+        let (v, c) = (v as u64, c as u64);
+        r0 += v;
+        r1 += v * c;
+        r2 += v * c * c;
+    }
+    (r0, r1, r2)
+}
+
 fn moments_whole_roi(image: &GrayImage, roi: Roi, background: f64) -> Moments {
+    let narrow = image.depth() == BitDepth::Eight && roi.width <= 256;
     // Raw sums in exact integer arithmetic (vectorisable), the background
     // subtracted afterwards: Σ(I − b)·f = ΣI·f − b·Σf.
     let (mut s0, mut s1, mut s2) = (0u64, 0u64, 0u64);
@@ -120,13 +146,11 @@ fn moments_whole_roi(image: &GrayImage, roi: Roi, background: f64) -> Moments {
     for r in 0..roi.height {
         let y = r as f64;
         let row = &image.row(roi.y0 + r)[roi.x0 as usize..(roi.x0 + roi.width) as usize];
-        let (mut r0, mut r1, mut r2) = (0u64, 0u64, 0u64);
-        for (c, &v) in row.iter().enumerate() {
-            let (v, c) = (v as u64, c as u64);
-            r0 += v;
-            r1 += v * c;
-            r2 += v * c * c;
-        }
+        let (r0, r1, r2) = if narrow {
+            row_sums_u32(row)
+        } else {
+            row_sums_u64(row)
+        };
         s0 += r0;
         s1 += r1;
         s2 += r2;
@@ -246,6 +270,15 @@ mod tests {
         );
         assert!((fit.ellipse.semi_minor - 6.0).abs() < 0.03);
         assert!((fit.ellipse.angle_deg - 30.0).abs() < 0.5);
+    }
+
+    #[test]
+    fn narrow_and_wide_row_sums_agree_at_the_limits() {
+        // The worst case of the u32 path: 256 saturated 8-bit samples.
+        let row = vec![255u16; 256];
+        assert_eq!(row_sums_u32(&row), row_sums_u64(&row));
+        let ramp: Vec<u16> = (0..256).map(|i| (i * 7 % 256) as u16).collect();
+        assert_eq!(row_sums_u32(&ramp), row_sums_u64(&ramp));
     }
 
     #[test]
