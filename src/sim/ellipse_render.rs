@@ -163,23 +163,32 @@ pub fn render_targets(
         let margin = radius + 2;
         let extent = t.semi_major.ceil() as i64 + margin;
         let (cx, cy) = (t.x.round() as i64, t.y.round() as i64);
-        let (px0, py0) = (cx - extent, cy - extent);
-        let n = (2 * extent + 1) as usize;
+        // The patch is clipped to the image plus the blur margin: pixels
+        // farther out cannot reach the image through the kernel, and a huge
+        // or far-away target costs no more than the image.
+        let px0 = (cx - extent).max(-margin);
+        let py0 = (cy - extent).max(-margin);
+        let px1 = (cx + extent).min(width as i64 - 1 + margin);
+        let py1 = (cy + extent).min(height as i64 - 1 + margin);
+        if px1 < px0 || py1 < py0 {
+            continue;
+        }
+        let (nw, nh) = ((px1 - px0 + 1) as usize, (py1 - py0 + 1) as usize);
         patch.clear();
-        patch.resize(n * n, 0.0f64);
-        rasterise(t, params, px0, py0, n, &mut patch);
-        blur_separable(&mut patch, &mut tmp, n, &kernel);
-        for py in 0..n {
+        patch.resize(nw * nh, 0.0f64);
+        rasterise(t, params, px0, py0, nw, nh, &mut patch);
+        blur_separable(&mut patch, &mut tmp, nw, nh, &kernel);
+        for py in 0..nh {
             let y = py0 + py as i64;
             if y < 0 || y >= height as i64 {
                 continue;
             }
-            for px in 0..n {
+            for px in 0..nw {
                 let x = px0 + px as i64;
                 if x < 0 || x >= width as i64 {
                     continue;
                 }
-                acc[y as usize * width as usize + x as usize] += patch[py * n + px] as f32;
+                acc[y as usize * width as usize + x as usize] += patch[py * nw + px] as f32;
             }
         }
     }
@@ -202,14 +211,15 @@ pub fn render_targets(
     Ok(frame)
 }
 
-/// Integrates the target radiance over each pixel of the n x n patch whose
-/// top-left pixel centre is (px0, py0).
+/// Integrates the target radiance over each pixel of the nw x nh patch
+/// whose top-left pixel centre is (px0, py0).
 fn rasterise(
     t: &EllipseSpec,
     params: &RenderParams,
     px0: i64,
     py0: i64,
-    n: usize,
+    nw: usize,
+    nh: usize,
     out: &mut [f64],
 ) {
     let (s, c) = t.angle_deg.to_radians().sin_cos();
@@ -226,7 +236,7 @@ fn rasterise(
     let half_height =
         (t.semi_major * t.semi_major * s * s + t.semi_minor * t.semi_minor * c * c).sqrt();
     let (top, bottom) = (t.y - half_height, t.y + half_height);
-    for row in 0..n {
+    for row in 0..nh {
         let yc = (py0 + row as i64) as f64;
         let near_end = (yc - top).abs() < 1.0 || (yc - bottom).abs() < 1.0;
         let strips = params.supersample as usize * if near_end { 32 } else { 1 };
@@ -246,14 +256,14 @@ fn rasterise(
             let first = ((t.x + x1 - px0 as f64) + 0.5).floor().max(0.0) as usize;
             let last = ((t.x + x2 - px0 as f64) + 0.5)
                 .floor()
-                .min(n as f64 - 1.0)
+                .min(nw as f64 - 1.0)
                 .max(0.0) as usize;
             for col in first..=last {
                 let left = (px0 + col as i64) as f64 - 0.5 - t.x;
                 let lo = left.max(x1);
                 let hi = (left + 1.0).min(x2);
                 if hi > lo {
-                    out[row * n + col] += weight * (prim(hi) - prim(lo));
+                    out[row * nw + col] += weight * (prim(hi) - prim(lo));
                 }
             }
         }
@@ -274,37 +284,38 @@ fn gaussian_kernel(sigma: f64) -> Vec<f64> {
     k
 }
 
-/// Separable convolution of an n x n patch with zero outside (the patch
-/// margin holds the whole kernel support, so nothing is lost).
-fn blur_separable(patch: &mut [f64], tmp: &mut Vec<f64>, n: usize, kernel: &[f64]) {
+/// Separable convolution of an nw x nh patch with zero outside (the patch
+/// margin holds the whole kernel support inside the image, so nothing that
+/// reaches the image is lost).
+fn blur_separable(patch: &mut [f64], tmp: &mut Vec<f64>, nw: usize, nh: usize, kernel: &[f64]) {
     if kernel.len() == 1 {
         return;
     }
     let r = (kernel.len() / 2) as i64;
     tmp.clear();
-    tmp.resize(n * n, 0.0);
-    for y in 0..n {
-        for x in 0..n {
+    tmp.resize(nw * nh, 0.0);
+    for y in 0..nh {
+        for x in 0..nw {
             let mut acc = 0.0;
             for (i, &w) in kernel.iter().enumerate() {
                 let xs = x as i64 + i as i64 - r;
-                if xs >= 0 && xs < n as i64 {
-                    acc += w * patch[y * n + xs as usize];
+                if xs >= 0 && xs < nw as i64 {
+                    acc += w * patch[y * nw + xs as usize];
                 }
             }
-            tmp[y * n + x] = acc;
+            tmp[y * nw + x] = acc;
         }
     }
-    for y in 0..n {
-        for x in 0..n {
+    for y in 0..nh {
+        for x in 0..nw {
             let mut acc = 0.0;
             for (i, &w) in kernel.iter().enumerate() {
                 let ys = y as i64 + i as i64 - r;
-                if ys >= 0 && ys < n as i64 {
-                    acc += w * tmp[ys as usize * n + x];
+                if ys >= 0 && ys < nh as i64 {
+                    acc += w * tmp[ys as usize * nw + x];
                 }
             }
-            patch[y * n + x] = acc;
+            patch[y * nw + x] = acc;
         }
     }
 }
@@ -535,6 +546,17 @@ mod tests {
         };
         assert!(render_targets(10, 10, &[], &bad, 0).is_err());
         assert!(render_targets(0, 10, &[], &RenderParams::default(), 0).is_err());
+        // A huge, far-away target costs no more than the image (the patch
+        // is clipped) and leaves it at the background.
+        let far = EllipseSpec {
+            x: 3e4,
+            y: -2e4,
+            semi_major: 5e4,
+            semi_minor: 100.0,
+            angle_deg: 10.0,
+        };
+        let img = render_targets(16, 12, &[far], &RenderParams::default(), 0).unwrap();
+        assert!(img.data().iter().all(|&v| v == 20));
     }
 
     #[test]
