@@ -159,7 +159,9 @@ pub fn canny_edges(
                 ny,
                 mag: m0,
             };
-            if owner.is_alone() || owner.owns(point.x, point.y) {
+            if (owner.is_alone() || owner.owns(point.x, point.y))
+                && owner.faces_inwards(point.x, point.y, nx, ny)
+            {
                 out.push(point);
             }
         }

@@ -113,11 +113,15 @@ impl GradientField {
                 }
                 let k = row * w + col;
                 let inv = 1.0 / m as f64;
+                let (nx, ny) = (self.gx[k] as f64 * inv, self.gy[k] as f64 * inv);
+                if !owner.faces_inwards(x + x0, y + y0, nx, ny) {
+                    continue;
+                }
                 out.push(GradPixel {
                     x,
                     y,
-                    nx: self.gx[k] as f64 * inv,
-                    ny: self.gy[k] as f64 * inv,
+                    nx,
+                    ny,
                     mag: m as f64,
                 });
             }

@@ -22,8 +22,9 @@
 //!    * `point-line` — Pătrăucean's stacked point and gradient equations
 //!      (eq. 11–12) written for every edge-region pixel (`patraucean.rs`).
 //!
-//!    ROI pixels nearer to a neighbouring blob are left out
-//!    (`ownership.rs`).
+//!    ROI pixels nearer to a neighbouring blob, and edge pixels whose
+//!    gradient does not point towards the blob's centre (within 60°), are
+//!    left out (`ownership.rs`).
 //! 3. A [`TargetReport`]: one [`Target`] per blob with centre, axes, angle,
 //!    area, 1-sigma centre uncertainty (residual-based for the point fits,
 //!    propagated from the pixel noise for the centroid and the gradient
@@ -62,10 +63,10 @@
 //! |---|---|---|---|---|---|
 //! | centroid | 0.0009 | 0.0058 | 0.0087 | 0.0190 | 0.0414 |
 //! | binary-centroid | 0.0398 | 0.0437 | 0.0434 | 0.0537 | 0.0523 |
-//! | point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.1108 |
-//! | corrected-point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.1041 |
-//! | line | 0.0025 | 0.0038 | 0.0062 | 0.0110 | 0.0246 |
-//! | point-line | 0.0019 | 0.0029 | 0.0050 | 0.0098 | 0.0302 |
+//! | point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0739 |
+//! | corrected-point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0734 |
+//! | line | 0.0025 | 0.0038 | 0.0062 | 0.0110 | 0.0236 |
+//! | point-line | 0.0019 | 0.0029 | 0.0050 | 0.0098 | 0.0213 |
 //!
 //! The predicted 1-sigma of line and point-line tracks the real error
 //! within 0.82–1.11, centroid 0.95–1.10, point 0.75–0.90.
