@@ -87,7 +87,7 @@ pub fn fit_line_ellipse(
     let (mx, my) = (sx / sw, sy / sw);
     let sd: f64 = pixels
         .iter()
-        .map(|p| p.mag * p.mag * (p.x - mx).hypot(p.y - my))
+        .map(|p| p.mag * p.mag * ((p.x - mx).powi(2) + (p.y - my).powi(2)).sqrt())
         .sum();
     let mean_dist = sd / sw;
     if mean_dist.is_nan() || mean_dist <= 1e-9 {

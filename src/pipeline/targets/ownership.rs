@@ -43,7 +43,7 @@ impl Disc {
 
     #[inline]
     fn boundary_distance(&self, x: f64, y: f64) -> f64 {
-        (x - self.x).hypot(y - self.y) - self.radius
+        ((x - self.x).powi(2) + (y - self.y).powi(2)).sqrt() - self.radius
     }
 }
 
@@ -84,8 +84,9 @@ impl Ownership<'_> {
             return true;
         }
         let (dx, dy) = (self.own.x - x, self.own.y - y);
-        let d = dx.hypot(dy);
-        d == 0.0 || (nx * dx + ny * dy) >= 0.5 * d
+        // n·d ≥ ½‖d‖ without a square root (‖n‖ = 1).
+        let dot = nx * dx + ny * dy;
+        dot >= 0.0 && 4.0 * dot * dot >= dx * dx + dy * dy
     }
 
     /// Does the pixel at image coordinates (x, y) belong to the target?
