@@ -46,13 +46,13 @@
 //! the ROIs with buffers owned by a reusable [`TargetWorkspace`], so a frame
 //! allocates a handful of vectors, never one per target. Measured with
 //! `cargo bench --bench targets` (thread CPU time, one core of a shared
-//! 2-core VM): per 14 px target centroid 0.48 µs, binary centroid 0.90 µs,
-//! point 5.2 µs, corrected point 11.4 µs, line 7.3 µs (15.6 µs with the
-//! centre covariance), point-line 7.9 µs (18.7 µs with it) — at least 50x
-//! the seed's Table I (centroid 80x) except the gradient methods
-//! with their covariance (25–30x; [`FitParams::centre_uncertainty`] turns
-//! it off). The whole 2048x1536 demo frame with 30 targets: detection
-//! 0.36 ms, centroid 0.39 ms, point-line 0.95 ms (with covariance).
+//! 2-core VM): per 14 px target centroid 0.45 µs, binary centroid 0.84 µs,
+//! point 5.3 µs, corrected point 11.9 µs, line 6.7 µs (15.6 µs with the
+//! centre covariance), point-line 8.7 µs (18.6 µs with it) — at least 50x
+//! the seed's Table I (centroid 90x) except the gradient methods with
+//! their covariance (25–30x; [`FitParams::centre_uncertainty`] turns it
+//! off). The whole 2048x1536 demo frame with 30 targets: detection
+//! 0.37 ms, centroid 0.40 ms, point-line 1.0 ms (with covariance).
 //!
 //! # Accuracy (synthetic, `accuracy_tests.rs`)
 //!
