@@ -296,3 +296,109 @@ fn demo_frame_every_target_found_and_located() {
         }
     }
 }
+
+#[test]
+fn border_targets_are_reported_partial_and_not_fitted() {
+    let specs = [
+        EllipseSpec {
+            x: 1.5,
+            y: 30.0,
+            semi_major: 8.0,
+            semi_minor: 7.0,
+            angle_deg: 0.0,
+        },
+        EllipseSpec {
+            x: 40.0,
+            y: 30.0,
+            semi_major: 8.0,
+            semi_minor: 7.0,
+            angle_deg: 0.0,
+        },
+    ];
+    let img = render_targets(70, 60, &specs, &RenderParams::default(), 0).unwrap();
+    for m in Method::ALL {
+        let r = locate_targets(&img, m, &Params::default()).unwrap();
+        assert_eq!(r.targets.len(), 2, "{m}");
+        let border: Vec<&Target> = r.targets.iter().filter(|t| t.partial.is_some()).collect();
+        assert_eq!(border.len(), 1, "{m}");
+        assert_eq!(border[0].partial, Some(PartialReason::Border));
+        assert!(border[0].sigma_px.is_none() && border[0].x < 8.0);
+    }
+}
+
+#[test]
+fn saturated_targets_keep_their_centre() {
+    // Radiance 2.5x the 8-bit range: a flat clipped plateau. Clipping is
+    // point-symmetric, so every ellipse method stays within the noise-free
+    // accuracy (0.02 px; the centroid loses weight in the plateau but not
+    // symmetry).
+    let spec = EllipseSpec {
+        x: 30.4,
+        y: 29.3,
+        semi_major: 11.0,
+        semi_minor: 9.0,
+        angle_deg: -35.0,
+    };
+    let params = RenderParams {
+        amplitude: 600.0,
+        noise_sigma: 1.0,
+        ..RenderParams::default()
+    };
+    let img = render_targets(60, 60, &[spec], &params, 9).unwrap();
+    assert_eq!(img.get(30, 29), Some(255));
+    for m in [
+        Method::Centroid,
+        Method::Point,
+        Method::Line,
+        Method::PointLine,
+    ] {
+        let r = locate_targets(&img, m, &Params::default()).unwrap();
+        let t = &r.targets[0];
+        let err = (t.x - spec.x).hypot(t.y - spec.y);
+        println!("saturated {m}: {err:.4}");
+        assert!(err < 0.02, "{m}: {t:?}");
+    }
+}
+
+#[test]
+fn close_neighbours_do_not_pull_each_other() {
+    // Two discs of radius 8 whose edges are 4 px apart: each ROI (margin
+    // 5 px) holds part of the other's edge, which must not enter the fit
+    // (without `ownership.rs` the centroid was 0.35 px off). The blurred
+    // tails still overlap a little in the gap; 0.03 px allows for that.
+    let specs = [
+        EllipseSpec {
+            x: 20.3,
+            y: 25.2,
+            semi_major: 8.0,
+            semi_minor: 7.5,
+            angle_deg: 10.0,
+        },
+        EllipseSpec {
+            x: 40.6,
+            y: 25.7,
+            semi_major: 8.0,
+            semi_minor: 7.5,
+            angle_deg: -30.0,
+        },
+    ];
+    let params = RenderParams {
+        noise_sigma: 1.0,
+        ..RenderParams::default()
+    };
+    let img = render_targets(62, 50, &specs, &params, 2).unwrap();
+    for m in Method::ALL {
+        let r = locate_targets(&img, m, &Params::default()).unwrap();
+        assert_eq!(r.targets.len(), 2, "{m}: {:?}", r.warnings);
+        for (t, s) in r.targets.iter().zip(&specs) {
+            let err = (t.x - s.x).hypot(t.y - s.y);
+            println!("neighbour {m}: {err:.4}");
+            let tol = if m == Method::BinaryCentroid {
+                0.15
+            } else {
+                0.03
+            };
+            assert!(err < tol, "{m}: {t:?}");
+        }
+    }
+}

@@ -21,9 +21,14 @@
 //!      pixels (eq. 8–10, `ouellet.rs`);
 //!    * `point-line` — Pătrăucean's stacked point and gradient equations
 //!      (eq. 11–12) written for every edge-region pixel (`patraucean.rs`).
+//!
+//!    ROI pixels nearer to a neighbouring blob, and edge pixels whose
+//!    gradient does not point towards the blob's centre (within 60°), are
+//!    left out (`ownership.rs`).
 //! 3. A [`TargetReport`]: one [`Target`] per blob with centre, axes, angle,
-//!    area, 1-sigma centre uncertainty from the method's residuals
-//!    (`uncertainty.rs`) and the partial flag; per-target failures become
+//!    area, 1-sigma centre uncertainty (residual-based for the point fits,
+//!    propagated from the pixel noise for the centroid and the gradient
+//!    methods, `uncertainty.rs`) and the partial flag; per-target failures become
 //!    warnings, not an aborted frame.
 //!
 //! Conic ↔ ellipse conversions and the rejection of non-ellipses live in
@@ -37,9 +42,34 @@
 //!
 //! # Speed
 //!
-//! Detection looks at every second row once; everything else happens in the
-//! ROIs with buffers owned by a reusable [`TargetWorkspace`], so a frame
-//! allocates a handful of vectors, never one per target.
+//! Detection looks at every fourth row once; everything else happens in
+//! the ROIs with buffers owned by a reusable [`TargetWorkspace`], so a frame
+//! allocates a handful of vectors, never one per target. Measured with
+//! `cargo bench --bench targets` (thread CPU time, one core of a shared
+//! 2-core VM): per 14 px target centroid 0.45 µs, binary centroid 0.84 µs,
+//! point 5.3 µs, corrected point 11.9 µs, line 6.7 µs (15.6 µs with the
+//! centre covariance), point-line 8.7 µs (18.6 µs with it) — at least 50x
+//! the seed's Table I (centroid 90x) except the gradient methods with
+//! their covariance (25–30x; [`FitParams::centre_uncertainty`] turns it
+//! off). The whole 2048x1536 demo frame with 30 targets: detection
+//! 0.37 ms, centroid 0.40 ms, point-line 1.0 ms (with covariance).
+//!
+//! # Accuracy (synthetic, `accuracy_tests.rs`)
+//!
+//! Centre RMS per axis, semi-axes 5–25 px, axis ratio 0.8–1, blur
+//! 0.5–1.5 px, contrast 180 gray levels, 60 targets per cell:
+//!
+//! | method | σ=0 | σ=1 | σ=2 | σ=4 | σ=8 |
+//! |---|---|---|---|---|---|
+//! | centroid | 0.0009 | 0.0058 | 0.0087 | 0.0190 | 0.0414 |
+//! | binary-centroid | 0.0398 | 0.0437 | 0.0434 | 0.0537 | 0.0523 |
+//! | point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0739 |
+//! | corrected-point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0734 |
+//! | line | 0.0025 | 0.0038 | 0.0062 | 0.0110 | 0.0236 |
+//! | point-line | 0.0019 | 0.0029 | 0.0050 | 0.0098 | 0.0213 |
+//!
+//! The predicted 1-sigma of line and point-line tracks the real error
+//! within 0.82–1.11, centroid 0.95–1.10, point 0.75–0.90.
 
 pub mod binary_centroid;
 pub mod centroid;
@@ -50,6 +80,7 @@ pub mod fitzgibbon;
 pub mod gradient;
 pub mod heikkila;
 pub mod ouellet;
+pub mod ownership;
 pub mod patraucean;
 pub mod uncertainty;
 
@@ -277,6 +308,7 @@ pub struct TargetWorkspace {
     propagation: uncertainty::NoisePropagation,
     values: Vec<f64>,
     strong: Vec<gradient::GradPixel>,
+    neighbours: Vec<ownership::Disc>,
 }
 
 /// Detects every target and locates it with `method`.
@@ -326,8 +358,10 @@ pub fn locate_blobs(
 ) -> TargetReport {
     let mut targets = Vec::with_capacity(blobs.len());
     let mut warnings = Vec::new();
-    for blob in blobs {
-        match fit_blob(image, blob, method, params, ws) {
+    let mut neighbours = std::mem::take(&mut ws.neighbours);
+    for (index, blob) in blobs.iter().enumerate() {
+        ownership::neighbours_of(blobs, index, &mut neighbours);
+        match fit_blob_among(image, blob, &neighbours, method, params, ws) {
             Ok(t) => targets.push(t),
             Err(e) => warnings.push(format!(
                 "target {} near ({:.1}, {:.1}): {method} fit failed: {e}",
@@ -335,6 +369,7 @@ pub fn locate_blobs(
             )),
         }
     }
+    ws.neighbours = neighbours;
     TargetReport {
         method,
         width: image.width(),
@@ -344,8 +379,8 @@ pub fn locate_blobs(
     }
 }
 
-/// Locates one blob with `method` (partial blobs keep their binary moments
-/// and are not fitted).
+/// Locates one blob with `method`, as if it had no neighbours (partial blobs
+/// keep their binary moments and are not fitted).
 pub fn fit_blob(
     image: &GrayImage,
     blob: &Blob,
@@ -353,6 +388,23 @@ pub fn fit_blob(
     params: &FitParams,
     ws: &mut TargetWorkspace,
 ) -> Result<Target, FitError> {
+    fit_blob_among(image, blob, &[], method, params, ws)
+}
+
+/// Locates one blob with `method`; the ROI pixels nearer to one of the
+/// `neighbours` (`ownership.rs`) are left out.
+pub fn fit_blob_among(
+    image: &GrayImage,
+    blob: &Blob,
+    neighbours: &[ownership::Disc],
+    method: Method,
+    params: &FitParams,
+    ws: &mut TargetWorkspace,
+) -> Result<Target, FitError> {
+    let owner = ownership::Ownership {
+        own: ownership::Disc::of(blob),
+        others: neighbours,
+    };
     if blob.partial.is_some() {
         return Ok(Target {
             id: blob.id,
@@ -370,15 +422,19 @@ pub fn fit_blob(
     }
     let fit = match method {
         Method::Centroid => {
-            centroid::gray_centroid(image, blob.roi, blob.background, blob.noise_sigma)?
+            centroid::gray_centroid(image, blob.roi, blob.background, blob.noise_sigma, &owner)?
         }
-        Method::BinaryCentroid => {
-            binary_centroid::binary_centroid(image, blob.roi, blob.background, blob.peak as f64)?
-        }
+        Method::BinaryCentroid => binary_centroid::binary_centroid(
+            image,
+            blob.roi,
+            blob.background,
+            blob.peak as f64,
+            &owner,
+        )?,
         Method::Line | Method::PointLine => {
             ws.field.compute(image, blob.roi);
             ws.field
-                .strong_pixels(params.line_min_fraction, &mut ws.strong);
+                .strong_pixels(params.line_min_fraction, &owner, &mut ws.strong);
             let noise = params.centre_uncertainty.then_some(blob.noise_sigma);
             if method == Method::Line {
                 ouellet::fit_line_ellipse(&ws.strong, blob.roi, noise, &mut ws.propagation)?
@@ -391,6 +447,7 @@ pub fn fit_blob(
             edges::canny_edges(
                 &ws.field,
                 &params.edges,
+                &owner,
                 &mut ws.edge_scratch,
                 &mut ws.edges,
             );
