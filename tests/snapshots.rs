@@ -318,8 +318,10 @@ fn repeatability_run_on_the_virtual_irb2600() {
 #[test]
 fn laser_cross_panel_on_a_virtual_image() {
     let mut h = workbench_harness(demo_workbench(), 1400.0, 900.0);
-    h.state_mut().command(Command::ShowTab(poselab::app::tabs::Tab::LaserCross));
-    h.run();
+    h.state_mut()
+        .command(Command::ShowTab(poselab::app::tabs::Tab::LaserCross));
+    // The panel starts its job on first sight; a spinner repaints until it ends.
+    h.run_steps(3);
     h.state_mut().panels.stripe.finish_jobs_blocking();
     h.run();
     let panel = &h.state().panels.stripe;
@@ -334,12 +336,17 @@ fn laser_cross_panel_on_a_virtual_image() {
 #[test]
 fn targets_panel_compares_all_methods() {
     let mut h = workbench_harness(demo_workbench(), 1400.0, 1000.0);
-    h.state_mut().command(Command::ShowTab(poselab::app::tabs::Tab::Targets));
-    h.run();
+    h.state_mut()
+        .command(Command::ShowTab(poselab::app::tabs::Tab::Targets));
+    // The panel starts its job on first sight; a spinner repaints until it ends.
+    h.run_steps(3);
     h.state_mut().panels.targets.finish_jobs_blocking();
     h.run();
     let outcome = h.state().panels.targets.outcome.as_ref().expect("located");
     assert_eq!(outcome.reports.len(), 6, "all methods");
-    assert!(outcome.reports[0].targets.len() >= 25, "the demo frame has about 30 targets");
+    assert!(
+        outcome.reports[0].targets.len() >= 25,
+        "the demo frame has about 30 targets"
+    );
     snapshot(&mut h, "targets");
 }

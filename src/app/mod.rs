@@ -12,8 +12,8 @@ pub mod project_tree;
 pub mod recent;
 pub mod repeatability_panel;
 pub mod stripe_panel;
-pub mod targets_panel;
 pub mod tabs;
+pub mod targets_panel;
 pub mod view_transform;
 pub mod workbench;
 

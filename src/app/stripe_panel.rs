@@ -68,21 +68,30 @@ impl StripePanel {
             scene.sensor.speckle_contrast = 0.25;
         }
         let method = self.method;
-        self.job = Some(Job::spawn("Laser cross (virtual rig image)", repaint, move |ctx| {
-            ctx.progress(0.1, "rendering");
-            let image = Arc::new(render_cross(&scene).map_err(|e| JobError::Failed(e.to_string()))?);
-            ctx.progress(0.6, "finding the cross");
-            let result = measure(&image, method);
-            Ok(CrossOutcome {
-                image,
-                truth: Some(scene.truth()),
-                result,
-            })
-        }));
+        self.job = Some(Job::spawn(
+            "Laser cross (virtual rig image)",
+            repaint,
+            move |ctx| {
+                ctx.progress(0.1, "rendering");
+                let image =
+                    Arc::new(render_cross(&scene).map_err(|e| JobError::Failed(e.to_string()))?);
+                ctx.progress(0.6, "finding the cross");
+                let result = measure(&image, method);
+                Ok(CrossOutcome {
+                    image,
+                    truth: Some(scene.truth()),
+                    result,
+                })
+            },
+        ));
     }
 
     /// Measures `image` in the background.
-    pub fn measure_image(&mut self, image: Arc<GrayImage>, repaint: impl Fn() + Send + Sync + 'static) {
+    pub fn measure_image(
+        &mut self,
+        image: Arc<GrayImage>,
+        repaint: impl Fn() + Send + Sync + 'static,
+    ) {
         let method = self.method;
         self.job = Some(Job::spawn("Laser cross", repaint, move |_| {
             let result = measure(&image, method);
@@ -151,7 +160,10 @@ impl StripePanel {
                 self.measure_demo(repaint.clone());
             }
             if ui
-                .add_enabled(camera_image.is_some(), egui::Button::new("Measure Camera view image"))
+                .add_enabled(
+                    camera_image.is_some(),
+                    egui::Button::new("Measure Camera view image"),
+                )
                 .clicked()
             {
                 if let Some(img) = camera_image {
@@ -186,54 +198,61 @@ impl StripePanel {
         };
         let g = &r.geometry;
         ui.heading(format!("Cross ({})", r.method.name()));
-        egui::Grid::new("cross-grid").striped(true).num_columns(3).show(ui, |ui| {
-            let mut row = |name: &str, value: String, truth: Option<String>| {
-                ui.label(name);
-                ui.monospace(value);
-                ui.monospace(truth.unwrap_or_default());
-                ui.end_row();
-            };
-            let t = outcome.truth;
-            row("", "measured ± 1σ".into(), t.map(|_| "error".into()));
-            row(
-                "centre x (px)",
-                format!("{:.4} ± {:.4}", g.center_x_px, g.sigma_center_x_px),
-                t.map(|t| format!("{:+.4}", g.center_x_px - t.center_x_px)),
-            );
-            row(
-                "centre y (px)",
-                format!("{:.4} ± {:.4}", g.center_y_px, g.sigma_center_y_px),
-                t.map(|t| format!("{:+.4}", g.center_y_px - t.center_y_px)),
-            );
-            row(
-                "tilt (°)",
-                format!("{:.5} ± {:.5}", g.tilt_deg, g.sigma_tilt_deg),
-                t.map(|t| format!("{:+.1}″", (g.tilt_deg - t.tilt_deg) * 3600.0)),
-            );
-            row(
-                "h line (° from +x)",
-                format!("{:.5} ± {:.5}", g.h_angle_deg, g.sigma_h_angle_deg),
-                t.map(|t| format!("{:+.1}″", (g.h_angle_deg - t.h_angle_deg) * 3600.0)),
-            );
-            row(
-                "v line (° from +y)",
-                format!("{:.5} ± {:.5}", g.v_angle_deg, g.sigma_v_angle_deg),
-                t.map(|t| format!("{:+.1}″", (g.v_angle_deg - t.v_angle_deg) * 3600.0)),
-            );
-            row(
-                "perpendicularity (″)",
-                format!("{:.1} ± {:.1}", g.perpendicularity_deg * 3600.0, g.sigma_perpendicularity_deg * 3600.0),
-                None,
-            );
-            for (name, line) in [("h", &r.h_line), ("v", &r.v_line)] {
+        egui::Grid::new("cross-grid")
+            .striped(true)
+            .num_columns(3)
+            .show(ui, |ui| {
+                let mut row = |name: &str, value: String, truth: Option<String>| {
+                    ui.label(name);
+                    ui.monospace(value);
+                    ui.monospace(truth.unwrap_or_default());
+                    ui.end_row();
+                };
+                let t = outcome.truth;
+                row("", "measured ± 1σ".into(), t.map(|_| "error".into()));
                 row(
-                    &format!("{name} sections used / rejected"),
-                    format!("{} / {}", line.points_used, line.outliers),
+                    "centre x (px)",
+                    format!("{:.4} ± {:.4}", g.center_x_px, g.sigma_center_x_px),
+                    t.map(|t| format!("{:+.4}", g.center_x_px - t.center_x_px)),
+                );
+                row(
+                    "centre y (px)",
+                    format!("{:.4} ± {:.4}", g.center_y_px, g.sigma_center_y_px),
+                    t.map(|t| format!("{:+.4}", g.center_y_px - t.center_y_px)),
+                );
+                row(
+                    "tilt (°)",
+                    format!("{:.5} ± {:.5}", g.tilt_deg, g.sigma_tilt_deg),
+                    t.map(|t| format!("{:+.1}″", (g.tilt_deg - t.tilt_deg) * 3600.0)),
+                );
+                row(
+                    "h line (° from +x)",
+                    format!("{:.5} ± {:.5}", g.h_angle_deg, g.sigma_h_angle_deg),
+                    t.map(|t| format!("{:+.1}″", (g.h_angle_deg - t.h_angle_deg) * 3600.0)),
+                );
+                row(
+                    "v line (° from +y)",
+                    format!("{:.5} ± {:.5}", g.v_angle_deg, g.sigma_v_angle_deg),
+                    t.map(|t| format!("{:+.1}″", (g.v_angle_deg - t.v_angle_deg) * 3600.0)),
+                );
+                row(
+                    "perpendicularity (″)",
+                    format!(
+                        "{:.1} ± {:.1}",
+                        g.perpendicularity_deg * 3600.0,
+                        g.sigma_perpendicularity_deg * 3600.0
+                    ),
                     None,
                 );
-            }
-            row("threshold (gray)", r.threshold_gray.to_string(), None);
-        });
+                for (name, line) in [("h", &r.h_line), ("v", &r.v_line)] {
+                    row(
+                        &format!("{name} sections used / rejected"),
+                        format!("{} / {}", line.points_used, line.outliers),
+                        None,
+                    );
+                }
+                row("threshold (gray)", r.threshold_gray.to_string(), None);
+            });
         for w in &r.warnings {
             ui.colored_label(ui.visuals().warn_fg_color, w);
         }
@@ -263,7 +282,14 @@ fn overlays(result: Option<&CrossResult>) -> super::overlay::OverlayLayer {
     for line in [&r.h_line, &r.v_line] {
         for p in &line.points {
             let color = if p.inlier { INLIER } else { OUTLIER };
-            layer.push(Shape::Point { x: p.point.x_px, y: p.point.y_px }, color, 1.0);
+            layer.push(
+                Shape::Point {
+                    x: p.point.x_px,
+                    y: p.point.y_px,
+                },
+                color,
+                1.0,
+            );
         }
     }
     let g = &r.geometry;
@@ -283,7 +309,14 @@ fn overlays(result: Option<&CrossResult>) -> super::overlay::OverlayLayer {
         LINE,
         1.0,
     );
-    layer.push(Shape::Point { x: g.center_x_px, y: g.center_y_px }, Color32::YELLOW, 2.0);
+    layer.push(
+        Shape::Point {
+            x: g.center_x_px,
+            y: g.center_y_px,
+        },
+        Color32::YELLOW,
+        2.0,
+    );
     layer.push(
         Shape::Label {
             x: g.center_x_px + 8.0,
@@ -297,9 +330,25 @@ fn overlays(result: Option<&CrossResult>) -> super::overlay::OverlayLayer {
 }
 
 fn residual_plot(ui: &mut egui::Ui, id: &str, name: &str, line: &LineResult, along_x: bool) {
-    let coordinate = |p: &crate::pipeline::stripe::FittedPoint| if along_x { p.point.x_px } else { p.point.y_px };
-    let inliers: PlotPoints = line.points.iter().filter(|p| p.inlier).map(|p| [coordinate(p), p.residual_px]).collect();
-    let outliers: PlotPoints = line.points.iter().filter(|p| !p.inlier).map(|p| [coordinate(p), p.residual_px]).collect();
+    let coordinate = |p: &crate::pipeline::stripe::FittedPoint| {
+        if along_x {
+            p.point.x_px
+        } else {
+            p.point.y_px
+        }
+    };
+    let inliers: PlotPoints = line
+        .points
+        .iter()
+        .filter(|p| p.inlier)
+        .map(|p| [coordinate(p), p.residual_px])
+        .collect();
+    let outliers: PlotPoints = line
+        .points
+        .iter()
+        .filter(|p| !p.inlier)
+        .map(|p| [coordinate(p), p.residual_px])
+        .collect();
     Plot::new(id)
         .height(150.0)
         .legend(Legend::default())
@@ -307,7 +356,15 @@ fn residual_plot(ui: &mut egui::Ui, id: &str, name: &str, line: &LineResult, alo
         .y_axis_label("residual (px)")
         .allow_scroll(false)
         .show(ui, |plot| {
-            plot.points(Points::new(format!("{name} inliers"), inliers).color(INLIER).radius(1.2));
-            plot.points(Points::new(format!("{name} rejected"), outliers).color(OUTLIER).radius(2.0));
+            plot.points(
+                Points::new(format!("{name} inliers"), inliers)
+                    .color(INLIER)
+                    .radius(1.2),
+            );
+            plot.points(
+                Points::new(format!("{name} rejected"), outliers)
+                    .color(OUTLIER)
+                    .radius(2.0),
+            );
         });
 }

@@ -23,7 +23,13 @@ pub enum Tab {
 
 impl Tab {
     /// Every tab, in menu order.
-    pub const ALL: [Tab; 5] = [Tab::Camera, Tab::Project, Tab::Repeatability, Tab::LaserCross, Tab::Targets];
+    pub const ALL: [Tab; 5] = [
+        Tab::Camera,
+        Tab::Project,
+        Tab::Repeatability,
+        Tab::LaserCross,
+        Tab::Targets,
+    ];
 
     /// The tab's title.
     pub fn title(self) -> &'static str {
@@ -62,7 +68,10 @@ impl TabViewer for Viewer<'_> {
         match tab {
             Tab::Camera => self.panels.camera.ui(ui),
             Tab::Project => super::project_panel::ui(ui, self.project, self.commands),
-            Tab::Repeatability => self.panels.repeatability.ui(ui, self.project, self.commands),
+            Tab::Repeatability => self
+                .panels
+                .repeatability
+                .ui(ui, self.project, self.commands),
             Tab::LaserCross => {
                 let image = self.panels.camera.image().cloned();
                 self.panels.stripe.ui(ui, image)

@@ -71,7 +71,8 @@ impl TargetsPanel {
         let (seed, method) = (self.seed, self.method);
         self.job = Some(Job::spawn("Targets (virtual frame)", repaint, move |ctx| {
             ctx.progress(0.1, "rendering");
-            let (image, truth) = demo_target_frame(seed).map_err(|e| JobError::Failed(e.to_string()))?;
+            let (image, truth) =
+                demo_target_frame(seed).map_err(|e| JobError::Failed(e.to_string()))?;
             ctx.progress(0.7, "locating");
             let reports = run(&image, method)?;
             Ok(TargetsOutcome {
@@ -83,7 +84,11 @@ impl TargetsPanel {
     }
 
     /// Locates the targets of `image` in the background.
-    pub fn measure_image(&mut self, image: Arc<GrayImage>, repaint: impl Fn() + Send + Sync + 'static) {
+    pub fn measure_image(
+        &mut self,
+        image: Arc<GrayImage>,
+        repaint: impl Fn() + Send + Sync + 'static,
+    ) {
         let method = self.method;
         self.job = Some(Job::spawn("Targets", repaint, move |_| {
             let reports = run(&image, method)?;
@@ -107,7 +112,13 @@ impl TargetsPanel {
             Ok(outcome) => {
                 self.error = None;
                 self.view.set_image(outcome.image.clone());
-                self.view.overlays = overlays(outcome.reports.iter().find(|r| r.method == Method::PointLine).or(outcome.reports.first()));
+                self.view.overlays = overlays(
+                    outcome
+                        .reports
+                        .iter()
+                        .find(|r| r.method == Method::PointLine)
+                        .or(outcome.reports.first()),
+                );
                 self.outcome = Some(outcome);
             }
             Err(e) => {
@@ -152,7 +163,10 @@ impl TargetsPanel {
                 self.measure_demo(repaint.clone());
             }
             if ui
-                .add_enabled(camera_image.is_some(), egui::Button::new("Locate in Camera view image"))
+                .add_enabled(
+                    camera_image.is_some(),
+                    egui::Button::new("Locate in Camera view image"),
+                )
                 .clicked()
             {
                 if let Some(img) = camera_image {
@@ -165,7 +179,8 @@ impl TargetsPanel {
         });
         egui::Panel::bottom("targets-table")
             .resizable(true)
-            .default_size(300.0)
+            .min_size(340.0)
+            .default_size(340.0)
             .show(ui, |ui| {
                 egui::ScrollArea::both().show(ui, |ui| self.tables_ui(ui));
             });
@@ -180,7 +195,12 @@ impl TargetsPanel {
             ui.label("Locating…");
             return;
         };
-        let Some(main) = outcome.reports.iter().find(|r| r.method == Method::PointLine).or(outcome.reports.first()) else {
+        let Some(main) = outcome
+            .reports
+            .iter()
+            .find(|r| r.method == Method::PointLine)
+            .or(outcome.reports.first())
+        else {
             return;
         };
         for w in &main.warnings {
@@ -188,25 +208,41 @@ impl TargetsPanel {
         }
         ui.horizontal_top(|ui| {
             ui.vertical(|ui| {
-                ui.strong(format!("{} targets ({})", main.targets.len(), main.method.name()));
-                egui::Grid::new("targets-grid").striped(true).show(ui, |ui| {
-                    for h in ["id", "x (px)", "y (px)", "a (px)", "b (px)", "angle (°)", "σ centre (px)", "area", ""] {
-                        ui.strong(h);
-                    }
-                    ui.end_row();
-                    for t in &main.targets {
-                        ui.monospace(format!("T{}", t.id));
-                        ui.monospace(format!("{:.4}", t.x));
-                        ui.monospace(format!("{:.4}", t.y));
-                        ui.monospace(format!("{:.3}", t.semi_major));
-                        ui.monospace(format!("{:.3}", t.semi_minor));
-                        ui.monospace(format!("{:.2}", t.angle_deg));
-                        ui.monospace(t.sigma_px.map_or("-".into(), |s| format!("{s:.4}")));
-                        ui.monospace(t.area_px.to_string());
-                        ui.monospace(if t.partial.is_some() { "partial" } else { "" });
+                ui.strong(format!(
+                    "{} targets ({})",
+                    main.targets.len(),
+                    main.method.name()
+                ));
+                egui::Grid::new("targets-grid")
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for h in [
+                            "id",
+                            "x (px)",
+                            "y (px)",
+                            "a (px)",
+                            "b (px)",
+                            "angle (°)",
+                            "σ centre (px)",
+                            "area",
+                            "",
+                        ] {
+                            ui.strong(h);
+                        }
                         ui.end_row();
-                    }
-                });
+                        for t in &main.targets {
+                            ui.monospace(format!("T{}", t.id));
+                            ui.monospace(format!("{:.4}", t.x));
+                            ui.monospace(format!("{:.4}", t.y));
+                            ui.monospace(format!("{:.3}", t.semi_major));
+                            ui.monospace(format!("{:.3}", t.semi_minor));
+                            ui.monospace(format!("{:.2}", t.angle_deg));
+                            ui.monospace(t.sigma_px.map_or("-".into(), |s| format!("{s:.4}")));
+                            ui.monospace(t.area_px.to_string());
+                            ui.monospace(if t.partial.is_some() { "partial" } else { "" });
+                            ui.end_row();
+                        }
+                    });
             });
             if outcome.reports.len() > 1 {
                 ui.separator();
@@ -220,30 +256,38 @@ impl TargetsPanel {
 /// for a virtual frame, each method's RMS error against the truth.
 fn comparison_ui(ui: &mut egui::Ui, outcome: &TargetsOutcome, main: &TargetReport) {
     ui.strong("Method comparison: centre minus point-line (px)");
-    egui::Grid::new("targets-compare").striped(true).show(ui, |ui| {
-        ui.strong("id");
-        for r in &outcome.reports {
-            ui.strong(r.method.name());
-        }
-        ui.end_row();
-        for t in &main.targets {
-            ui.monospace(format!("T{}", t.id));
+    egui::Grid::new("targets-compare")
+        .striped(true)
+        .show(ui, |ui| {
+            ui.strong("id");
             for r in &outcome.reports {
-                let text = r.targets.iter().find(|u| u.id == t.id).map_or("-".into(), |u| {
-                    format!("{:+.3} {:+.3}", u.x - t.x, u.y - t.y)
-                });
-                ui.monospace(text);
+                ui.strong(r.method.name());
             }
             ui.end_row();
-        }
-        if !outcome.truth.is_empty() {
-            ui.strong("RMS vs truth");
-            for r in &outcome.reports {
-                ui.monospace(truth_rms(r, &outcome.truth).map_or("-".into(), |e| format!("{e:.4}")));
+            if !outcome.truth.is_empty() {
+                ui.strong("RMS vs truth");
+                for r in &outcome.reports {
+                    ui.monospace(
+                        truth_rms(r, &outcome.truth).map_or("-".into(), |e| format!("{e:.4}")),
+                    );
+                }
+                ui.end_row();
             }
-            ui.end_row();
-        }
-    });
+            for t in &main.targets {
+                ui.monospace(format!("T{}", t.id));
+                for r in &outcome.reports {
+                    let text = r
+                        .targets
+                        .iter()
+                        .find(|u| u.id == t.id)
+                        .map_or("-".into(), |u| {
+                            format!("{:+.3} {:+.3}", u.x - t.x, u.y - t.y)
+                        });
+                    ui.monospace(text);
+                }
+                ui.end_row();
+            }
+        });
 }
 
 /// RMS centre error (px) of the whole (non-partial) targets against the
@@ -261,14 +305,19 @@ fn truth_rms(report: &TargetReport, truth: &[EllipseSpec]) -> Option<f64> {
                 .filter(|d| *d < 1.0)
         })
         .collect();
-    (!errors.is_empty()).then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt())
+    (!errors.is_empty())
+        .then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt())
 }
 
 fn overlays(report: Option<&TargetReport>) -> OverlayLayer {
     let mut layer = OverlayLayer::default();
     let Some(r) = report else { return layer };
     for t in &r.targets {
-        let color = if t.partial.is_some() { Color32::from_rgb(240, 160, 40) } else { Color32::from_rgb(60, 220, 90) };
+        let color = if t.partial.is_some() {
+            Color32::from_rgb(240, 160, 40)
+        } else {
+            Color32::from_rgb(60, 220, 90)
+        };
         layer.push(
             Shape::Ellipse {
                 center: (t.x, t.y),

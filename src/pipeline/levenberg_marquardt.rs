@@ -156,12 +156,31 @@ impl LmReport {
     }
 
     /// (JᵀJ)⁻¹ through the eigen-decomposition and the condition number of
-    /// JᵀJ. Directions with eigenvalue below 1e-12 · max get infinite
-    /// variance, so an unobservable parameter shows as such.
+    /// JᵀJ after Jacobi (column) equilibration: with S = diag(JᵀJ)^(−1/2),
+    /// (JᵀJ)⁻¹ = S (S JᵀJ S)⁻¹ S, so parameters of very different scales
+    /// (a focal length in px and a distortion coefficient) do not make a
+    /// well-determined one look singular. Directions of S JᵀJ S with
+    /// eigenvalue below 1e-12 · max get infinite variance, so an
+    /// unobservable parameter shows as such.
     pub fn inverse_normal_matrix(&self) -> (DMatrix<f64>, f64) {
         let jtj = self.jacobian.transpose() * &self.jacobian;
         let n = jtj.nrows();
-        let eig = jtj.symmetric_eigen();
+        let scale: Vec<f64> = (0..n)
+            .map(|i| {
+                if jtj[(i, i)] > 0.0 {
+                    1.0 / jtj[(i, i)].sqrt()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut scaled = jtj.clone();
+        for i in 0..n {
+            for j in 0..n {
+                scaled[(i, j)] *= scale[i] * scale[j];
+            }
+        }
+        let eig = scaled.symmetric_eigen();
         let max = eig.eigenvalues.iter().cloned().fold(0.0f64, f64::max);
         let min = eig
             .eigenvalues
@@ -173,7 +192,7 @@ impl LmReport {
         for k in 0..n {
             let v = eig.eigenvectors.column(k);
             let lambda = eig.eigenvalues[k];
-            let scale = if lambda > 1e-12 * max && max > 0.0 {
+            let inv_lambda = if lambda > 1e-12 * max && max > 0.0 {
                 1.0 / lambda
             } else {
                 f64::INFINITY
@@ -184,9 +203,25 @@ impl LmReport {
                     // 0·∞ stays 0: a parameter not touching a null
                     // direction keeps a finite variance.
                     if term != 0.0 {
-                        inv[(i, j)] += scale * term;
+                        inv[(i, j)] += inv_lambda * term;
                     }
                 }
+            }
+        }
+        for i in 0..n {
+            for j in 0..n {
+                // A parameter with no sensitivity at all (zero column) is
+                // unobservable: infinite variance, not zero.
+                let (si, sj) = (scale[i], scale[j]);
+                inv[(i, j)] = if si == 0.0 || sj == 0.0 {
+                    if i == j {
+                        f64::INFINITY
+                    } else {
+                        0.0
+                    }
+                } else {
+                    inv[(i, j)] * si * sj
+                };
             }
         }
         (inv, condition)
@@ -439,6 +474,39 @@ mod tests {
         assert!(condition > 1e12 || condition.is_infinite());
         let sd = report.standard_deviations(None).unwrap();
         assert!(sd[0].is_infinite() && sd[1].is_infinite());
+    }
+
+    /// y = a·x + b·1e-6·x²: parameters whose columns differ by 1e6 in scale.
+    struct BadlyScaled;
+    impl LeastSquaresProblem for BadlyScaled {
+        fn parameter_count(&self) -> usize {
+            2
+        }
+        fn residual_count(&self) -> usize {
+            20
+        }
+        fn residuals(&self, p: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), LmError> {
+            for i in 0..20 {
+                let x = i as f64 * 100.0;
+                let noise = if i % 2 == 0 { 0.01 } else { -0.01 };
+                out[i] = p[0] * x + p[1] * 1e-6 * x * x - (2.0 * x + 3e-6 * x * x + noise);
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn badly_scaled_parameters_keep_finite_uncertainties() {
+        let report = minimize(
+            &BadlyScaled,
+            &DVector::from_vec(vec![0.0, 0.0]),
+            &LmOptions::default(),
+        )
+        .unwrap();
+        let sd = report.standard_deviations(None).unwrap();
+        assert!(sd.iter().all(|s| s.is_finite() && *s > 0.0), "{sd:?}");
+        // Equilibrated, the two columns are merely correlated, not singular.
+        assert!(report.inverse_normal_matrix().1 < 1e4);
     }
 
     #[test]
