@@ -44,6 +44,9 @@ fn workbench_harness(wb: Workbench, width: f32, height: f32) -> Harness<'static,
         .with_pixels_per_point(1.0)
         .with_context_setup(with_fonts)
         .build_ui_state(|ui, wb: &mut Workbench| wb.ui(ui), wb);
+    // The first tab starts a measurement; its spinner repaints until it ends.
+    h.run_steps(3);
+    h.state_mut().panels.stripe.finish_jobs_blocking();
     h.run();
     h
 }

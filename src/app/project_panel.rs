@@ -49,39 +49,27 @@ pub fn ui(ui: &mut egui::Ui, project: &mut Project, commands: &mut Vec<Command>)
         ui.add_space(6.0);
         ui.strong("Reference instruments");
         let mut remove = None;
-        egui::Grid::new("reference-grid")
-            .num_columns(6)
-            .striped(true)
-            .show(ui, |ui| {
-                let headers: Vec<egui::Id> = [
-                    "Kind",
-                    "Serial",
-                    "Calibrated on",
-                    "Certificate",
-                    "Uncertainty",
-                ]
-                .into_iter()
-                .map(|h| ui.strong(h).id)
-                .collect();
-                ui.end_row();
-                for (i, r) in c.reference_instruments.iter_mut().enumerate() {
-                    let fields = [
-                        (&mut r.kind, 160.0),
-                        (&mut r.serial, 110.0),
-                        (&mut r.calibrated_on, 90.0),
-                        (&mut r.certificate, 130.0),
-                        (&mut r.uncertainty, 80.0),
-                    ];
-                    for ((value, width), header) in fields.into_iter().zip(&headers) {
-                        ui.add(egui::TextEdit::singleline(value).desired_width(width))
-                            .labelled_by(*header);
-                    }
-                    if ui.small_button("Remove").clicked() {
-                        remove = Some(i);
-                    }
-                    ui.end_row();
+        for (i, r) in c.reference_instruments.iter_mut().enumerate() {
+            ui.horizontal(|ui| {
+                let fields = [
+                    ("kind", &mut r.kind, 170.0),
+                    ("serial", &mut r.serial, 110.0),
+                    ("calibrated on", &mut r.calibrated_on, 90.0),
+                    ("certificate", &mut r.certificate, 130.0),
+                    ("uncertainty", &mut r.uncertainty, 80.0),
+                ];
+                for (name, value, width) in fields {
+                    ui.add_sized(
+                        [width, 20.0],
+                        egui::TextEdit::singleline(value).hint_text(name),
+                    )
+                    .on_hover_text(name);
+                }
+                if ui.small_button("Remove").clicked() {
+                    remove = Some(i);
                 }
             });
+        }
         if let Some(i) = remove {
             c.reference_instruments.remove(i);
         }

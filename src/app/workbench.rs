@@ -84,7 +84,15 @@ pub struct Workbench {
 impl Workbench {
     /// A workbench on `project`, loaded from `path` (if any).
     pub fn new(project: Project, path: Option<PathBuf>, recent: RecentProjects) -> Self {
-        let dock = DockState::new(vec![Tab::Camera, Tab::Project]);
+        // What a new user sees first: the virtual rig's laser cross measured,
+        // the other measurements one click away.
+        let dock = DockState::new(vec![
+            Tab::LaserCross,
+            Tab::Targets,
+            Tab::Repeatability,
+            Tab::Camera,
+            Tab::Project,
+        ]);
         Self {
             saved: project.clone(),
             project,
