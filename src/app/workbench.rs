@@ -23,6 +23,8 @@ pub const DEMO_PROJECT: &str = "projects/demo.ron";
 pub struct Panels {
     /// The camera view.
     pub camera: CameraView,
+    /// The hand-eye calibration wizard.
+    pub handeye: super::handeye_panel::HandEyePanel,
 }
 
 /// What a background job hands back to the shell.
@@ -180,6 +182,9 @@ impl Workbench {
                 .show_inside(ui, &mut viewer);
         });
 
+        if let Some(record) = self.panels.handeye.take_accepted() {
+            self.add_calibration(record);
+        }
         self.dialogs_ui(&ctx);
         let commands = std::mem::take(&mut self.commands);
         if !commands.is_empty() {
@@ -432,6 +437,18 @@ impl Workbench {
             }
             Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
         }
+    }
+
+    /// Adds a calibration, numbering its name if the project has it already.
+    pub fn add_calibration(&mut self, mut record: crate::project::CalibrationRecord) {
+        let base = record.name.clone();
+        let mut n = 1;
+        while self.project.calibrations.iter().any(|c| c.name == record.name) {
+            n += 1;
+            record.name = format!("{base} {n}");
+        }
+        self.info(format!("Added calibration \"{}\"", record.name));
+        self.project.calibrations.push(record);
     }
 
     /// Saves to the project's file (asking for one if it has none);
