@@ -4,7 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use egui_kittest::Harness;
-use poselab::app::handeye_panel::{HandEyePanel, Step};
+use poselab::app::handeye_panel::{HandEyePanel, Source, Step};
+use poselab::app::recent::RecentProjects;
+use poselab::app::Workbench;
+use poselab::project::Project;
 use poselab::pipeline::handeye::{calibrate, calibrate_all, HandEyeOptions, Method, Station};
 use poselab::sim::handeye_stations::simulate_stations;
 
@@ -21,7 +24,12 @@ fn harness(panel: HandEyePanel) -> Harness<'static, HandEyePanel> {
         .with_size(egui::vec2(1200.0, 800.0))
         .with_pixels_per_point(1.0)
         .with_context_setup(with_fonts)
-        .build_ui_state(|ui, p: &mut HandEyePanel| p.ui(ui), panel);
+        .build_ui_state(
+            |ui, p: &mut HandEyePanel| {
+                egui::CentralPanel::default().show(ui, |ui| p.ui(ui));
+            },
+            panel,
+        );
     h.run();
     h
 }
@@ -136,4 +144,61 @@ fn step5_accept_adds_a_record() {
     let taken = h.state_mut().take_accepted().unwrap();
     assert_eq!(taken.summary, record.summary);
     assert!(h.state_mut().take_accepted().is_none());
+}
+
+#[test]
+fn step3_degenerate_set_is_solved_with_warnings_shown() {
+    // Five stations rotating by at most ±2°: solvable, but the solver
+    // warns (few stations, small rotations) and the panel must show it.
+    let mut p = HandEyePanel::default();
+    p.move_time_ms = 0;
+    p.count = 5;
+    p.spread_deg = 2.0;
+    p.step = Step::Capture;
+    p.start_capture(|| {});
+    p.finish_jobs_blocking();
+    let s = p.solution.clone().unwrap();
+    assert!(s.warnings.len() >= 2, "{:?}", s.warnings);
+    let mut h = harness(p);
+    use egui_kittest::kittest::Queryable;
+    for w in &s.warnings {
+        h.get_by_label(&format!("• {w}"));
+    }
+    snapshot(&mut h, "handeye_step3_warnings");
+}
+
+#[test]
+fn csv_import_gives_the_same_stations() {
+    let mut virt = HandEyePanel::default();
+    virt.move_time_ms = 0;
+    virt.count = 12;
+    let stations = planned_stations(&virt);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stations.csv");
+    std::fs::write(&path, poselab::cli::handeye::write_stations(&stations)).unwrap();
+    let mut p = HandEyePanel::default();
+    p.move_time_ms = 0;
+    p.source = Source::Csv(path.display().to_string());
+    p.start_capture(|| {});
+    p.finish_jobs_blocking();
+    assert_eq!(p.captured.len(), 12);
+    assert!(p.error.is_none(), "{:?}", p.error);
+    assert!(p.solution.is_some());
+}
+
+#[test]
+fn accepted_record_goes_into_the_project() {
+    let mut wb = Workbench::new(Project::default(), None, RecentProjects::in_memory());
+    wb.panels.handeye = captured_panel();
+    let expected = wb.panels.handeye.record().unwrap();
+    wb.panels.handeye.accept();
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .with_context_setup(with_fonts)
+        .build_ui_state(|ui, wb: &mut Workbench| wb.ui(ui), wb);
+    h.run();
+    let cals = &h.state().project.calibrations;
+    assert_eq!(cals.len(), 1);
+    assert_eq!(cals[0].summary, expected.summary);
+    assert!(h.state().has_unsaved_changes());
 }

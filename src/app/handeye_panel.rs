@@ -450,6 +450,13 @@ impl HandEyePanel {
         }
     }
 
+    /// What "Accept" does: hands the record to the workbench, which adds
+    /// it to the project on its next frame ([`Self::take_accepted`]).
+    pub fn accept(&mut self) {
+        self.accepted = self.record();
+        self.accepted_name = self.accepted.as_ref().map(|r| r.name.clone());
+    }
+
     /// The record "Accept" adds to the project.
     pub fn record(&self) -> Option<CalibrationRecord> {
         let s = self.solution.as_ref()?;
@@ -534,18 +541,7 @@ impl HandEyePanel {
                     self.step = step;
                 }
             }
-        });
-        self.job_bar(ui);
-        ui.separator();
-        egui::ScrollArea::vertical().show(ui, |ui| match self.step {
-            Step::Setup => self.setup_ui(ui),
-            Step::Plan => self.plan_ui(ui),
-            Step::Capture => self.capture_ui(ui, notify),
-            Step::Compare => self.compare_ui(ui, notify),
-            Step::Accept => self.accept_ui(ui),
-        });
-        ui.separator();
-        ui.horizontal(|ui| {
+            ui.separator();
             let i = Step::ALL.iter().position(|s| *s == self.step).unwrap_or(0);
             if ui
                 .add_enabled(i > 0, egui::Button::new("◀ Back"))
@@ -559,6 +555,15 @@ impl HandEyePanel {
             {
                 self.step = Step::ALL[i + 1];
             }
+        });
+        self.job_bar(ui);
+        ui.separator();
+        egui::ScrollArea::vertical().show(ui, |ui| match self.step {
+            Step::Setup => self.setup_ui(ui),
+            Step::Plan => self.plan_ui(ui),
+            Step::Capture => self.capture_ui(ui, notify),
+            Step::Compare => self.compare_ui(ui, notify),
+            Step::Accept => self.accept_ui(ui),
         });
     }
 
@@ -812,7 +817,7 @@ impl HandEyePanel {
                     "X a, b, c (deg)",
                     "Y x, y, z (mm)",
                     "Y a, b, c (deg)",
-                    "e_m",
+                    "e_m (eq. 19)",
                     "RMS (µm)",
                     "RMS (″)",
                 ] {
@@ -936,11 +941,10 @@ impl HandEyePanel {
         ui.add_space(8.0);
         ui.horizontal(|ui| {
             if ui.button("Accept into project").clicked() {
-                self.accepted = self.record();
-                self.accepted_name = self.accepted.as_ref().map(|r| r.name.clone());
+                self.accept();
             }
-            if let Some(n) = &self.accepted_name {
-                ui.label(format!("accepted as calibration \"{n}\""));
+            if self.accepted_name.is_some() {
+                ui.label("accepted: added to the project's calibrations (Project tab)");
             }
         });
     }
