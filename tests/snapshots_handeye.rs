@@ -7,8 +7,8 @@ use egui_kittest::Harness;
 use poselab::app::handeye_panel::{HandEyePanel, Source, Step};
 use poselab::app::recent::RecentProjects;
 use poselab::app::Workbench;
-use poselab::project::Project;
 use poselab::pipeline::handeye::{calibrate, calibrate_all, HandEyeOptions, Method, Station};
+use poselab::project::Project;
 use poselab::sim::handeye_stations::simulate_stations;
 
 fn manifest(path: &str) -> PathBuf {
@@ -16,7 +16,11 @@ fn manifest(path: &str) -> PathBuf {
 }
 
 fn with_fonts(ctx: &egui::Context) {
-    assert_eq!(poselab::app::fonts::install_fallback_fonts(ctx), 2, "fonts-dejavu-core missing");
+    assert_eq!(
+        poselab::app::fonts::install_fallback_fonts(ctx),
+        2,
+        "fonts-dejavu-core missing"
+    );
 }
 
 fn harness(panel: HandEyePanel) -> Harness<'static, HandEyePanel> {
@@ -40,7 +44,9 @@ fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
         let image = h.render().expect("render for screenshot");
         let dir = manifest("screenshots");
         std::fs::create_dir_all(&dir).expect("screenshots dir");
-        image.save(dir.join(format!("{name}.png"))).expect("write screenshot");
+        image
+            .save(dir.join(format!("{name}.png")))
+            .expect("write screenshot");
     }
 }
 
@@ -69,7 +75,8 @@ fn step2_plan_shows_the_pipeline_diagnostics() {
     p.step = Step::Plan;
     let mut h = harness(p);
     let stations = planned_stations(h.state());
-    let prepared = poselab::pipeline::handeye::prepare(&stations, &HandEyeOptions::default()).unwrap();
+    let prepared =
+        poselab::pipeline::handeye::prepare(&stations, &HandEyeOptions::default()).unwrap();
     let (d, w) = h.state().plan_check.clone().unwrap().unwrap();
     assert_eq!(d, prepared.diagnostics);
     assert_eq!(w, prepared.warnings);
@@ -137,7 +144,10 @@ fn step5_accept_adds_a_record() {
     snapshot(&mut h, "handeye_step5_accept");
     let record = h.state().record().unwrap();
     assert_eq!(record.kind, "hand-eye");
-    assert!(record.summary.iter().any(|(k, _)| k.starts_with("X flange_from_target")));
+    assert!(record
+        .summary
+        .iter()
+        .any(|(k, _)| k.starts_with("X flange_from_target")));
     use egui_kittest::kittest::Queryable;
     h.get_by_label("Accept into project").click();
     h.run();

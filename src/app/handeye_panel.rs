@@ -153,8 +153,12 @@ pub struct Comparison {
     pub convergence: Vec<ConvergencePoint>,
 }
 
+/// The captured stations and the last solve (or why it failed).
+type Captured = (Vec<Station>, Option<Result<HandEyeSolution, String>>);
+
 enum JobOutput {
-    Captured(Vec<Station>, Option<Result<HandEyeSolution, String>>),
+    /// Boxed: a solution is large next to the comparison's vectors.
+    Captured(Box<Captured>),
     Compared(Comparison),
 }
 
@@ -341,9 +345,8 @@ impl HandEyePanel {
         let job = Job::spawn("Hand-eye method comparison", notify, move |job| {
             let options = HandEyeOptions::default();
             job.progress(0.05, "all methods on all stations");
-            let methods = calibrate_all(&stations, &options).map_err(|e| {
-                JobError::Failed(format!("the station set cannot be solved: {e}"))
-            })?;
+            let methods = calibrate_all(&stations, &options)
+                .map_err(|e| JobError::Failed(format!("the station set cannot be solved: {e}")))?;
             let counts: Vec<usize> = (1..)
                 .map(|k| 5 * k)
                 .take_while(|&k| k <= stations.len())
@@ -397,7 +400,8 @@ impl HandEyePanel {
 
     fn finished(&mut self, result: Result<JobOutput, JobError>) {
         match result {
-            Ok(JobOutput::Captured(stations, solved)) => {
+            Ok(JobOutput::Captured(captured)) => {
+                let (stations, solved) = *captured;
                 // The streamed rows may lag behind; the final list is whole.
                 if stations.len() != self.captured.len() {
                     self.captured = stations
@@ -543,10 +547,7 @@ impl HandEyePanel {
             }
             ui.separator();
             let i = Step::ALL.iter().position(|s| *s == self.step).unwrap_or(0);
-            if ui
-                .add_enabled(i > 0, egui::Button::new("◀ Back"))
-                .clicked()
-            {
+            if ui.add_enabled(i > 0, egui::Button::new("◀ Back")).clicked() {
                 self.step = Step::ALL[i - 1];
             }
             if ui
@@ -613,7 +614,10 @@ impl HandEyePanel {
             .selected_text(self.measuring.name())
             .width(300.0)
             .show_ui(ui, |ui| {
-                for m in [MeasuringSystem::VirtualStereo, MeasuringSystem::VirtualTracker] {
+                for m in [
+                    MeasuringSystem::VirtualStereo,
+                    MeasuringSystem::VirtualTracker,
+                ] {
                     ui.selectable_value(&mut self.measuring, m, m.name());
                 }
             });
@@ -640,12 +644,18 @@ impl HandEyePanel {
         ui.strong("Measured poses from");
         let virt = matches!(self.source, Source::Virtual);
         if ui
-            .radio(virt, "virtual rig (the robot moves, the measuring system measures)")
+            .radio(
+                virt,
+                "virtual rig (the robot moves, the measuring system measures)",
+            )
             .clicked()
         {
             self.source = Source::Virtual;
         }
-        if ui.radio(!virt, "CSV import (FORMATS.md handeye stations)").clicked() {
+        if ui
+            .radio(!virt, "CSV import (FORMATS.md handeye stations)")
+            .clicked()
+        {
             self.source = Source::Csv(self.csv_path.clone());
         }
         if matches!(self.source, Source::Csv(_)) {
@@ -668,10 +678,11 @@ impl HandEyePanel {
         ui.label("Each station puts the target at a random position inside the measurement volume with a, b, c uniform in ±spread about its nominal orientation, so that it keeps facing the measuring system (seed 001 §4.1).");
         ui.add(egui::Slider::new(&mut self.count, 3..=120).text("stations"));
         ui.add(
-            egui::Slider::new(&mut self.spread_deg, 0.0..=30.0)
-                .text("orientation spread ± (deg)"),
+            egui::Slider::new(&mut self.spread_deg, 0.0..=30.0).text("orientation spread ± (deg)"),
         );
-        ui.add(egui::Slider::new(&mut self.resolve_every, 1..=10).text("re-solve every n stations"));
+        ui.add(
+            egui::Slider::new(&mut self.resolve_every, 1..=10).text("re-solve every n stations"),
+        );
         ui.add_space(6.0);
         ui.strong("Diagnostics of the planned set (before solving)");
         match &self.plan_check {
@@ -777,8 +788,14 @@ impl HandEyePanel {
                     ui.label(r.station.row.to_string());
                     ui.monospace(format!("{:9.3} {:9.3} {:9.3}", t.x, t.y, t.z));
                     ui.monospace(format!("{:9.3} {:9.3} {:9.3}", m.x, m.y, m.z));
-                    ui.monospace(r.distance_mm.map_or("—".into(), |d| format!("{:7.1}", d * 1000.0)));
-                    ui.monospace(r.angle_deg.map_or("—".into(), |a| format!("{:7.2}", a * 3600.0)));
+                    ui.monospace(
+                        r.distance_mm
+                            .map_or("—".into(), |d| format!("{:7.1}", d * 1000.0)),
+                    );
+                    ui.monospace(
+                        r.angle_deg
+                            .map_or("—".into(), |a| format!("{:7.2}", a * 3600.0)),
+                    );
                     if r.outlier {
                         ui.colored_label(warn_color(ui), "outlier");
                     } else {
@@ -936,7 +953,10 @@ impl HandEyePanel {
                 });
         }
         if u.is_none() {
-            ui.colored_label(warn_color(ui), "No uncertainty: the refined covariance is unavailable.");
+            ui.colored_label(
+                warn_color(ui),
+                "No uncertainty: the refined covariance is unavailable.",
+            );
         }
         ui.add_space(8.0);
         ui.horizontal(|ui| {
@@ -1014,7 +1034,7 @@ fn capture(
         });
     }
     job.progress(1.0, "done");
-    Ok(JobOutput::Captured(all, last))
+    Ok(JobOutput::Captured(Box::new((all, last))))
 }
 
 /// Today's UTC date (ISO 8601), from the system clock.

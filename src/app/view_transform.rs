@@ -99,7 +99,7 @@ impl ViewTransform {
         let col = (x + 0.5).floor();
         let row = (y + 0.5).floor();
         (col >= 0.0 && row >= 0.0 && col < width as f64 && row < height as f64)
-            .then(|| (col as u32, row as u32))
+            .then_some((col as u32, row as u32))
     }
 }
 

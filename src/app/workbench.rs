@@ -443,7 +443,12 @@ impl Workbench {
     pub fn add_calibration(&mut self, mut record: crate::project::CalibrationRecord) {
         let base = record.name.clone();
         let mut n = 1;
-        while self.project.calibrations.iter().any(|c| c.name == record.name) {
+        while self
+            .project
+            .calibrations
+            .iter()
+            .any(|c| c.name == record.name)
+        {
             n += 1;
             record.name = format!("{base} {n}");
         }

@@ -30,7 +30,7 @@ mod tests {
         let s = PoseSample {
             point: 3,
             cycle: 17,
-            x_mm: 1250.000_123_456_789,
+            x_mm: 1_250.000_123_456_789,
             y_mm: -0.1 + 0.2,
             z_mm: 1e-17,
             a_deg: 179.999_999_9,
