@@ -559,7 +559,7 @@ impl HandEyePanel {
         });
         self.job_bar(ui);
         ui.separator();
-        egui::ScrollArea::vertical().show(ui, |ui| match self.step {
+        egui::ScrollArea::both().show(ui, |ui| match self.step {
             Step::Setup => self.setup_ui(ui),
             Step::Plan => self.plan_ui(ui),
             Step::Capture => self.capture_ui(ui, notify),
@@ -845,11 +845,14 @@ impl HandEyePanel {
                     ui.label(m.name());
                     match r {
                         Ok(s) => {
-                            for p in [&s.flange_from_target, &s.meas_from_base] {
+                            for (p, wt, wr) in
+                                [(&s.flange_from_target, 8, 7), (&s.meas_from_base, 9, 8)]
+                            {
                                 let t = p.translation.vector;
                                 let (a, b, cc) = euler_deg_from_rotation(&p.rotation);
-                                ui.monospace(format!("{:.4} {:.4} {:.4}", t.x, t.y, t.z));
-                                ui.monospace(format!("{a:.4} {b:.4} {cc:.4}"));
+                                // Fixed widths per column so that rows align.
+                                ui.monospace(format!("{:wt$.4} {:wt$.4} {:wt$.4}", t.x, t.y, t.z));
+                                ui.monospace(format!("{a:wr$.4} {b:wr$.4} {cc:wr$.4}"));
                             }
                             ui.monospace(format!("{:.5}", s.residual.e_m));
                             ui.monospace(format!("{:.1}", s.residual.rms_mm * 1000.0));
