@@ -19,16 +19,19 @@ pub enum Tab {
     LaserCross,
     /// Circular targets (five localization methods).
     Targets,
+    /// The hand-eye calibration wizard.
+    HandEye,
 }
 
 impl Tab {
     /// Every tab, in menu order.
-    pub const ALL: [Tab; 5] = [
-        Tab::Camera,
-        Tab::Project,
-        Tab::Repeatability,
+    pub const ALL: [Tab; 6] = [
         Tab::LaserCross,
         Tab::Targets,
+        Tab::Repeatability,
+        Tab::HandEye,
+        Tab::Camera,
+        Tab::Project,
     ];
 
     /// The tab's title.
@@ -39,6 +42,7 @@ impl Tab {
             Tab::Repeatability => "Repeatability",
             Tab::LaserCross => "Laser cross",
             Tab::Targets => "Targets",
+            Tab::HandEye => "Hand-eye calibration",
         }
     }
 }
@@ -80,6 +84,7 @@ impl TabViewer for Viewer<'_> {
                 let image = self.panels.camera.image().cloned();
                 self.panels.targets.ui(ui, image)
             }
+            Tab::HandEye => self.panels.handeye.ui(ui),
         }
     }
 }

@@ -29,6 +29,8 @@ pub struct Panels {
     pub stripe: super::stripe_panel::StripePanel,
     /// Circular target localisation.
     pub targets: super::targets_panel::TargetsPanel,
+    /// The hand-eye calibration wizard.
+    pub handeye: super::handeye_panel::HandEyePanel,
 }
 
 /// What a background job hands back to the shell.
@@ -90,6 +92,7 @@ impl Workbench {
             Tab::LaserCross,
             Tab::Targets,
             Tab::Repeatability,
+            Tab::HandEye,
             Tab::Camera,
             Tab::Project,
         ]);
@@ -194,6 +197,9 @@ impl Workbench {
                 .show_inside(ui, &mut viewer);
         });
 
+        if let Some(record) = self.panels.handeye.take_accepted() {
+            self.add_calibration(record);
+        }
         self.dialogs_ui(&ctx);
         let commands = std::mem::take(&mut self.commands);
         if !commands.is_empty() {
@@ -460,6 +466,23 @@ impl Workbench {
             }
             Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
         }
+    }
+
+    /// Adds a calibration, numbering its name if the project has it already.
+    pub fn add_calibration(&mut self, mut record: crate::project::CalibrationRecord) {
+        let base = record.name.clone();
+        let mut n = 1;
+        while self
+            .project
+            .calibrations
+            .iter()
+            .any(|c| c.name == record.name)
+        {
+            n += 1;
+            record.name = format!("{base} {n}");
+        }
+        self.info(format!("Added calibration \"{}\"", record.name));
+        self.project.calibrations.push(record);
     }
 
     /// Saves to the project's file (asking for one if it has none);
