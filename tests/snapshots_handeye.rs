@@ -206,6 +206,9 @@ fn accepted_record_goes_into_the_project() {
         .with_size(egui::vec2(1200.0, 800.0))
         .with_context_setup(with_fonts)
         .build_ui_state(|ui, wb: &mut Workbench| wb.ui(ui), wb);
+    // The first tab (laser cross) starts a measurement; let it end.
+    h.run_steps(3);
+    h.state_mut().panels.stripe.finish_jobs_blocking();
     h.run();
     let cals = &h.state().project.calibrations;
     assert_eq!(cals.len(), 1);
