@@ -8,5 +8,6 @@ pub mod handeye_stations;
 pub mod lasercross_rig;
 pub mod pose_meter;
 pub mod robot;
+pub mod stereo_images;
 pub mod stereo_rig;
 pub mod stripe_render;

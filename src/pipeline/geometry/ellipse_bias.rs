@@ -63,11 +63,13 @@ pub struct CircleInCamera {
     pub radius_mm: f64,
 }
 
-/// The ideal (undistorted) normalised centre of the image ellipse of a
-/// circle (see the module documentation).
-pub fn ellipse_centre_normalized(
-    circle: &CircleInCamera,
-) -> Result<Vector2<f64>, EllipseBiasError> {
+/// The image conic of a circle in ideal (undistorted) normalised
+/// coordinates: the symmetric Q' = H⁻ᵀ diag(1, 1, −r²) H⁻¹ of the module
+/// documentation, with xᵀ Q' x = 0 for the homogeneous normalised points
+/// x = (X/Z, Y/Z, 1) of the circle. The renderer of the virtual stereo
+/// images draws this exact ellipse; [`ellipse_centre_normalized`] takes its
+/// centre.
+pub fn projected_circle_conic(circle: &CircleInCamera) -> Result<Matrix3<f64>, EllipseBiasError> {
     let r = circle.radius_mm;
     if !(r.is_finite() && r > 0.0) {
         return Err(EllipseBiasError::BadRadius(r));
@@ -97,6 +99,16 @@ pub fn ellipse_centre_normalized(
     if m.determinant() <= 0.0 {
         return Err(EllipseBiasError::NotAnEllipse);
     }
+    Ok(conic)
+}
+
+/// The ideal (undistorted) normalised centre of the image ellipse of a
+/// circle (see the module documentation).
+pub fn ellipse_centre_normalized(
+    circle: &CircleInCamera,
+) -> Result<Vector2<f64>, EllipseBiasError> {
+    let conic = projected_circle_conic(circle)?;
+    let m = Matrix2::new(conic[(0, 0)], conic[(0, 1)], conic[(1, 0)], conic[(1, 1)]);
     let centre = m.try_inverse().ok_or(EllipseBiasError::NotAnEllipse)?
         * -Vector2::new(conic[(0, 2)], conic[(1, 2)]);
     Ok(centre)
