@@ -10,6 +10,7 @@ pub mod overlay;
 pub mod project_panel;
 pub mod project_tree;
 pub mod recent;
+pub mod stereo_panel;
 pub mod tabs;
 pub mod view_transform;
 pub mod workbench;

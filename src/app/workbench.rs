@@ -23,6 +23,8 @@ pub const DEMO_PROJECT: &str = "projects/demo.ron";
 pub struct Panels {
     /// The camera view.
     pub camera: CameraView,
+    /// The Stereo panel.
+    pub stereo: super::stereo_panel::StereoPanel,
 }
 
 /// What a background job hands back to the shell.

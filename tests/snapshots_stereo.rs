@@ -1,0 +1,103 @@
+//! Snapshots of the Stereo panel (feature `snapshots`): the virtual IR
+//! stereo system's two frames with located targets and ids, the
+//! triangulated points in top/side views with reprojection errors, and the
+//! calibration result with 1σ per parameter. `UPDATE_SNAPSHOTS=1` rewrites
+//! the references; `POSELAB_SCREENSHOTS=1` also writes `screenshots/`.
+
+use std::path::{Path, PathBuf};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use poselab::app::stereo_panel::{StereoPanel, StereoView};
+use poselab::app::tabs::Tab;
+
+fn manifest(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+fn with_fonts(ctx: &egui::Context) {
+    assert_eq!(poselab::app::fonts::install_fallback_fonts(ctx), 2);
+}
+
+fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
+    h.snapshot(name);
+    if std::env::var_os("POSELAB_SCREENSHOTS").is_some() {
+        let image = h.render().expect("render for screenshot");
+        let dir = manifest("screenshots");
+        std::fs::create_dir_all(&dir).expect("screenshots dir");
+        image
+            .save(dir.join(format!("{name}.png")))
+            .expect("write screenshot");
+    }
+}
+
+/// The panel after its first frame started the capture and the capture
+/// finished.
+fn captured_panel() -> Harness<'static, StereoPanel> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .with_pixels_per_point(1.0)
+        .with_context_setup(with_fonts)
+        .build_ui_state(|ui, p: &mut StereoPanel| p.ui(ui), StereoPanel::default());
+    h.step();
+    assert!(h.state().is_running(), "the first open starts a capture");
+    h.state_mut().finish_jobs_blocking();
+    h.run();
+    h
+}
+
+#[test]
+fn images_and_triangulated_points() {
+    assert!(Tab::ALL.contains(&Tab::Stereo));
+    assert_eq!(Tab::Stereo.title(), "Stereo");
+    let mut h = captured_panel();
+    let capture = h.state().capture.clone().expect("capture finished");
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert_eq!(capture.reports.len(), 2);
+    for r in &capture.reports {
+        assert_eq!(r.targets.len(), 12, "{:?}", r.warnings);
+        assert!(r.warnings.is_empty());
+    }
+    assert_eq!(capture.points.len(), 12, "every target matched");
+    for (n, p) in capture.points.iter().enumerate() {
+        assert_eq!(p.id, Some(n + 1), "ids follow the layout");
+        let t = &p.triangulated;
+        assert!(t.reproj_rms_px < 0.1, "T{}: {} px", n + 1, t.reproj_rms_px);
+        // ~0.03 px localisation at 2 m with an 800 mm baseline: tens of µm,
+        // plus the calibration's error and the ~0.01 px perspective bias.
+        let e = p.error_um.unwrap();
+        assert!(e < 150.0, "T{}: {e} µm from truth", n + 1);
+        // What the table shows is the pipeline's number.
+        for text in [
+            format!("{:.3}", t.point_mm.z),
+            format!("{:.4} px", t.reproj_rms_px),
+        ] {
+            assert!(h.query_all_by_label(&text).next().is_some(), "{text}");
+        }
+    }
+    h.get_by_label("12 of 12 targets triangulated · located 12/12 (cameras 0/1) · point-line");
+    snapshot(&mut h, "stereo_points");
+}
+
+#[test]
+fn calibration_with_uncertainties() {
+    let mut h = captured_panel();
+    h.get_by_label("Calibration").click();
+    h.run();
+    assert_eq!(h.state().view, StereoView::Calibration);
+    let capture = h.state().capture.clone().unwrap();
+    assert_eq!(capture.calibrations.len(), 2);
+    for cal in &capture.calibrations {
+        assert_eq!(cal.parameters.len(), 9);
+        assert!(cal.rms_px > 0.005 && cal.rms_px < 0.1, "{}", cal.rms_px);
+        let fx = &cal.parameters[0];
+        assert_eq!(fx.name, "fx");
+        assert!(fx.std > 0.0 && fx.std.is_finite());
+        h.get_by_label(&format!("{:.3} ± {:.3} px", fx.value, fx.std));
+        h.get_by_label(&format!(
+            "RMS reprojection {:.4} px · 125 points · {} iterations · condition {:.1e}",
+            cal.rms_px, cal.iterations, cal.condition_number
+        ));
+    }
+    snapshot(&mut h, "stereo_calibration");
+}
