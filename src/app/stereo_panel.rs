@@ -10,7 +10,7 @@
 use std::sync::Arc;
 
 use egui::Color32;
-use egui_plot::{Legend, Plot, PlotPoint, PlotPoints, Points, Text};
+use egui_plot::{Plot, PlotPoint, PlotPoints, Points, Text};
 use nalgebra::Point3;
 
 use super::camera_view::CameraView;
@@ -87,6 +87,8 @@ pub struct StereoCapture {
     pub points: Vec<StereoPoint>,
     /// Targets of the layout (how many should be seen).
     pub layout_len: usize,
+    /// The simulator's true camera parameters (fx … k3), per camera.
+    pub true_params: Vec<[f64; 9]>,
 }
 
 fn failed(what: &str) -> impl Fn(String) -> JobError + '_ {
@@ -220,6 +222,7 @@ pub fn run_capture(settings: StereoSettings, ctx: &JobContext) -> Result<StereoC
         reports,
         points,
         layout_len: layout.len(),
+        true_params: sim.cameras.iter().map(|c| c.model.params()).collect(),
     })
 }
 
@@ -291,6 +294,14 @@ impl StereoPanel {
                 for (k, view) in self.cameras.iter_mut().enumerate() {
                     if let Some(img) = capture.images.get(k) {
                         view.set_image(img.clone());
+                    }
+                    // At fit zoom an 8 px target is 2 screen points: open
+                    // at 1:1 on the middle of the located targets instead.
+                    if let Some(report) = capture.reports.get(k).filter(|r| !r.targets.is_empty()) {
+                        let n = report.targets.len() as f64;
+                        let mx = report.targets.iter().map(|t| t.x).sum::<f64>() / n;
+                        let my = report.targets.iter().map(|t| t.y).sum::<f64>() / n;
+                        view.look_at(mx, my, 1.0);
                     }
                     view.overlays.items.clear();
                     if let Some(report) = capture.reports.get(k) {
@@ -466,7 +477,6 @@ impl StereoPanel {
                         .data_aspect(1.0)
                         .x_axis_label(x_label)
                         .y_axis_label(y_label)
-                        .legend(Legend::default())
                         .allow_scroll(false)
                         .show(ui, |plot| {
                             for (p, l) in data.iter().zip(&labels) {
@@ -520,16 +530,18 @@ impl StereoPanel {
                     cal.iterations,
                     cal.condition_number
                 ));
+                let truth = capture.true_params.get(k);
                 egui::Grid::new(("stereo-calibration", k))
                     .striped(true)
-                    .num_columns(4)
+                    .num_columns(5)
                     .show(ui, |ui| {
                         ui.strong("parameter");
                         ui.strong("value ± 1σ");
-                        ui.strong("1σ effect");
+                        ui.strong("truth (sim)");
+                        ui.strong("1σ at corner");
                         ui.strong("");
                         ui.end_row();
-                        for p in &cal.parameters {
+                        for (j, p) in cal.parameters.iter().enumerate() {
                             ui.monospace(p.name);
                             let is_px = matches!(p.name, "fx" | "fy" | "cx" | "cy");
                             let text = if p.fixed {
@@ -540,6 +552,13 @@ impl StereoPanel {
                                 format!("{:+.6} ± {:.1e}", p.value, p.std)
                             };
                             ui.monospace(text);
+                            ui.monospace(truth.map_or("–".into(), |t| {
+                                if is_px {
+                                    format!("{:.3} px", t[j])
+                                } else {
+                                    format!("{:+.6}", t[j])
+                                }
+                            }));
                             ui.monospace(format!("{:.3} px", p.effect_px));
                             if p.poorly_observed {
                                 ui.colored_label(ui.visuals().warn_fg_color, "⚠ poorly observed");
