@@ -35,7 +35,7 @@ fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
 /// finished.
 fn captured_panel() -> Harness<'static, StereoPanel> {
     let mut h = Harness::builder()
-        .with_size(egui::vec2(1400.0, 900.0))
+        .with_size(egui::vec2(1200.0, 800.0))
         .with_pixels_per_point(1.0)
         .with_context_setup(with_fonts)
         .build_ui_state(|ui, p: &mut StereoPanel| p.ui(ui), StereoPanel::default());
