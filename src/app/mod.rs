@@ -12,6 +12,7 @@ pub mod project_panel;
 pub mod project_tree;
 pub mod recent;
 pub mod repeatability_panel;
+pub mod stereo_panel;
 pub mod stripe_panel;
 pub mod tabs;
 pub mod targets_panel;

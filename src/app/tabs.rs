@@ -21,15 +21,18 @@ pub enum Tab {
     Targets,
     /// The hand-eye calibration wizard.
     HandEye,
+    /// The virtual IR stereo system: images, triangulation, calibration.
+    Stereo,
 }
 
 impl Tab {
     /// Every tab, in menu order.
-    pub const ALL: [Tab; 6] = [
+    pub const ALL: [Tab; 7] = [
         Tab::LaserCross,
         Tab::Targets,
         Tab::Repeatability,
         Tab::HandEye,
+        Tab::Stereo,
         Tab::Camera,
         Tab::Project,
     ];
@@ -43,6 +46,7 @@ impl Tab {
             Tab::LaserCross => "Laser cross",
             Tab::Targets => "Targets",
             Tab::HandEye => "Hand-eye calibration",
+            Tab::Stereo => "Stereo",
         }
     }
 }
@@ -85,6 +89,7 @@ impl TabViewer for Viewer<'_> {
                 self.panels.targets.ui(ui, image)
             }
             Tab::HandEye => self.panels.handeye.ui(ui),
+            Tab::Stereo => self.panels.stereo.ui(ui),
         }
     }
 }

@@ -31,6 +31,8 @@ pub struct Panels {
     pub targets: super::targets_panel::TargetsPanel,
     /// The hand-eye calibration wizard.
     pub handeye: super::handeye_panel::HandEyePanel,
+    /// The Stereo panel.
+    pub stereo: super::stereo_panel::StereoPanel,
 }
 
 /// What a background job hands back to the shell.
@@ -93,6 +95,7 @@ impl Workbench {
             Tab::Targets,
             Tab::Repeatability,
             Tab::HandEye,
+            Tab::Stereo,
             Tab::Camera,
             Tab::Project,
         ]);
