@@ -5,6 +5,7 @@
 pub mod camera_view;
 pub mod command;
 pub mod fonts;
+pub mod lasercross_panel;
 pub mod menu;
 pub mod overlay;
 pub mod project_panel;

@@ -13,17 +13,20 @@ pub enum Tab {
     Camera,
     /// Project overview and certificate metadata.
     Project,
+    /// The laser-cross 6-DoF rig: three cameras, live deviation.
+    LaserCross,
 }
 
 impl Tab {
     /// Every tab, in menu order.
-    pub const ALL: [Tab; 2] = [Tab::Camera, Tab::Project];
+    pub const ALL: [Tab; 3] = [Tab::Camera, Tab::Project, Tab::LaserCross];
 
     /// The tab's title.
     pub fn title(self) -> &'static str {
         match self {
             Tab::Camera => "Camera view",
             Tab::Project => "Project",
+            Tab::LaserCross => "Laser cross rig",
         }
     }
 }
@@ -53,6 +56,7 @@ impl TabViewer for Viewer<'_> {
         match tab {
             Tab::Camera => self.panels.camera.ui(ui),
             Tab::Project => super::project_panel::ui(ui, self.project, self.commands),
+            Tab::LaserCross => self.panels.lasercross.ui(ui),
         }
     }
 }

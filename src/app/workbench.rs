@@ -23,6 +23,8 @@ pub const DEMO_PROJECT: &str = "projects/demo.ron";
 pub struct Panels {
     /// The camera view.
     pub camera: CameraView,
+    /// The "Laser cross rig" tab.
+    pub lasercross: super::lasercross_panel::LaserCrossPanel,
 }
 
 /// What a background job hands back to the shell.

@@ -5,6 +5,7 @@
 
 pub mod ellipse_render;
 pub mod handeye_stations;
+pub mod lasercross_images;
 pub mod lasercross_rig;
 pub mod pose_meter;
 pub mod robot;

@@ -36,6 +36,7 @@
 //! distortion of each screen, from a dot grid) and [`rig_calibration`]
 //! (l_x, l_y, l_z and the beam non-orthogonality, from known stage moves).
 
+pub mod chain;
 pub mod first_order;
 pub mod forward;
 pub mod image_from_screen;

@@ -1,0 +1,287 @@
+//! The end-to-end chain of the laser-cross measurement: the three camera
+//! images of a reference and a current pose → the cross in each image
+//! ([`crate::pipeline::stripe::find_cross`]) → the cross on each screen
+//! ([`super::image_from_screen`]) → the 6-DoF deviation
+//! ([`super::inverse`]), with the time spent in each step.
+//!
+//! # Uncertainty
+//!
+//! By default ([`CrossNoiseModel::FromFit`]) every cross is weighted by
+//! the uncertainty its own line fits report: the centre's 2x2 covariance
+//! (σx, σy and their correlation) whitens the centre residual exactly
+//! (W = L⁻¹ J with Σ_px = L Lᵀ and J = ∂px/∂mm), and the larger of the two
+//! line-angle sigmas weights both tilt residuals. A floor keeps a perfectly
+//! clean synthetic image from claiming zero uncertainty. A fixed noise
+//! ([`CrossNoiseModel::Fixed`]) gives the weights of
+//! [`super::inverse::measure_deviation`].
+//!
+//! # Timing
+//!
+//! Each step is timed with a monotonic clock: the cross search per image,
+//! the image-to-screen mapping of the six crosses, and the inverse (two
+//! pose solves, covariance, redundancy). Image decoding and rendering are
+//! not part of the chain.
+
+use std::time::Instant;
+
+use nalgebra::Matrix2;
+use thiserror::Error;
+
+use super::image_from_screen::ImageCross;
+use super::inverse::{deviation_from_screen_crosses, CrossNoise, InverseOptions, PoseDeviation, WeightedCross};
+use super::rig::LaserCrossRig;
+use super::{LaserCrossError, ScreenId};
+use crate::pipeline::image::GrayImage;
+use crate::pipeline::stripe::{find_cross, CrossParams, CrossResult, StripeError};
+
+/// Errors of the chain: a screen without a cross names its screen and the
+/// stripe module's reason; everything else is the inverse's error.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ChainError {
+    /// No cross could be found in a screen's image.
+    #[error("screen {screen}: no laser cross in the image: {source}")]
+    NoCross {
+        /// The screen.
+        screen: ScreenId,
+        /// Why the stripe module found none.
+        source: StripeError,
+    },
+    /// The measurement from the crosses failed.
+    #[error(transparent)]
+    Measurement(#[from] LaserCrossError),
+}
+
+/// How the crosses' uncertainties are obtained.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CrossNoiseModel {
+    /// From each cross's own line fits, with floors.
+    FromFit {
+        /// Smallest centre sigma per coordinate (px).
+        min_center_sigma_px: f64,
+        /// Smallest line-angle sigma (deg).
+        min_tilt_sigma_deg: f64,
+    },
+    /// The same fixed noise for every cross.
+    Fixed(CrossNoise),
+}
+
+impl Default for CrossNoiseModel {
+    /// From the fits, floored at the default [`CrossNoise`] (0.01 px,
+    /// 0.002°). A line fit's own sigma counts only the scatter of its
+    /// ~2000 section centres and is a few times smaller than the error
+    /// measured on rendered images (speckle and pixel phase are correlated
+    /// along the stripe): with a floor of 0.001 px the end-to-end test saw
+    /// a 3.4σ rotation error; with this floor it is within 1σ.
+    fn default() -> Self {
+        let floor = CrossNoise::default();
+        CrossNoiseModel::FromFit {
+            min_center_sigma_px: floor.center_sigma_px,
+            min_tilt_sigma_deg: floor.tilt_sigma_deg,
+        }
+    }
+}
+
+/// Options of the chain.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ChainOptions {
+    /// The cross search in each image.
+    pub cross: CrossParams,
+    /// The inverse.
+    pub inverse: InverseOptions,
+    /// Where the cross uncertainties come from.
+    pub noise: CrossNoiseModel,
+}
+
+/// The crosses found in the three images of one pose (k, p, q).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoundCrosses {
+    /// The stripe module's full result per screen (lines, section centres,
+    /// uncertainties, warnings).
+    pub results: [CrossResult; 3],
+    /// Time of the cross search per image (ms).
+    pub find_ms: [f64; 3],
+}
+
+impl FoundCrosses {
+    /// The crosses as the inverse takes them.
+    pub fn image_crosses(&self) -> [ImageCross; 3] {
+        self.results.clone().map(|r| image_cross_of(&r))
+    }
+
+    /// The total search time of the three images (ms).
+    pub fn total_find_ms(&self) -> f64 {
+        self.find_ms.iter().sum()
+    }
+}
+
+/// The [`ImageCross`] of a stripe-module result.
+pub fn image_cross_of(result: &CrossResult) -> ImageCross {
+    let g = &result.geometry;
+    ImageCross {
+        center_px: [g.center_x_px, g.center_y_px],
+        h_angle_deg: g.h_angle_deg,
+        v_angle_deg: g.v_angle_deg,
+    }
+}
+
+/// Finds the cross in each of the three images (k, p, q).
+pub fn find_crosses(
+    images: [&GrayImage; 3],
+    params: &CrossParams,
+) -> Result<FoundCrosses, ChainError> {
+    let mut find_ms = [0.0; 3];
+    let mut results = Vec::with_capacity(3);
+    for id in ScreenId::ALL {
+        let i = id.index();
+        let start = Instant::now();
+        let found = find_cross(images[i], params).map_err(|source| ChainError::NoCross {
+            screen: id,
+            source,
+        })?;
+        find_ms[i] = start.elapsed().as_secs_f64() * 1e3;
+        results.push(found);
+    }
+    let results: [CrossResult; 3] = results
+        .try_into()
+        .map_err(|_| LaserCrossError::InvalidRig("three screens expected".into()))?;
+    Ok(FoundCrosses { results, find_ms })
+}
+
+/// The weighted screen crosses of three found crosses (see the module doc).
+pub fn weighted_screen_crosses(
+    rig: &LaserCrossRig,
+    found: &FoundCrosses,
+    model: &CrossNoiseModel,
+) -> Result<[WeightedCross; 3], LaserCrossError> {
+    if let CrossNoiseModel::Fixed(noise) = model {
+        let crosses = found.image_crosses().map(Some);
+        return super::inverse::weighted_crosses(rig, &crosses, noise);
+    }
+    let (min_c, min_t) = match model {
+        CrossNoiseModel::FromFit {
+            min_center_sigma_px,
+            min_tilt_sigma_deg,
+        } => (*min_center_sigma_px, *min_tilt_sigma_deg),
+        CrossNoiseModel::Fixed(_) => (0.0, 0.0),
+    };
+    if !(min_c.is_finite() && min_c > 0.0 && min_t.is_finite() && min_t > 0.0) {
+        return Err(LaserCrossError::InvalidRig(
+            "cross noise floors must be positive".into(),
+        ));
+    }
+    let mut out = [WeightedCross::isotropic(super::image_from_screen::ScreenCross::ZERO, 1.0, 1.0); 3];
+    for id in ScreenId::ALL {
+        let i = id.index();
+        let result = &found.results[i];
+        let g = &result.geometry;
+        let image = image_cross_of(result);
+        let camera = &rig.screens[i].image_from_screen;
+        let cross = camera.screen_cross_from_image(id, &image)?;
+        let off = LaserCrossError::CrossOffScreen {
+            screen: id,
+            u: image.center_px[0],
+            v: image.center_px[1],
+            unit: "px",
+        };
+        let (_, jac) = camera
+            .map_with_jacobian(cross.center_mm.into())
+            .ok_or(off.clone())?;
+        let finite_or = |s: f64, floor: f64| if s.is_finite() { s.max(floor) } else { floor };
+        let sx = finite_or(g.sigma_center_x_px, min_c);
+        let sy = finite_or(g.sigma_center_y_px, min_c);
+        // A correlation of ±1 would make the covariance singular.
+        let rho = if g.center_correlation.is_finite() {
+            g.center_correlation.clamp(-0.99, 0.99)
+        } else {
+            0.0
+        };
+        let cov = Matrix2::new(sx * sx, rho * sx * sy, rho * sx * sy, sy * sy);
+        let l_inv = cov
+            .cholesky()
+            .and_then(|c| c.l().try_inverse())
+            .ok_or(off)?;
+        let tilt = finite_or(g.sigma_h_angle_deg.max(g.sigma_v_angle_deg), min_t);
+        out[i] = WeightedCross {
+            cross,
+            center_weight: l_inv * jac,
+            tilt_weight: 1.0 / tilt.to_radians(),
+        };
+    }
+    Ok(out)
+}
+
+/// Where the chain spent its time (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ChainTiming {
+    /// Cross search per image of the reference pose (k, p, q).
+    pub find_reference_ms: [f64; 3],
+    /// Cross search per image of the current pose (k, p, q).
+    pub find_current_ms: [f64; 3],
+    /// Image-to-screen mapping and weighting of the six crosses.
+    pub screen_map_ms: f64,
+    /// The inverse: two pose solves, covariance, redundancy.
+    pub inverse_ms: f64,
+}
+
+impl ChainTiming {
+    /// The whole chain (ms).
+    pub fn total_ms(&self) -> f64 {
+        self.find_reference_ms.iter().sum::<f64>()
+            + self.find_current_ms.iter().sum::<f64>()
+            + self.screen_map_ms
+            + self.inverse_ms
+    }
+
+    /// The part that runs per new pose once the reference is known: three
+    /// cross searches, the mapping and the inverse (ms).
+    pub fn per_pose_ms(&self) -> f64 {
+        self.find_current_ms.iter().sum::<f64>() + self.screen_map_ms + self.inverse_ms
+    }
+}
+
+/// A measured deviation with its timing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainMeasurement {
+    /// The 6-DoF deviation of the current pose from the reference.
+    pub deviation: PoseDeviation,
+    /// Time per step.
+    pub timing: ChainTiming,
+}
+
+/// The deviation between two sets of found crosses.
+pub fn deviation_from_found(
+    rig: &LaserCrossRig,
+    reference: &FoundCrosses,
+    current: &FoundCrosses,
+    options: &ChainOptions,
+) -> Result<ChainMeasurement, ChainError> {
+    let start = Instant::now();
+    let geometry = rig.geometry()?;
+    let w0 = weighted_screen_crosses(rig, reference, &options.noise)?;
+    let w1 = weighted_screen_crosses(rig, current, &options.noise)?;
+    let mapped = Instant::now();
+    let deviation = deviation_from_screen_crosses(&geometry, &w0, &w1, &options.inverse)?;
+    let done = Instant::now();
+    Ok(ChainMeasurement {
+        deviation,
+        timing: ChainTiming {
+            find_reference_ms: reference.find_ms,
+            find_current_ms: current.find_ms,
+            screen_map_ms: (mapped - start).as_secs_f64() * 1e3,
+            inverse_ms: (done - mapped).as_secs_f64() * 1e3,
+        },
+    })
+}
+
+/// The whole chain: three reference and three current images (k, p, q) to
+/// the 6-DoF deviation.
+pub fn deviation_from_images(
+    rig: &LaserCrossRig,
+    reference: [&GrayImage; 3],
+    current: [&GrayImage; 3],
+    options: &ChainOptions,
+) -> Result<ChainMeasurement, ChainError> {
+    let r = find_crosses(reference, &options.cross)?;
+    let c = find_crosses(current, &options.cross)?;
+    deviation_from_found(rig, &r, &c, options)
+}

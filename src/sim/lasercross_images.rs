@@ -1,0 +1,245 @@
+//! The three camera images of the virtual laser-cross rig, and a seeded
+//! fixture trajectory for live demonstrations.
+//!
+//! # Images
+//!
+//! For a fixture pose, [`VirtualLaserCrossRig::image_crosses_exact`] gives
+//! per screen the cross the camera sees (centre px, line angles); each is
+//! rendered by [`render_cross`] on the camera's sensor size with the
+//! [`CrossLook`] (Gaussian stripe profile, saturation, speckle, noise).
+//! The renderer draws straight stripes, so the image of a screen line is
+//! its tangent at the cross centre: the curvature that lens distortion and
+//! a bowed screen give a real stripe is not rendered (it is below 0.1 px
+//! over the stripe for [`super::lasercross_rig::RigErrors::typical`]).
+//! On an error-free rig the rendered crosses are exact.
+//!
+//! # Trajectory
+//!
+//! [`PoseScatter`] is the fixture returning to a taught pose again and
+//! again, as in a repeatability test: a seeded Gaussian scatter of a few
+//! µm and arc-seconds plus a slow sinusoidal drift (warm-up), the same
+//! poses for the same seed and index.
+
+use nalgebra::{Isometry3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use thiserror::Error;
+
+use super::lasercross_rig::VirtualLaserCrossRig;
+use super::stripe_render::{render_cross, CrossScene, SensorLook, StripeRenderError};
+use crate::pipeline::geometry::pose::pose_from_xyz_abc;
+use crate::pipeline::image::{BitDepth, GrayImage};
+use crate::pipeline::lasercross::image_from_screen::ImageCross;
+use crate::pipeline::lasercross::{LaserCrossError, ScreenId};
+
+/// Errors of the image rendering.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum RigImageError {
+    /// The pose gives no cross on a screen (off the screen, grazing, ...).
+    #[error(transparent)]
+    Geometry(#[from] LaserCrossError),
+    /// The renderer refused the scene of a screen.
+    #[error("screen {screen}: {source}")]
+    Render {
+        /// The screen.
+        screen: ScreenId,
+        /// The renderer's reason.
+        source: StripeRenderError,
+    },
+}
+
+/// How the crosses look in the images (the same on all three cameras).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrossLook {
+    /// Cross-section sigma of both stripes (px).
+    pub sigma_px: f64,
+    /// Peak of both stripes before clipping (gray levels).
+    pub peak_gray: f64,
+    /// Sample depth.
+    pub depth: BitDepth,
+    /// Background level (gray levels).
+    pub background_gray: f64,
+    /// Relative rms of the speckle gain.
+    pub speckle_contrast: f64,
+    /// Speckle grain spacing (px).
+    pub speckle_grain_px: f64,
+    /// Additive sensor noise, 1 sigma (gray levels).
+    pub noise_gray: f64,
+}
+
+impl Default for CrossLook {
+    /// An 8-bit camera with a saturated stripe: σ = 3 px, peak 400 (clipped
+    /// at 255), background 20, 5 % speckle of 4 px grain, noise σ = 2.
+    fn default() -> Self {
+        Self {
+            sigma_px: 3.0,
+            peak_gray: 400.0,
+            depth: BitDepth::Eight,
+            background_gray: 20.0,
+            speckle_contrast: 0.05,
+            speckle_grain_px: 4.0,
+            noise_gray: 2.0,
+        }
+    }
+}
+
+/// The three rendered images of one pose with their exact crosses.
+#[derive(Debug, Clone)]
+pub struct RigImages {
+    /// The images of screens k, p, q.
+    pub images: [GrayImage; 3],
+    /// The exact crosses drawn (k, p, q).
+    pub truth: [ImageCross; 3],
+}
+
+/// The scene of one camera.
+pub fn cross_scene(
+    rig: &VirtualLaserCrossRig,
+    screen: ScreenId,
+    cross: &ImageCross,
+    look: &CrossLook,
+    seed: u64,
+) -> CrossScene {
+    let camera = &rig.truth.screens[screen.index()].image_from_screen;
+    CrossScene {
+        center_x_px: cross.center_px[0],
+        center_y_px: cross.center_px[1],
+        h_angle_deg: cross.h_angle_deg,
+        v_angle_deg: cross.v_angle_deg,
+        h_sigma_px: look.sigma_px,
+        v_sigma_px: look.sigma_px,
+        h_peak_gray: look.peak_gray,
+        v_peak_gray: look.peak_gray,
+        sensor: SensorLook {
+            width: camera.width_px,
+            height: camera.height_px,
+            depth: look.depth,
+            background_gray: look.background_gray,
+            gradient_x_gray_per_px: 0.0,
+            gradient_y_gray_per_px: 0.0,
+            speckle_contrast: look.speckle_contrast,
+            speckle_grain_px: look.speckle_grain_px,
+            noise_gray: look.noise_gray,
+            // Distinct noise per camera and per frame seed.
+            seed: seed.wrapping_mul(3).wrapping_add(screen.index() as u64),
+        },
+    }
+}
+
+/// Renders the three camera images for a fixture pose; `seed` selects the
+/// noise and speckle (use a new one per frame).
+pub fn render_rig_images(
+    rig: &VirtualLaserCrossRig,
+    meas_from_fixture: &Isometry3<f64>,
+    look: &CrossLook,
+    seed: u64,
+) -> Result<RigImages, RigImageError> {
+    let truth = rig.image_crosses_exact(meas_from_fixture)?;
+    let mut images = Vec::with_capacity(3);
+    for id in ScreenId::ALL {
+        let scene = cross_scene(rig, id, &truth[id.index()], look, seed);
+        images.push(
+            render_cross(&scene).map_err(|source| RigImageError::Render { screen: id, source })?,
+        );
+    }
+    let images: [GrayImage; 3] = images.try_into().map_err(|_| {
+        RigImageError::Geometry(LaserCrossError::InvalidRig("three screens expected".into()))
+    })?;
+    Ok(RigImages { images, truth })
+}
+
+/// A repeatability-like scatter about a taught pose (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseScatter {
+    /// The taught pose: translation from nominal (mm).
+    pub center_mm: [f64; 3],
+    /// The taught pose: Euler angles (α, θ, γ) from nominal (deg).
+    pub center_deg: [f64; 3],
+    /// Scatter of each translation component, 1 sigma (mm).
+    pub sigma_mm: f64,
+    /// Scatter of each angle, 1 sigma (deg).
+    pub sigma_deg: f64,
+    /// Drift amplitude per translation component (mm).
+    pub drift_mm: [f64; 3],
+    /// Drift amplitude per angle (deg).
+    pub drift_deg: [f64; 3],
+    /// Samples per drift period.
+    pub drift_period: f64,
+    /// Seed of the scatter.
+    pub seed: u64,
+}
+
+impl PoseScatter {
+    /// 2 µm and 1″ scatter about (5, −3, 2) mm, (0.2, −0.1, 0.3)°, with a
+    /// drift of up to 4 µm and 3″ over 60 samples.
+    pub fn typical(seed: u64) -> Self {
+        Self {
+            center_mm: [5.0, -3.0, 2.0],
+            center_deg: [0.2, -0.1, 0.3],
+            sigma_mm: 2e-3,
+            sigma_deg: 1.0 / 3600.0,
+            drift_mm: [4e-3, -2e-3, 3e-3],
+            drift_deg: [2.0 / 3600.0, -3.0 / 3600.0, 1.0 / 3600.0],
+            drift_period: 60.0,
+            seed,
+        }
+    }
+
+    /// The taught pose itself.
+    pub fn taught(&self) -> Isometry3<f64> {
+        pose_from_xyz_abc(
+            Vector3::from(self.center_mm),
+            Vector3::from(self.center_deg),
+        )
+    }
+
+    /// The `index`-th visit (deterministic for the seed and index).
+    pub fn pose(&self, index: u64) -> Isometry3<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let unit = Normal::new(0.0, 1.0).ok();
+        let mut draw = || unit.map_or(0.0, |n| n.sample(&mut rng));
+        let phase = if self.drift_period > 0.0 {
+            (std::f64::consts::TAU * index as f64 / self.drift_period).sin()
+        } else {
+            0.0
+        };
+        let t = Vector3::from_fn(|i, _| {
+            self.center_mm[i] + self.drift_mm[i] * phase + self.sigma_mm * draw()
+        });
+        let r = Vector3::from_fn(|i, _| {
+            self.center_deg[i] + self.drift_deg[i] * phase + self.sigma_deg * draw()
+        });
+        pose_from_xyz_abc(t, r)
+    }
+}
+
+/// The true deviation of `current` from `reference` in the measurement's
+/// convention (ΔR = R₁R₀ᵀ as Euler angles (α, θ, γ) in deg, Δt = t₁ − t₀
+/// in mm): what a perfect rig would report.
+pub fn true_deviation(
+    reference: &Isometry3<f64>,
+    current: &Isometry3<f64>,
+) -> ([f64; 3], [f64; 3]) {
+    let dt = current.translation.vector - reference.translation.vector;
+    let dr = current.rotation * reference.rotation.inverse();
+    let (a, b, c) = dr.euler_angles();
+    (
+        [dt.x, dt.y, dt.z],
+        [a.to_degrees(), b.to_degrees(), c.to_degrees()],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scatter_is_deterministic_and_small() {
+        let s = PoseScatter::typical(3);
+        assert_eq!(s.pose(7), s.pose(7));
+        assert_ne!(s.pose(7), s.pose(8));
+        let d = s.pose(7).translation.vector - s.taught().translation.vector;
+        assert!(d.norm() < 0.03, "{d}");
+    }
+}

@@ -1,0 +1,68 @@
+//! Snapshots of the "Laser cross rig" panel (feature `snapshots`): after
+//! the first capture (reference + one pose) and after five streamed poses
+//! of the virtual robot. `UPDATE_SNAPSHOTS=1` rewrites the references;
+//! `POSELAB_SCREENSHOTS=1` also writes `screenshots/`.
+
+use std::path::{Path, PathBuf};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use poselab::app::lasercross_panel::LaserCrossPanel;
+
+fn manifest(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+fn with_fonts(ctx: &egui::Context) {
+    assert_eq!(poselab::app::fonts::install_fallback_fonts(ctx), 2, "fonts-dejavu-core missing");
+}
+
+fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
+    h.snapshot(name);
+    if std::env::var_os("POSELAB_SCREENSHOTS").is_some() {
+        let image = h.render().expect("render for screenshot");
+        let dir = manifest("screenshots");
+        std::fs::create_dir_all(&dir).expect("screenshots dir");
+        image.save(dir.join(format!("{name}.png"))).expect("write screenshot");
+    }
+}
+
+#[test]
+fn lasercross_panel_measures_and_streams() {
+    let mut panel = LaserCrossPanel::default();
+    // The timing varies from run to run; the snapshot must not.
+    panel.timing_visible = false;
+    panel.start_capture(|| {});
+    panel.finish_jobs_blocking();
+    assert!(panel.error.is_none(), "{:?}", panel.error);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .with_pixels_per_point(1.0)
+        .with_context_setup(with_fonts)
+        .build_ui_state(|ui, p: &mut LaserCrossPanel| p.ui(ui), panel);
+    h.run();
+    {
+        let s = h.state().latest.clone().expect("a sample");
+        let d = &s.measurement.deviation;
+        // The readout shows the pipeline's numbers.
+        h.get_by_label(&format!("{:+10.3} µm", d.translation_mm[0] * 1e3));
+        h.get_by_label(&format!("±{:.3}″", d.rotation_sigma_deg[2] * 3600.0));
+        for k in 0..3 {
+            let e_um = (d.translation_mm[k] - s.true_translation_mm[k]) * 1e3;
+            let e_as = (d.rotation_deg[k] - s.true_rotation_deg[k]) * 3600.0;
+            assert!(e_um.abs() < 1.0 && e_as.abs() < 1.0, "{e_um} µm, {e_as}″");
+        }
+    }
+    snapshot(&mut h, "lasercross_initial");
+
+    h.state_mut().stream_blocking(5);
+    h.run();
+    assert_eq!(h.state().history.len(), 6);
+    assert!(!h.state().is_busy());
+    let s = h.state().latest.clone().expect("a sample");
+    h.get_by_label(&format!(
+        "{:+.3} µm",
+        s.measurement.deviation.redundancy[0].difference_mm * 1e3
+    ));
+    snapshot(&mut h, "lasercross_streamed");
+}
