@@ -1,5 +1,6 @@
 //! Binary-level checks of `poselab lasercross`: exit status and output.
 
+use std::path::Path;
 use std::process::Command;
 
 use nalgebra::Vector3;
@@ -77,4 +78,69 @@ fn a_deviation_is_printed_and_bad_input_exits_with_2() {
     let out = run(&rig, &r, &c);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("p (Y beam)"));
+}
+
+#[test]
+fn camera_images_are_measured_and_an_image_without_a_cross_exits_with_2() {
+    use poselab::pipeline::image::{BitDepth, GrayImage};
+    use poselab::sim::lasercross_images::{render_rig_images, CrossLook};
+
+    let dir = tempfile::tempdir().unwrap();
+    let sim = VirtualLaserCrossRig::new(
+        LaserCrossRig::default_rig(),
+        &RigErrors::none(),
+        CrossNoise::default(),
+        1,
+    )
+    .unwrap();
+    // The rig file is written with ron from the default rig.
+    let rig = dir.path().join("rig.ron");
+    std::fs::write(
+        &rig,
+        ron::ser::to_string_pretty(&LaserCrossRig::default_rig(), Default::default()).unwrap(),
+    )
+    .unwrap();
+    let look = CrossLook::default();
+    let write = |tag: &str, pose, seed| {
+        let images = render_rig_images(&sim, &pose, &look, seed).unwrap();
+        ["k", "p", "q"]
+            .iter()
+            .zip(images.images.iter())
+            .map(|(s, image)| {
+                let path = dir.path().join(format!("{s}{tag}.png"));
+                image.save_png(&path).unwrap();
+                path.display().to_string()
+            })
+            .collect::<Vec<_>>()
+    };
+    let r = write("0", pose_from_xyz_abc(Vector3::zeros(), Vector3::zeros()), 1);
+    let c = write(
+        "1",
+        pose_from_xyz_abc(Vector3::new(12.0, -7.5, 4.0), Vector3::new(1.2, -0.8, 2.0)),
+        2,
+    );
+    let rig = rig.display().to_string();
+    let out = run(&rig, &r, &c);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let y = v["translation_mm"]["y"].as_f64().unwrap();
+    let sy = v["translation_sigma_mm"]["y"].as_f64().unwrap();
+    assert!((y + 7.5).abs() < 3.0 * sy + 1e-4, "{y} ± {sy}");
+    assert!((v["rotation_deg"]["b"].as_f64().unwrap() + 0.8).abs() < 1e-3);
+
+    // A dark frame on screen q: no cross, exit 2 with the screen named.
+    let (w, h) = (2448, 2048);
+    GrayImage::filled(w, h, BitDepth::Eight, 20)
+        .unwrap()
+        .save_png(Path::new(&c[2]))
+        .unwrap();
+    let out = run(&rig, &r, &c);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("q (Z beam)") && err.contains("q1.png"), "{err}");
 }

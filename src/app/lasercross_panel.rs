@@ -48,6 +48,11 @@ pub struct Frame {
     pub images: [Arc<GrayImage>; 3],
     /// The crosses found in them.
     pub found: FoundCrosses,
+    /// The images as shown: binned by `display_bin` when a camera image is
+    /// larger than the GPU's largest texture.
+    pub display: [Arc<GrayImage>; 3],
+    /// The display binning factor (1 = full resolution).
+    pub display_bin: u32,
 }
 
 /// One measured sample: a frame against the reference.
@@ -87,6 +92,7 @@ pub struct LaserCrossPanel {
     pub history: VecDeque<Sample>,
     capture: Option<Job<(Frame, Frame)>>,
     capture_progress: (f32, String),
+    max_texture_side: usize,
     stream: Option<Stream>,
     next_index: u64,
     started: bool,
@@ -113,6 +119,8 @@ impl Default for LaserCrossPanel {
             history: VecDeque::new(),
             capture: None,
             capture_progress: (0.0, String::new()),
+            // The smallest common GPU limit until the first frame tells.
+            max_texture_side: 2048,
             stream: None,
             next_index: 0,
             started: false,
@@ -128,18 +136,60 @@ fn capture_frame(
     options: &ChainOptions,
     scatter: &PoseScatter,
     index: u64,
+    max_side: usize,
 ) -> Result<Frame, JobError> {
     let pose = scatter.pose(index);
     let images = render_rig_images(rig, &pose, look, SEED.wrapping_mul(1000).wrapping_add(index))
         .map_err(|e| JobError::Failed(e.to_string()))?;
     let found = find_crosses(images.images.each_ref(), &options.cross)
         .map_err(|e| JobError::Failed(e.to_string()))?;
+    let images = images.images.map(Arc::new);
+    let largest = images
+        .iter()
+        .map(|i| i.width().max(i.height()) as usize)
+        .max()
+        .unwrap_or(1);
+    let bin = largest.div_ceil(max_side.max(1)).max(1) as u32;
+    let display = images.clone().map(|i| binned(&i, bin).map_or(i, Arc::new));
     Ok(Frame {
         index,
         true_pose: pose,
-        images: images.images.map(Arc::new),
+        images,
         found,
+        display,
+        display_bin: bin,
     })
+}
+
+/// The mean of every `bin` x `bin` block, for display only (a texture
+/// larger than the GPU allows would abort the frame). `None` for bin 1.
+fn binned(image: &GrayImage, bin: u32) -> Option<GrayImage> {
+    if bin <= 1 {
+        return None;
+    }
+    let (w, h) = (image.width() / bin, image.height() / bin);
+    let mut data = Vec::with_capacity(w as usize * h as usize);
+    let n = (bin * bin) as u32;
+    for y in 0..h {
+        for x in 0..w {
+            let mut sum = 0u32;
+            for dy in 0..bin {
+                let row = image.row(y * bin + dy);
+                for dx in 0..bin {
+                    sum += row[(x * bin + dx) as usize] as u32;
+                }
+            }
+            data.push(((sum + n / 2) / n) as u16);
+        }
+    }
+    GrayImage::from_vec(w, h, image.depth(), data).ok()
+}
+
+/// A camera pixel coordinate in the binned display image (pixel centres
+/// at integers in both, FORMATS.md).
+fn to_display(x: f64, bin: u32) -> f64 {
+    let f = bin.max(1) as f64;
+    (x - (f - 1.0) / 2.0) / f
 }
 
 impl LaserCrossPanel {
@@ -163,14 +213,15 @@ impl LaserCrossPanel {
         }
         self.started = true;
         let (look, options, scatter) = (self.look, self.options, self.scatter);
+        let max_side = self.max_texture_side;
         let first = self.next_index;
         self.next_index += 2;
         self.capture = Some(Job::spawn("laser-cross capture", notify, move |ctx| {
             ctx.progress(0.0, "rendering and measuring the reference pose");
-            let reference = capture_frame(&rig, &look, &options, &scatter, first)?;
+            let reference = capture_frame(&rig, &look, &options, &scatter, first, max_side)?;
             ctx.checkpoint()?;
             ctx.progress(0.5, "rendering and measuring the current pose");
-            let current = capture_frame(&rig, &look, &options, &scatter, first + 1)?;
+            let current = capture_frame(&rig, &look, &options, &scatter, first + 1, max_side)?;
             Ok((reference, current))
         }));
     }
@@ -184,13 +235,14 @@ impl LaserCrossPanel {
             return;
         }
         let (look, options, scatter) = (self.look, self.options, self.scatter);
+        let max_side = self.max_texture_side;
         let first = self.next_index;
         let (tx, rx) = mpsc::channel();
         let job = Job::spawn("laser-cross stream", notify, move |ctx| {
             let mut index = first;
             loop {
                 ctx.checkpoint()?;
-                let frame = capture_frame(&rig, &look, &options, &scatter, index)?;
+                let frame = capture_frame(&rig, &look, &options, &scatter, index, max_side)?;
                 if tx.send(frame).is_err() {
                     // The panel is gone: nobody wants more frames.
                     return Ok(());
@@ -288,15 +340,16 @@ impl LaserCrossPanel {
         for id in ScreenId::ALL {
             let i = id.index();
             let view = &mut self.views[i];
-            view.set_image(frame.images[i].clone());
+            let bin = frame.display_bin;
+            view.set_image(frame.display[i].clone());
             view.overlays.items.clear();
             let reference_center = reference.found.results[i].geometry;
             view.overlays.point(
-                reference_center.center_x_px,
-                reference_center.center_y_px,
+                to_display(reference_center.center_x_px, bin),
+                to_display(reference_center.center_y_px, bin),
                 Color32::from_rgb(255, 150, 40),
             );
-            push_cross_overlays(view, &frame.found.results[i]);
+            push_cross_overlays(view, &frame.found.results[i], bin);
         }
         self.latest_frame = Some(frame);
     }
@@ -341,6 +394,7 @@ impl LaserCrossPanel {
             let c = ui.ctx().clone();
             move || c.request_repaint()
         };
+        self.max_texture_side = ui.ctx().input(|i| i.max_texture_side);
         if !self.started {
             self.start_capture(notify.clone());
         }
@@ -357,6 +411,12 @@ impl LaserCrossPanel {
                         ui.vertical(|ui| {
                             ui.strong(format!("Screen {id}"));
                             ui.label(self.cross_caption(id));
+                            if let Some(f) = self.latest_frame.as_ref().filter(|f| f.display_bin > 1) {
+                                ui.small(format!(
+                                    "shown {0}×{0} binned (GPU texture limit); cursor in binned px",
+                                    f.display_bin
+                                ));
+                            }
                             self.views[id.index()].ui(ui);
                         });
                     });
@@ -589,15 +649,16 @@ fn sigmas(v: &[f64; 3]) -> String {
 }
 
 /// Section centres (every 40th, outliers all), fitted lines and the centre.
-fn push_cross_overlays(view: &mut CameraView, r: &CrossResult) {
+fn push_cross_overlays(view: &mut CameraView, r: &CrossResult, bin: u32) {
+    let d = |x: f64| to_display(x, bin);
     let inlier = Color32::from_rgb(250, 220, 60);
     let outlier = Color32::from_rgb(240, 60, 60);
     for line in [&r.h_line, &r.v_line] {
         for (k, p) in line.points.iter().enumerate() {
             if !p.inlier {
-                view.overlays.point(p.point.x_px, p.point.y_px, outlier);
+                view.overlays.point(d(p.point.x_px), d(p.point.y_px), outlier);
             } else if k % 40 == 0 {
-                view.overlays.point(p.point.x_px, p.point.y_px, inlier);
+                view.overlays.point(d(p.point.x_px), d(p.point.y_px), inlier);
             }
         }
     }
@@ -607,7 +668,7 @@ fn push_cross_overlays(view: &mut CameraView, r: &CrossResult) {
     ] {
         view.overlays.push(
             Shape::Line {
-                point: (line.fit.point_x_px, line.fit.point_y_px),
+                point: (d(line.fit.point_x_px), d(line.fit.point_y_px)),
                 angle_deg: line.fit.dir_y.atan2(line.fit.dir_x).to_degrees(),
             },
             color,
@@ -617,8 +678,8 @@ fn push_cross_overlays(view: &mut CameraView, r: &CrossResult) {
     let g = &r.geometry;
     view.overlays.push(
         Shape::Point {
-            x: g.center_x_px,
-            y: g.center_y_px,
+            x: d(g.center_x_px),
+            y: d(g.center_y_px),
         },
         Color32::from_rgb(60, 255, 120),
         2.0,

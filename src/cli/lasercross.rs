@@ -6,8 +6,11 @@
 //! `center.x`, `center.y`, `h_line.angle_deg`, `v_line.angle_deg`; other
 //! keys are ignored), one per screen in the order k (X beam), p (Y beam),
 //! q (Z beam). A cross file without `center` (no cross found) is refused
-//! with the screen named. Reading the camera images directly needs the
-//! stripe module and is added there.
+//! with the screen named. An input ending in `.png`, `.tif` or `.tiff` is
+//! a camera image instead: the cross is found in it with the stripe
+//! module's defaults (`poselab cross`), and an image without a cross is
+//! refused (exit 2) with the screen and the stripe module's reason named.
+//! The two kinds may be mixed.
 //!
 //! Output (`--format json`):
 //! ```json
@@ -21,6 +24,8 @@
 //!  "residual_sigma":{"reference":[k,p,q],"current":[k,p,q]},
 //!  "elapsed_ms":..}
 //! ```
+//! `elapsed_ms` is the time after reading the inputs: the cross search in
+//! any images plus the inverse.
 //! a, b, c are Δα, Δθ, Δγ about X, Y, Z (R = Rz(c) Ry(b) Rx(a)); sigmas are
 //! 1 sigma from the cross noise (`--center-sigma-px`, `--tilt-sigma-deg`);
 //! `redundancy_mm` is the difference of the seed's two estimates of each
@@ -39,17 +44,22 @@ use crate::pipeline::lasercross::image_from_screen::ImageCross;
 use crate::pipeline::lasercross::inverse::{
     measure_deviation, CrossNoise, InverseOptions, PoseDeviation,
 };
+use crate::pipeline::image::GrayImage;
+use crate::pipeline::lasercross::chain::image_cross_of;
 use crate::pipeline::lasercross::rig::LaserCrossRig;
+use crate::pipeline::lasercross::ScreenId;
+use crate::pipeline::stripe::{find_cross, CrossParams};
 
 /// Arguments of `poselab lasercross`.
 #[derive(Debug, clap::Args)]
 pub struct LaserCrossArgs {
     /// The rig description (RON, see `pipeline::lasercross::rig`).
     pub rig: PathBuf,
-    /// Reference crosses: `poselab cross` JSON files of screens k, p, q.
+    /// Reference crosses of screens k, p, q: `poselab cross` JSON files or
+    /// camera images (PNG/TIFF).
     #[arg(long, num_args = 3, value_names = ["K0", "P0", "Q0"], required = true)]
     pub reference: Vec<PathBuf>,
-    /// Current crosses: `poselab cross` JSON files of screens k, p, q.
+    /// Current crosses of screens k, p, q: JSON files or images.
     #[arg(long, num_args = 3, value_names = ["K1", "P1", "Q1"], required = true)]
     pub current: Vec<PathBuf>,
     /// Output format.
@@ -129,20 +139,55 @@ pub fn deviation_output(
     };
     let reference = crosses(reference)?;
     let current = crosses(current)?;
+    deviation_of_crosses(&rig, rig_name, &reference, &current, noise, format, 0.0)
+}
+
+/// The output for parsed crosses; `extra_ms` (time already spent on the
+/// cross search) is added to `elapsed_ms`.
+fn deviation_of_crosses(
+    rig: &LaserCrossRig,
+    rig_name: &str,
+    reference: &[Option<ImageCross>; 3],
+    current: &[Option<ImageCross>; 3],
+    noise: &CrossNoise,
+    format: OutputFormat,
+    extra_ms: f64,
+) -> Result<String, CliError> {
     let start = Instant::now();
-    let d = measure_deviation(
-        &rig,
-        &reference,
-        &current,
-        noise,
-        &InverseOptions::default(),
-    )
-    .map_err(CliError::bad_input)?;
-    let elapsed_ms = start.elapsed().as_secs_f64() * 1000.0;
+    let d = measure_deviation(rig, reference, current, noise, &InverseOptions::default())
+        .map_err(CliError::bad_input)?;
+    let elapsed_ms = start.elapsed().as_secs_f64() * 1000.0 + extra_ms;
     Ok(match format {
         OutputFormat::Json => json_of(&d, rig_name, elapsed_ms),
         OutputFormat::Csv => csv_of(&d),
     })
+}
+
+/// Whether a path names a camera image (by extension).
+pub fn is_image(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .is_some_and(|e| e == "png" || e == "tif" || e == "tiff")
+}
+
+/// The cross of one screen from a JSON file or an image, and the time of
+/// the cross search (ms, 0 for JSON).
+fn load_cross(path: &Path, screen: ScreenId) -> Result<(Option<ImageCross>, f64), CliError> {
+    let name = path.display().to_string();
+    if !is_image(path) {
+        return Ok((parse_cross(&read(path)?, &name)?, 0.0));
+    }
+    let image = GrayImage::load(path)
+        .map_err(|e| CliError::bad_input(format!("{name}: {e}")))?;
+    let start = Instant::now();
+    let found = find_cross(&image, &CrossParams::default()).map_err(|e| {
+        CliError::bad_input(format!("screen {screen}: no laser cross in {name}: {e}"))
+    })?;
+    Ok((
+        Some(image_cross_of(&found)),
+        start.elapsed().as_secs_f64() * 1000.0,
+    ))
 }
 
 fn json_of(d: &PoseDeviation, rig_name: &str, elapsed_ms: f64) -> String {
@@ -182,32 +227,37 @@ fn csv_of(d: &PoseDeviation) -> String {
 pub fn run(args: &LaserCrossArgs) -> Result<(), CliError> {
     let rig_text = read(&args.rig)?;
     let rig_name = args.rig.display().to_string();
-    let load = |paths: &[PathBuf]| -> Result<Vec<(String, String)>, CliError> {
-        paths
-            .iter()
-            .map(|p| Ok((read(p)?, p.display().to_string())))
-            .collect()
-    };
-    let r = load(&args.reference)?;
-    let c = load(&args.current)?;
-    if r.len() != 3 || c.len() != 3 {
+    let rig: LaserCrossRig =
+        ron::from_str(&rig_text).map_err(|e| CliError::bad_input(format!("{rig_name}: {e}")))?;
+    if args.reference.len() != 3 || args.current.len() != 3 {
         return Err(CliError::bad_input(
-            "--reference and --current take three cross files each (k, p, q)",
+            "--reference and --current take three cross files or images each (k, p, q)",
         ));
     }
-    fn three(v: &[(String, String)]) -> [(&str, &str); 3] {
-        [0, 1, 2].map(|i| (v[i].0.as_str(), v[i].1.as_str()))
-    }
+    let mut search_ms = 0.0;
+    let mut load = |paths: &[PathBuf]| -> Result<[Option<ImageCross>; 3], CliError> {
+        let mut out = [None; 3];
+        for id in ScreenId::ALL {
+            let (cross, ms) = load_cross(&paths[id.index()], id)?;
+            out[id.index()] = cross;
+            search_ms += ms;
+        }
+        Ok(out)
+    };
+    let reference = load(&args.reference)?;
+    let current = load(&args.current)?;
     let noise = CrossNoise {
         center_sigma_px: args.center_sigma_px,
         tilt_sigma_deg: args.tilt_sigma_deg,
     };
-    let out = deviation_output(
-        (&rig_text, &rig_name),
-        three(&r),
-        three(&c),
+    let out = deviation_of_crosses(
+        &rig,
+        &rig_name,
+        &reference,
+        &current,
         &noise,
         args.format,
+        search_ms,
     )?;
     println!("{out}");
     Ok(())
