@@ -113,7 +113,11 @@ fn camera_images_are_measured_and_an_image_without_a_cross_exits_with_2() {
             })
             .collect::<Vec<_>>()
     };
-    let r = write("0", pose_from_xyz_abc(Vector3::zeros(), Vector3::zeros()), 1);
+    let r = write(
+        "0",
+        pose_from_xyz_abc(Vector3::zeros(), Vector3::zeros()),
+        1,
+    );
     let c = write(
         "1",
         pose_from_xyz_abc(Vector3::new(12.0, -7.5, 4.0), Vector3::new(1.2, -0.8, 2.0)),
@@ -142,5 +146,8 @@ fn camera_images_are_measured_and_an_image_without_a_cross_exits_with_2() {
     let out = run(&rig, &r, &c);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("q (Z beam)") && err.contains("q1.png"), "{err}");
+    assert!(
+        err.contains("q (Z beam)") && err.contains("q1.png"),
+        "{err}"
+    );
 }

@@ -41,7 +41,11 @@ fn images_to_deviation_match_the_true_deviation_within_three_sigma() {
     let m = deviation_from_images(&sim.nominal, r, c, &ChainOptions::default()).unwrap();
     let d = &m.deviation;
     let (w, h) = (reference.images[0].width(), reference.images[0].height());
-    println!("images {w}x{h}; timing {:?}, total {:.2} ms", m.timing, m.timing.total_ms());
+    println!(
+        "images {w}x{h}; timing {:?}, total {:.2} ms",
+        m.timing,
+        m.timing.total_ms()
+    );
     let mut worst = 0.0f64;
     for k in 0..3 {
         let err_um = (d.translation_mm[k] - xyz[k]) * 1e3;
@@ -49,9 +53,14 @@ fn images_to_deviation_match_the_true_deviation_within_three_sigma() {
         let err_as = (d.rotation_deg[k] - abc[k]) * 3600.0;
         let sigma_as = d.rotation_sigma_deg[k] * 3600.0;
         println!("t[{k}]: error {err_um:+.3} µm, sigma {sigma_um:.3} µm; r[{k}]: error {err_as:+.3}″, sigma {sigma_as:.3}″");
-        worst = worst.max((err_um / sigma_um).abs()).max((err_as / sigma_as).abs());
+        worst = worst
+            .max((err_um / sigma_um).abs())
+            .max((err_as / sigma_as).abs());
         // The noise floor: below 1 µm and 1″ (1 sigma).
-        assert!(sigma_um < 1.0 && sigma_as < 1.0, "{sigma_um} µm, {sigma_as}″");
+        assert!(
+            sigma_um < 1.0 && sigma_as < 1.0,
+            "{sigma_um} µm, {sigma_as}″"
+        );
     }
     println!("largest error: {worst:.2} sigma");
     assert!(worst <= 3.0, "an error exceeds 3 sigma: {worst}");
@@ -77,7 +86,13 @@ fn a_screen_without_a_cross_is_named() {
     )
     .unwrap_err();
     assert!(
-        matches!(e, ChainError::NoCross { screen: ScreenId::Q, .. }),
+        matches!(
+            e,
+            ChainError::NoCross {
+                screen: ScreenId::Q,
+                ..
+            }
+        ),
         "{e}"
     );
     assert!(e.to_string().contains("q (Z beam)"), "{e}");

@@ -14,7 +14,11 @@ fn manifest(path: &str) -> PathBuf {
 }
 
 fn with_fonts(ctx: &egui::Context) {
-    assert_eq!(poselab::app::fonts::install_fallback_fonts(ctx), 2, "fonts-dejavu-core missing");
+    assert_eq!(
+        poselab::app::fonts::install_fallback_fonts(ctx),
+        2,
+        "fonts-dejavu-core missing"
+    );
 }
 
 fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
@@ -23,7 +27,9 @@ fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
         let image = h.render().expect("render for screenshot");
         let dir = manifest("screenshots");
         std::fs::create_dir_all(&dir).expect("screenshots dir");
-        image.save(dir.join(format!("{name}.png"))).expect("write screenshot");
+        image
+            .save(dir.join(format!("{name}.png")))
+            .expect("write screenshot");
     }
 }
 

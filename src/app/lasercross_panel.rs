@@ -139,8 +139,13 @@ fn capture_frame(
     max_side: usize,
 ) -> Result<Frame, JobError> {
     let pose = scatter.pose(index);
-    let images = render_rig_images(rig, &pose, look, SEED.wrapping_mul(1000).wrapping_add(index))
-        .map_err(|e| JobError::Failed(e.to_string()))?;
+    let images = render_rig_images(
+        rig,
+        &pose,
+        look,
+        SEED.wrapping_mul(1000).wrapping_add(index),
+    )
+    .map_err(|e| JobError::Failed(e.to_string()))?;
     let found = find_crosses(images.images.each_ref(), &options.cross)
         .map_err(|e| JobError::Failed(e.to_string()))?;
     let images = images.images.map(Arc::new);
@@ -400,38 +405,43 @@ impl LaserCrossPanel {
         }
         self.poll_jobs();
         self.toolbar(ui, notify);
-        let width = ui.available_width();
         let view_height = (ui.available_height() * 0.45).clamp(160.0, 420.0);
-        ui.horizontal(|ui| {
-            let each = (width - 2.0 * ui.spacing().item_spacing.x) / 3.0;
-            for id in ScreenId::ALL {
-                ui.push_id(id.index(), |ui| {
-                    ui.allocate_ui(egui::vec2(each, view_height), |ui| {
-                        ui.set_width(each);
-                        ui.vertical(|ui| {
-                            ui.strong(format!("Screen {id}"));
-                            ui.label(self.cross_caption(id));
-                            if let Some(f) = self.latest_frame.as_ref().filter(|f| f.display_bin > 1) {
-                                ui.small(format!(
-                                    "shown {0}×{0} binned (GPU texture limit); cursor in binned px",
-                                    f.display_bin
-                                ));
-                            }
-                            self.views[id.index()].ui(ui);
-                        });
-                    });
-                });
+        // Each view draws into a child of a fixed rectangle, clipped to it:
+        // the camera toolbar is wider than a third of a small window, and
+        // its overflow must not push the next view (or the panel) wider.
+        let (row, _) = ui.allocate_exact_size(
+            egui::vec2(ui.available_width(), view_height + 52.0),
+            egui::Sense::hover(),
+        );
+        let gap = ui.spacing().item_spacing.x;
+        let each = (row.width() - 2.0 * gap) / 3.0;
+        for id in ScreenId::ALL {
+            let x0 = row.min.x + id.index() as f32 * (each + gap);
+            let rect = egui::Rect::from_min_size(
+                egui::pos2(x0, row.min.y),
+                egui::vec2(each, row.height()),
+            );
+            let mut child = ui.new_child(
+                egui::UiBuilder::new()
+                    .max_rect(rect)
+                    .id_salt(("lasercross-view", id.index()))
+                    .layout(egui::Layout::top_down(egui::Align::Min)),
+            );
+            child.set_clip_rect(rect.intersect(ui.clip_rect()));
+            child.strong(format!("Screen {id}"));
+            child.small(self.cross_caption(id));
+            if let Some(f) = self.latest_frame.as_ref().filter(|f| f.display_bin > 1) {
+                child.small(format!(
+                    "shown {0}×{0} binned (GPU texture limit); cursor in binned px",
+                    f.display_bin
+                ));
             }
-        });
+            self.views[id.index()].ui(&mut child);
+        }
         ui.separator();
-        ui.horizontal_top(|ui| {
-            let left = (ui.available_width() * 0.46).max(300.0);
-            ui.allocate_ui(egui::vec2(left, ui.available_height()), |ui| {
-                ui.set_width(left);
-                ui.vertical(|ui| self.readout(ui));
-            });
-            ui.separator();
-            ui.vertical(|ui| self.plots(ui));
+        ui.columns(2, |cols| {
+            self.readout(&mut cols[0]);
+            self.plots(&mut cols[1]);
         });
     }
 
@@ -471,11 +481,7 @@ impl LaserCrossPanel {
             }
             if let Some(job) = &self.capture {
                 let p = self.capture_progress.clone();
-                ui.add(
-                    egui::ProgressBar::new(p.0)
-                        .text(p.1)
-                        .desired_width(260.0),
-                );
+                ui.add(egui::ProgressBar::new(p.0).text(p.1).desired_width(260.0));
                 if ui.button("Cancel").clicked() {
                     job.cancel();
                 }
@@ -503,7 +509,7 @@ impl LaserCrossPanel {
         };
         let g = &frame.found.results[id.index()].geometry;
         format!(
-            "centre ({:.3}, {:.3}) px ±({:.4}, {:.4}); h {:.4}°, v {:.4}°",
+            "centre ({:.3}, {:.3}) px, fit σ ({:.4}, {:.4}) px; h {:.4}°, v {:.4}°",
             g.center_x_px,
             g.center_y_px,
             g.sigma_center_x_px,
@@ -598,7 +604,10 @@ impl LaserCrossPanel {
     fn plots(&self, ui: &mut egui::Ui) {
         let height = ((ui.available_height() - 40.0) / 2.0).max(100.0);
         let series = |f: &dyn Fn(&Sample) -> f64| -> Vec<[f64; 2]> {
-            self.history.iter().map(|s| [s.index as f64, f(s)]).collect()
+            self.history
+                .iter()
+                .map(|s| [s.index as f64, f(s)])
+                .collect()
         };
         let colors = [
             Color32::from_rgb(230, 90, 80),
@@ -648,7 +657,7 @@ fn sigmas(v: &[f64; 3]) -> String {
     format!("{:.1}/{:.1}/{:.1}", v[0], v[1], v[2])
 }
 
-/// Section centres (every 40th, outliers all), fitted lines and the centre.
+/// Section centres (every 100th, outliers all), fitted lines and the centre.
 fn push_cross_overlays(view: &mut CameraView, r: &CrossResult, bin: u32) {
     let d = |x: f64| to_display(x, bin);
     let inlier = Color32::from_rgb(250, 220, 60);
@@ -656,9 +665,11 @@ fn push_cross_overlays(view: &mut CameraView, r: &CrossResult, bin: u32) {
     for line in [&r.h_line, &r.v_line] {
         for (k, p) in line.points.iter().enumerate() {
             if !p.inlier {
-                view.overlays.point(d(p.point.x_px), d(p.point.y_px), outlier);
-            } else if k % 40 == 0 {
-                view.overlays.point(d(p.point.x_px), d(p.point.y_px), inlier);
+                view.overlays
+                    .point(d(p.point.x_px), d(p.point.y_px), outlier);
+            } else if k % 100 == 0 {
+                view.overlays
+                    .point(d(p.point.x_px), d(p.point.y_px), inlier);
             }
         }
     }

@@ -40,12 +40,12 @@ use serde::Deserialize;
 
 use super::{CliError, OutputFormat};
 use crate::formats::json::{check_format_version, parse};
+use crate::pipeline::image::GrayImage;
+use crate::pipeline::lasercross::chain::image_cross_of;
 use crate::pipeline::lasercross::image_from_screen::ImageCross;
 use crate::pipeline::lasercross::inverse::{
     measure_deviation, CrossNoise, InverseOptions, PoseDeviation,
 };
-use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::chain::image_cross_of;
 use crate::pipeline::lasercross::rig::LaserCrossRig;
 use crate::pipeline::lasercross::ScreenId;
 use crate::pipeline::stripe::{find_cross, CrossParams};
@@ -178,8 +178,7 @@ fn load_cross(path: &Path, screen: ScreenId) -> Result<(Option<ImageCross>, f64)
     if !is_image(path) {
         return Ok((parse_cross(&read(path)?, &name)?, 0.0));
     }
-    let image = GrayImage::load(path)
-        .map_err(|e| CliError::bad_input(format!("{name}: {e}")))?;
+    let image = GrayImage::load(path).map_err(|e| CliError::bad_input(format!("{name}: {e}")))?;
     let start = Instant::now();
     let found = find_cross(&image, &CrossParams::default()).map_err(|e| {
         CliError::bad_input(format!("screen {screen}: no laser cross in {name}: {e}"))

@@ -196,7 +196,8 @@ impl PoseScatter {
 
     /// The `index`-th visit (deterministic for the seed and index).
     pub fn pose(&self, index: u64) -> Isometry3<f64> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(self.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let unit = Normal::new(0.0, 1.0).ok();
         let mut draw = || unit.map_or(0.0, |n| n.sample(&mut rng));
         let phase = if self.drift_period > 0.0 {

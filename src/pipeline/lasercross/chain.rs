@@ -28,7 +28,9 @@ use nalgebra::Matrix2;
 use thiserror::Error;
 
 use super::image_from_screen::ImageCross;
-use super::inverse::{deviation_from_screen_crosses, CrossNoise, InverseOptions, PoseDeviation, WeightedCross};
+use super::inverse::{
+    deviation_from_screen_crosses, CrossNoise, InverseOptions, PoseDeviation, WeightedCross,
+};
 use super::rig::LaserCrossRig;
 use super::{LaserCrossError, ScreenId};
 use crate::pipeline::image::GrayImage;
@@ -134,10 +136,8 @@ pub fn find_crosses(
     for id in ScreenId::ALL {
         let i = id.index();
         let start = Instant::now();
-        let found = find_cross(images[i], params).map_err(|source| ChainError::NoCross {
-            screen: id,
-            source,
-        })?;
+        let found = find_cross(images[i], params)
+            .map_err(|source| ChainError::NoCross { screen: id, source })?;
         find_ms[i] = start.elapsed().as_secs_f64() * 1e3;
         results.push(found);
     }
@@ -169,7 +169,8 @@ pub fn weighted_screen_crosses(
             "cross noise floors must be positive".into(),
         ));
     }
-    let mut out = [WeightedCross::isotropic(super::image_from_screen::ScreenCross::ZERO, 1.0, 1.0); 3];
+    let mut out =
+        [WeightedCross::isotropic(super::image_from_screen::ScreenCross::ZERO, 1.0, 1.0); 3];
     for id in ScreenId::ALL {
         let i = id.index();
         let result = &found.results[i];
