@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use egui::Color32;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use nalgebra::Isometry3;
 
 use super::camera_view::CameraView;
@@ -582,7 +582,7 @@ impl LaserCrossPanel {
                 }
             });
         ui.label(format!(
-            "Largest residual per screen k, p, q: reference {}, current {} (σ); condition number {:.2e}",
+            "Largest residual per screen k, p, q: reference {}, current {} (σ; the virtual rig's uncompensated systematic errors); condition number {:.2e}",
             sigmas(&d.reference_residual_sigma),
             sigmas(&d.current_residual_sigma),
             d.condition_number
@@ -622,10 +622,15 @@ impl LaserCrossPanel {
             .y_axis_label("µm")
             .show(ui, |p| {
                 for k in 0..3 {
+                    let name = ["Δx", "Δy", "Δz"][k];
                     let pts = series(&|s| s.measurement.deviation.translation_mm[k] * 1e3);
-                    p.line(
-                        Line::new(["Δx", "Δy", "Δz"][k], PlotPoints::from(pts)).color(colors[k]),
+                    // Markers too: a single sample draws no line.
+                    p.points(
+                        Points::new(name, PlotPoints::from(pts.clone()))
+                            .radius(2.5)
+                            .color(colors[k]),
                     );
+                    p.line(Line::new(name, PlotPoints::from(pts)).color(colors[k]));
                 }
             });
         ui.strong("Rotation deviation (″)");
@@ -636,10 +641,14 @@ impl LaserCrossPanel {
             .y_axis_label("″")
             .show(ui, |p| {
                 for k in 0..3 {
+                    let name = ["Δα", "Δθ", "Δγ"][k];
                     let pts = series(&|s| s.measurement.deviation.rotation_deg[k] * 3600.0);
-                    p.line(
-                        Line::new(["Δα", "Δθ", "Δγ"][k], PlotPoints::from(pts)).color(colors[k]),
+                    p.points(
+                        Points::new(name, PlotPoints::from(pts.clone()))
+                            .radius(2.5)
+                            .color(colors[k]),
                     );
+                    p.line(Line::new(name, PlotPoints::from(pts)).color(colors[k]));
                 }
             });
     }
