@@ -174,7 +174,7 @@ fn binned(image: &GrayImage, bin: u32) -> Option<GrayImage> {
     }
     let (w, h) = (image.width() / bin, image.height() / bin);
     let mut data = Vec::with_capacity(w as usize * h as usize);
-    let n = (bin * bin) as u32;
+    let n = bin * bin;
     for y in 0..h {
         for x in 0..w {
             let mut sum = 0u32;
