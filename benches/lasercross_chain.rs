@@ -3,6 +3,11 @@
 //! already measured reference. Goal: ≤ 10 ms on one core for 1280x960
 //! images. Measured at that size (a 64 x 48 mm field at 20 px/mm) and at
 //! the default rig's 2448x2048 camera. Rendering is outside the timing.
+//!
+//! Measured 2026-12-12 (wall clock, shared 2-core machine, medians):
+//! 1280x960: three images 4.0 ms, six images 7.7 ms; 2448x2048: three
+//! images 10.2 ms, six images 20.3 ms. The cross search dominates; the
+//! mapping and the inverse take ~0.1 ms.
 
 use std::hint::black_box;
 
