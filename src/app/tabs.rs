@@ -23,16 +23,19 @@ pub enum Tab {
     HandEye,
     /// The virtual IR stereo system: images, triangulation, calibration.
     Stereo,
+    /// The laser-cross 6-DoF rig: three cameras, live deviation.
+    LaserCrossRig,
 }
 
 impl Tab {
     /// Every tab, in menu order.
-    pub const ALL: [Tab; 7] = [
+    pub const ALL: [Tab; 8] = [
         Tab::LaserCross,
         Tab::Targets,
         Tab::Repeatability,
         Tab::HandEye,
         Tab::Stereo,
+        Tab::LaserCrossRig,
         Tab::Camera,
         Tab::Project,
     ];
@@ -47,6 +50,7 @@ impl Tab {
             Tab::Targets => "Targets",
             Tab::HandEye => "Hand-eye calibration",
             Tab::Stereo => "Stereo",
+            Tab::LaserCrossRig => "Laser cross rig",
         }
     }
 }
@@ -90,6 +94,7 @@ impl TabViewer for Viewer<'_> {
             }
             Tab::HandEye => self.panels.handeye.ui(ui),
             Tab::Stereo => self.panels.stereo.ui(ui),
+            Tab::LaserCrossRig => self.panels.lasercross.ui(ui),
         }
     }
 }

@@ -33,6 +33,8 @@ pub struct Panels {
     pub handeye: super::handeye_panel::HandEyePanel,
     /// The Stereo panel.
     pub stereo: super::stereo_panel::StereoPanel,
+    /// The "Laser cross rig" tab.
+    pub lasercross: super::lasercross_panel::LaserCrossPanel,
 }
 
 /// What a background job hands back to the shell.
@@ -96,6 +98,7 @@ impl Workbench {
             Tab::Repeatability,
             Tab::HandEye,
             Tab::Stereo,
+            Tab::LaserCrossRig,
             Tab::Camera,
             Tab::Project,
         ]);
