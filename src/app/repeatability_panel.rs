@@ -86,6 +86,7 @@ pub struct RepeatabilityPanel {
     /// The last error.
     pub error: Option<String>,
     selected_point: usize,
+    export_message: Option<String>,
 }
 
 impl Default for RepeatabilityPanel {
@@ -104,6 +105,7 @@ impl Default for RepeatabilityPanel {
             outcome: None,
             error: None,
             selected_point: 0,
+            export_message: None,
         }
     }
 }
@@ -343,10 +345,63 @@ impl RepeatabilityPanel {
                 self.start(project, move || c.request_repaint());
             }
         }
+        let finished = self.job.is_none() && self.outcome.is_some();
+        if let (true, Some(run)) = (finished, self.run_index.and_then(|i| project.runs.get(i))) {
+            let samples = run.samples.clone();
+            ui.horizontal(|ui| {
+                if ui.button("Export raw CSV…").clicked() {
+                    self.export(&samples, false);
+                }
+                if ui.button("Export results CSV…").clicked() {
+                    self.export(&samples, true);
+                }
+            });
+            if let Some(m) = &self.export_message {
+                ui.label(m);
+            }
+        }
         ui.weak("Measured by the virtual pose meter (σ 0.75 µm, 1″), seed 000's stated accuracy.");
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
+    }
+
+    /// Writes the run's raw samples (`point,cycle,x,y,z,a,b,c`) or its
+    /// results (the `poselab repeatability --format csv` table) to a file
+    /// chosen in a dialog.
+    fn export(&mut self, samples: &[PoseSample], results: bool) {
+        let raw = crate::cli::repeatability::samples_to_csv(samples);
+        let text = if results {
+            match crate::cli::repeatability::repeatability_output(
+                &raw,
+                "run",
+                crate::cli::OutputFormat::Csv,
+            ) {
+                Ok(t) => t,
+                Err(e) => {
+                    self.export_message = Some(e.message);
+                    return;
+                }
+            }
+        } else {
+            raw
+        };
+        let name = if results {
+            "repeatability-results.csv"
+        } else {
+            "repeatability-raw.csv"
+        };
+        let Some(path) = rfd::FileDialog::new()
+            .set_file_name(name)
+            .add_filter("CSV", &["csv"])
+            .save_file()
+        else {
+            return;
+        };
+        self.export_message = Some(match std::fs::write(&path, text) {
+            Ok(()) => format!("Exported {}", path.display()),
+            Err(e) => format!("cannot write {}: {e}", path.display()),
+        });
     }
 
     fn results_ui(&mut self, ui: &mut egui::Ui, project: &Project) {
