@@ -353,3 +353,39 @@ fn targets_panel_compares_all_methods() {
     );
     snapshot(&mut h, "targets");
 }
+
+#[test]
+fn repeatability_import_is_all_or_nothing() {
+    use poselab::app::repeatability_panel::RepeatabilityPanel;
+    let mut project = Project::default();
+    let mut panel = RepeatabilityPanel::default();
+    let mut rows = String::from("point,cycle,x,y,z,a,b,c\r\n");
+    for cycle in 1..=5 {
+        let d = cycle as f64 * 0.001;
+        rows.push_str(&format!(
+            "P1,{cycle},{},{},{},0,{},0\r\n",
+            100.0 + d,
+            200.0 - d,
+            300.0,
+            d
+        ));
+    }
+    let bad = format!("{rows}P1,6,1,2,x,0,0,0\r\n");
+    let e = panel.import_csv(&bad, "m.csv", &mut project).unwrap_err();
+    assert!(e.contains("m.csv:7") && e.contains('z'), "{e}");
+    assert!(
+        project.runs.is_empty(),
+        "nothing written from a rejected file"
+    );
+    panel.import_csv(&rows, "m.csv", &mut project).unwrap();
+    assert_eq!(project.runs[0].samples.len(), 5);
+    let p = &panel.outcome.as_ref().unwrap().results.repeatability.points[0];
+    assert_eq!(p.n, 5);
+    // Positions on a line with spacing √2 µm: l_j = √2·|c − 3| µm.
+    let l_mean_um = 2f64.sqrt() * (2.0 + 1.0 + 0.0 + 1.0 + 2.0) / 5.0;
+    assert!(
+        (p.l_mean_mm * 1e3 - l_mean_um).abs() < 1e-9,
+        "{}",
+        p.l_mean_mm
+    );
+}

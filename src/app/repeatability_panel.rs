@@ -23,7 +23,7 @@ use crate::pipeline::iso9283::{
 use crate::project::{MeasurementRun, PoseSample, Project};
 use crate::sim::pose_meter::VirtualPoseMeter;
 use crate::sim::robot::models::{irb2600, ur5e, RobotSpec};
-use crate::sim::robot::run::{evaluate_run, execute_run_in_job, RunResults};
+use crate::sim::robot::run::{evaluate_run, execute_run_in_job, samples_by_point, RunResults};
 use crate::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
 
 /// Arrivals per point for the simulator's true (reference) values: their
@@ -202,6 +202,42 @@ impl RepeatabilityPanel {
         });
         self.progress = Progress::default();
         self.job = Some(job);
+    }
+
+    /// Imports a measurement table (`point,cycle,x,y,z,a,b,c`, from any
+    /// measuring system) as a new run of `project` and evaluates it. The
+    /// whole file is checked first: a rejected file changes nothing and the
+    /// message names the line and column.
+    pub fn import_csv(
+        &mut self,
+        text: &str,
+        file: &str,
+        project: &mut Project,
+    ) -> Result<(), String> {
+        let samples =
+            crate::cli::repeatability::samples_from_csv(text, file).map_err(|e| e.to_string())?;
+        let repeatability = crate::pipeline::iso9283::repeatability(&samples_by_point(&samples))
+            .map_err(|e| format!("{file}: {e}"))?;
+        project.runs.push(MeasurementRun {
+            name: format!("import-{}", project.runs.len() + 1),
+            kind: format!("ISO 9283 repeatability, imported from {file}"),
+            started: crate::project::now_iso8601(),
+            samples,
+        });
+        self.run_index = Some(project.runs.len() - 1);
+        self.incoming = None;
+        self.error = None;
+        // An imported table has no commanded poses (no AP) and no simulator
+        // truth to compare with.
+        self.outcome = Some(RunOutcome {
+            results: RunResults {
+                repeatability,
+                accuracy: Vec::new(),
+                drift: Vec::new(),
+            },
+            reference: Vec::new(),
+        });
+        Ok(())
     }
 
     /// Appends arrived samples to the project's run; returns whether any came.
