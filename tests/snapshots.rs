@@ -277,7 +277,10 @@ fn repeatability_run_on_the_virtual_irb2600() {
     h.run();
     snapshot(&mut h, "repeatability_plan");
     h.get_by_label("Run on the virtual robot").click();
-    h.run();
+    // One frame starts the run; the worker's progress repaints are not
+    // waited for (their number depends on timing), the job is joined below.
+    h.step();
+    h.step();
     {
         let wb = h.state_mut();
         let (panel, project) = (&mut wb.panels.repeatability, &mut wb.project);
