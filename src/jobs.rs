@@ -202,6 +202,22 @@ impl<T: Send + 'static> Job<T> {
     }
 }
 
+/// Polls the job in `slot` (if any): its result once it has finished,
+/// clearing the slot; `None` while it runs or when there is none.
+pub fn take_finished<T: Send + 'static>(slot: &mut Option<Job<T>>) -> Option<Result<T, JobError>> {
+    match slot.as_mut()?.poll() {
+        JobState::Running(_) => None,
+        JobState::Finished(result) => {
+            *slot = None;
+            Some(result)
+        }
+        JobState::Done => {
+            *slot = None;
+            None
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -290,6 +306,22 @@ mod tests {
     fn a_panicking_worker_is_reported_not_propagated() {
         let job: Job<()> = Job::spawn("bug", || {}, |_| panic!("boom"));
         assert_eq!(job.wait(), Err(JobError::Crashed("boom".into())));
+    }
+
+    #[test]
+    fn take_finished_hands_out_the_result_once_and_clears_the_slot() {
+        let mut slot = Some(Job::spawn("seven", || {}, |_| Ok(7)));
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        let result = loop {
+            if let Some(r) = take_finished(&mut slot) {
+                break r;
+            }
+            assert!(std::time::Instant::now() < deadline, "job never finished");
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        assert_eq!(result, Ok(7));
+        assert!(slot.is_none());
+        assert!(take_finished::<i32>(&mut None).is_none());
     }
 
     #[test]

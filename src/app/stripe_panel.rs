@@ -14,7 +14,7 @@ use egui_plot::{Legend, Plot, PlotPoints, Points};
 
 use super::camera_view::CameraView;
 use super::overlay::Shape;
-use crate::jobs::{Job, JobError, JobState};
+use crate::jobs::{Job, JobError};
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult, LineResult};
 use crate::sim::stripe_render::{render_cross, CrossScene, CrossTruth};
@@ -128,15 +128,8 @@ impl StripePanel {
 
     /// Draws the tab; `camera_image` is the Camera view's image, if any.
     pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
-        if let Some(job) = &mut self.job {
-            match job.poll() {
-                JobState::Finished(r) => {
-                    self.job = None;
-                    self.apply(r);
-                }
-                JobState::Done => self.job = None,
-                JobState::Running(_) => {}
-            }
+        if let Some(result) = crate::jobs::take_finished(&mut self.job) {
+            self.apply(result);
         }
         if self.outcome.is_none() && self.job.is_none() && self.error.is_none() {
             let c = ui.ctx().clone();

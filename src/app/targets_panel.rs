@@ -13,7 +13,7 @@ use egui::Color32;
 
 use super::camera_view::CameraView;
 use super::overlay::{OverlayLayer, Shape};
-use crate::jobs::{Job, JobError, JobState};
+use crate::jobs::{Job, JobError};
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::targets::{locate_all_methods, locate_targets, Method, Params, TargetReport};
 use crate::sim::ellipse_render::{demo_target_frame, EllipseSpec};
@@ -131,15 +131,8 @@ impl TargetsPanel {
 
     /// Draws the tab; `camera_image` is the Camera view's image, if any.
     pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
-        if let Some(job) = &mut self.job {
-            match job.poll() {
-                JobState::Finished(r) => {
-                    self.job = None;
-                    self.apply(r);
-                }
-                JobState::Done => self.job = None,
-                JobState::Running(_) => {}
-            }
+        if let Some(result) = crate::jobs::take_finished(&mut self.job) {
+            self.apply(result);
         }
         if self.outcome.is_none() && self.job.is_none() && self.error.is_none() {
             let c = ui.ctx().clone();
