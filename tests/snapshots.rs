@@ -4,7 +4,6 @@
 //! rewrites them). With `POSELAB_SCREENSHOTS=1` the same renders are also
 //! written to `screenshots/` for the README.
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use egui_kittest::kittest::Queryable;
@@ -17,25 +16,14 @@ use poselab::app::Workbench;
 use poselab::pipeline::image::{BitDepth, GrayImage};
 use poselab::project::Project;
 
-fn manifest(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
+mod common;
+use common::{manifest, snapshot, with_fonts};
 
 fn demo_workbench() -> Workbench {
     Workbench::open(
         Some(manifest("projects/demo.ron")),
         RecentProjects::in_memory(),
     )
-}
-
-/// The same fonts as the application (see `app::fonts`); the snapshots need
-/// the system's DejaVu Sans, which `make test` installs.
-fn with_fonts(ctx: &egui::Context) {
-    assert_eq!(
-        poselab::app::fonts::install_fallback_fonts(ctx),
-        2,
-        "fonts-dejavu-core missing"
-    );
 }
 
 fn workbench_harness(wb: Workbench, width: f32, height: f32) -> Harness<'static, Workbench> {
@@ -49,19 +37,6 @@ fn workbench_harness(wb: Workbench, width: f32, height: f32) -> Harness<'static,
     h.state_mut().panels.stripe.finish_jobs_blocking();
     h.run();
     h
-}
-
-/// Snapshot-compares and, when asked, writes the README screenshot.
-fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
-    h.snapshot(name);
-    if std::env::var_os("POSELAB_SCREENSHOTS").is_some() {
-        let image = h.render().expect("render for screenshot");
-        let dir = manifest("screenshots");
-        std::fs::create_dir_all(&dir).expect("screenshots dir");
-        image
-            .save(dir.join(format!("{name}.png")))
-            .expect("write screenshot");
-    }
 }
 
 /// A 64x48 8-bit test card: a gradient, a bright disk and single marked

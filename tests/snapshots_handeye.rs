@@ -1,8 +1,6 @@
 //! Snapshots of the hand-eye calibration wizard, one per step, with
 //! plain-state checks that what is shown is what the pipeline computed.
 
-use std::path::{Path, PathBuf};
-
 use egui_kittest::Harness;
 use poselab::app::handeye_panel::{HandEyePanel, Source, Step};
 use poselab::app::recent::RecentProjects;
@@ -11,17 +9,8 @@ use poselab::pipeline::handeye::{calibrate, calibrate_all, HandEyeOptions, Metho
 use poselab::project::Project;
 use poselab::sim::handeye_stations::simulate_stations;
 
-fn manifest(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
-fn with_fonts(ctx: &egui::Context) {
-    assert_eq!(
-        poselab::app::fonts::install_fallback_fonts(ctx),
-        2,
-        "fonts-dejavu-core missing"
-    );
-}
+mod common;
+use common::{snapshot, with_fonts};
 
 fn harness(panel: HandEyePanel) -> Harness<'static, HandEyePanel> {
     let mut h = Harness::builder()
@@ -36,18 +25,6 @@ fn harness(panel: HandEyePanel) -> Harness<'static, HandEyePanel> {
         );
     h.run();
     h
-}
-
-fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
-    h.snapshot(name);
-    if std::env::var_os("POSELAB_SCREENSHOTS").is_some() {
-        let image = h.render().expect("render for screenshot");
-        let dir = manifest("screenshots");
-        std::fs::create_dir_all(&dir).expect("screenshots dir");
-        image
-            .save(dir.join(format!("{name}.png")))
-            .expect("write screenshot");
-    }
 }
 
 /// A panel whose capture ran to completion on the virtual rig.

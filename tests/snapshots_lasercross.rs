@@ -3,35 +3,12 @@
 //! of the virtual robot. `UPDATE_SNAPSHOTS=1` rewrites the references;
 //! `POSELAB_SCREENSHOTS=1` also writes `screenshots/`.
 
-use std::path::{Path, PathBuf};
-
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use poselab::app::lasercross_panel::LaserCrossPanel;
 
-fn manifest(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
-fn with_fonts(ctx: &egui::Context) {
-    assert_eq!(
-        poselab::app::fonts::install_fallback_fonts(ctx),
-        2,
-        "fonts-dejavu-core missing"
-    );
-}
-
-fn snapshot<T>(h: &mut Harness<'_, T>, name: &str) {
-    h.snapshot(name);
-    if std::env::var_os("POSELAB_SCREENSHOTS").is_some() {
-        let image = h.render().expect("render for screenshot");
-        let dir = manifest("screenshots");
-        std::fs::create_dir_all(&dir).expect("screenshots dir");
-        image
-            .save(dir.join(format!("{name}.png")))
-            .expect("write screenshot");
-    }
-}
+mod common;
+use common::{snapshot, with_fonts};
 
 #[test]
 fn lasercross_panel_measures_and_streams() {
