@@ -18,6 +18,14 @@ pub enum Shape {
         /// Row coordinate.
         y: f64,
     },
+    /// A small filled dot, for dense point sets (stripe section centres)
+    /// where crosses would merge into a band and hide the image.
+    Dot {
+        /// Column coordinate.
+        x: f64,
+        /// Row coordinate.
+        y: f64,
+    },
     /// A line segment from `a` to `b`.
     Segment {
         /// Start (x, y).
@@ -106,6 +114,12 @@ fn paint_one(painter: &Painter, t: &ViewTransform, clip: Rect, item: &Overlay) {
             let r = (0.3 * t.zoom).max(4.0);
             painter.line_segment([p - Vec2::new(r, 0.0), p + Vec2::new(r, 0.0)], stroke);
             painter.line_segment([p - Vec2::new(0.0, r), p + Vec2::new(0.0, r)], stroke);
+        }
+        Shape::Dot { x, y } => {
+            // `width` is the radius at low zoom; at high zoom 0.1 px so the
+            // sub-pixel place stays readable.
+            let r = (0.1 * t.zoom).max(item.width);
+            painter.circle_filled(t.to_screen(*x, *y), r, item.color);
         }
         Shape::Segment { a, b } => {
             painter.line_segment([t.to_screen(a.0, a.1), t.to_screen(b.0, b.1)], stroke);

@@ -276,12 +276,14 @@ fn overlays(result: Option<&CrossResult>) -> super::overlay::OverlayLayer {
         for p in &line.points {
             let color = if p.inlier { INLIER } else { OUTLIER };
             layer.push(
-                Shape::Point {
+                Shape::Dot {
                     x: p.point.x_px,
                     y: p.point.y_px,
                 },
                 color,
-                1.0,
+                // Inliers are dense: a fine dot keeps the stripe visible;
+                // rejected sections are rare and must stand out.
+                if p.inlier { 0.6 } else { 1.5 },
             );
         }
     }
