@@ -88,6 +88,34 @@ pub enum JobState<T> {
     Done,
 }
 
+/// A handle that can cancel a job from elsewhere (the status bar's Cancel
+/// button cancels a job a panel owns).
+#[derive(Debug, Clone)]
+pub struct CancelHandle(Arc<AtomicBool>);
+
+impl CancelHandle {
+    /// Asks the worker to stop at its next checkpoint.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether cancel was asked.
+    pub fn is_cancelling(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// What the status bar shows of a running job.
+#[derive(Debug, Clone)]
+pub struct JobStatus {
+    /// The job's name.
+    pub name: String,
+    /// Its latest progress.
+    pub progress: Progress,
+    /// Cancels it.
+    pub cancel: CancelHandle,
+}
+
 /// The owner's side of a running job.
 pub struct Job<T> {
     name: String,
@@ -161,6 +189,19 @@ impl<T: Send + 'static> Job<T> {
     /// Whether cancel was asked.
     pub fn is_cancelling(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// The job's name, latest progress and a cancel handle, while it runs;
+    /// `None` once its result was taken. Does not consume the result.
+    pub fn status(&self) -> Option<JobStatus> {
+        if self.done {
+            return None;
+        }
+        Some(JobStatus {
+            name: self.name.clone(),
+            progress: self.progress.lock().map(|p| p.clone()).unwrap_or_default(),
+            cancel: CancelHandle(self.cancel.clone()),
+        })
     }
 
     /// Non-blocking: the job's current state.
@@ -300,6 +341,44 @@ mod tests {
         job.cancel();
         assert!(job.is_cancelling());
         assert_eq!(job.wait(), Err(JobError::Cancelled));
+    }
+
+    #[test]
+    fn status_reports_progress_and_its_handle_cancels() {
+        let (tx, rx) = mpsc::channel::<()>();
+        let mut job = Job::spawn(
+            "status",
+            || {},
+            move |ctx| {
+                ctx.progress(0.25, "a quarter");
+                let _ = tx.send(());
+                loop {
+                    ctx.checkpoint()?;
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                #[allow(unreachable_code)]
+                Ok(())
+            },
+        );
+        rx.recv_timeout(Duration::from_secs(10)).unwrap();
+        let status = job.status().expect("running");
+        assert_eq!(status.name, "status");
+        assert_eq!(status.progress.fraction, 0.25);
+        assert_eq!(status.progress.text, "a quarter");
+        status.cancel.cancel();
+        assert!(job.is_cancelling() && status.cancel.is_cancelling());
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        let result = loop {
+            match job.poll() {
+                JobState::Running(_) if std::time::Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(1))
+                }
+                JobState::Finished(r) => break r,
+                other => panic!("expected the cancelled result, got {other:?}"),
+            }
+        };
+        assert_eq!(result, Err(JobError::Cancelled));
+        assert!(job.status().is_none(), "no status once the result is taken");
     }
 
     #[test]

@@ -367,3 +367,45 @@ fn repeatability_import_is_all_or_nothing() {
         p.l_mean_mm
     );
 }
+
+#[test]
+fn a_panel_job_shows_in_the_status_bar_and_cancels_from_there() {
+    let dir = manifest("target/snapshot-projects");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("status-bar-cancel.ron");
+    let _ = std::fs::remove_file(&path);
+    Project::load(&manifest("projects/demo.ron"))
+        .unwrap()
+        .save(&path)
+        .unwrap();
+    let mut wb = Workbench::open(Some(path), RecentProjects::in_memory());
+    // Slow enough that the 150-move run is still going when Cancel is hit.
+    wb.panels.repeatability.pace_ms = 200;
+    let mut h = workbench_harness(wb, 1400.0, 1000.0);
+    h.state_mut()
+        .command(Command::ShowTab(poselab::app::tabs::Tab::Repeatability));
+    h.run();
+    assert!(h.query_by_label("idle").is_some());
+    h.get_by_label("Run on the virtual robot").click();
+    h.step();
+    h.step();
+    let status = h.state().panels.job_statuses();
+    assert_eq!(status.len(), 1, "the run is listed for the status bar");
+    assert!(status[0].name.starts_with("ISO 9283"), "{}", status[0].name);
+    assert!(h.query_by_label("idle").is_none());
+    // The status bar's button (the panel's own says "Cancel run").
+    h.get_by_label("Cancel").click();
+    h.step();
+    assert!(h.state().panels.job_statuses()[0].cancel.is_cancelling());
+    {
+        let wb = h.state_mut();
+        let (panel, project) = (&mut wb.panels.repeatability, &mut wb.project);
+        panel.finish_jobs_blocking(project);
+    }
+    let panel = &h.state().panels.repeatability;
+    assert!(panel.outcome.is_none());
+    assert_eq!(panel.error.as_deref(), Some("cancelled"));
+    assert!(h.state().panels.job_statuses().is_empty());
+    h.step();
+    assert!(h.query_by_label("idle").is_some());
+}

@@ -278,6 +278,11 @@ impl RepeatabilityPanel {
         }
     }
 
+    /// The running job, for the status bar.
+    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
+        self.job.as_ref().and_then(|j| j.status())
+    }
+
     /// Waits for the running job and applies its result (tests only).
     pub fn finish_jobs_blocking(&mut self, project: &mut Project) {
         if let Some(job) = self.job.take() {

@@ -37,6 +37,20 @@ pub struct Panels {
     pub lasercross: super::lasercross_panel::LaserCrossPanel,
 }
 
+impl Panels {
+    /// Every job a panel is running, for the status bar.
+    pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
+        [
+            self.repeatability.job_status(),
+            self.stripe.job_status(),
+            self.targets.job_status(),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
+}
+
 /// What a background job hands back to the shell.
 pub enum JobOutput {
     /// A decoded image and where it came from.
@@ -232,10 +246,35 @@ impl Workbench {
                 if ui.small_button("Cancel").clicked() {
                     self.commands.push(Command::CancelJob);
                 }
-            } else {
-                ui.label("idle");
+                ui.separator();
             }
-            ui.separator();
+            let panel_jobs = self.panels.job_statuses();
+            for (i, status) in panel_jobs.iter().enumerate() {
+                ui.label(status.name.as_str());
+                ui.add(
+                    egui::ProgressBar::new(status.progress.fraction)
+                        .desired_width(160.0)
+                        .text(status.progress.text.as_str()),
+                );
+                let cancel = egui::Button::new(if status.cancel.is_cancelling() {
+                    "Cancelling…"
+                } else {
+                    "Cancel"
+                })
+                .small();
+                if ui
+                    .add_enabled(!status.cancel.is_cancelling(), cancel)
+                    .on_hover_text(format!("Cancel job {}", i + 1))
+                    .clicked()
+                {
+                    status.cancel.cancel();
+                }
+                ui.separator();
+            }
+            if self.job.is_none() && panel_jobs.is_empty() {
+                ui.label("idle");
+                ui.separator();
+            }
             if self.has_unsaved_changes() {
                 ui.label("unsaved changes");
                 ui.separator();
