@@ -404,7 +404,12 @@ fn a_panel_job_shows_in_the_status_bar_and_cancels_from_there() {
     }
     let panel = &h.state().panels.repeatability;
     assert!(panel.outcome.is_none());
-    assert_eq!(panel.error.as_deref(), Some("cancelled"));
+    let message = panel.error.as_deref().unwrap_or_default();
+    assert!(
+        message.starts_with("Cancelled; the ")
+            && message.ends_with(" poses measured are kept in run-1."),
+        "{message}"
+    );
     assert!(h.state().panels.job_statuses().is_empty());
     h.step();
     assert!(h.query_by_label("idle").is_some());

@@ -21,6 +21,7 @@ use crate::pipeline::iso9283::{
     plan_test, point_repeatability, CubeSize, PointRepeatability, TestPlan, TestPlanRequest,
 };
 use crate::project::{MeasurementRun, PoseSample, Project};
+use crate::sim::lasercross_meter::LaserCrossPoseMeter;
 use crate::sim::pose_meter::VirtualPoseMeter;
 use crate::sim::robot::models::{irb2600, ur5e, RobotSpec};
 use crate::sim::robot::run::{evaluate_run, execute_run_in_job, samples_by_point, RunResults};
@@ -55,6 +56,39 @@ impl RobotChoice {
     }
 }
 
+/// Which virtual measuring system measures the attained poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeterChoice {
+    /// The laser-cross fixture: rendered camera images, cross finder and
+    /// exact inverse per pose (`sim::lasercross_meter`).
+    LaserCross,
+    /// A pose meter with seed 000's stated noise added to the truth
+    /// (`sim::pose_meter`): fast, for planning and demonstrations.
+    PoseMeter,
+}
+
+impl MeterChoice {
+    fn label(self) -> &'static str {
+        match self {
+            MeterChoice::LaserCross => "laser cross (images)",
+            MeterChoice::PoseMeter => "pose meter (0.75 µm, 1″)",
+        }
+    }
+
+    fn description(self) -> &'static str {
+        match self {
+            MeterChoice::LaserCross => {
+                "Each pose measured through three rendered camera images, the cross \
+                 finder and the exact inverse of the virtual laser-cross rig (its \
+                 systematic errors uncompensated)."
+            }
+            MeterChoice::PoseMeter => {
+                "Measured by the virtual pose meter (σ 0.75 µm, 1″), seed 000's stated accuracy."
+            }
+        }
+    }
+}
+
 /// A finished run: results and the simulator's true values per point.
 pub struct RunOutcome {
     /// The ISO 9283 results.
@@ -75,6 +109,8 @@ pub struct RepeatabilityPanel {
     pub seed: u64,
     /// Simulated time per move (ms) so a run looks like one; 0 = as fast as possible.
     pub pace_ms: u64,
+    /// The measuring system.
+    pub meter: MeterChoice,
     /// The current plan, or why there is none.
     pub plan: Option<Result<TestPlan, String>>,
     job: Option<Job<RunOutcome>>,
@@ -97,6 +133,7 @@ impl Default for RepeatabilityPanel {
             cycles: 30,
             seed: 1,
             pace_ms: 15,
+            meter: MeterChoice::PoseMeter,
             plan: None,
             job: None,
             progress: Progress::default(),
@@ -135,6 +172,7 @@ impl RepeatabilityPanel {
             return;
         };
         let robot_choice = self.robot;
+        let meter_choice = self.meter;
         let seed = self.seed;
         let pace = std::time::Duration::from_millis(self.pace_ms);
         let (tx, rx) = mpsc::channel();
@@ -142,8 +180,9 @@ impl RepeatabilityPanel {
         project.runs.push(MeasurementRun {
             name: name.clone(),
             kind: format!(
-                "ISO 9283 repeatability, virtual {}",
-                robot_choice.spec().name
+                "ISO 9283 repeatability, virtual {}, {}",
+                robot_choice.spec().name,
+                meter_choice.label()
             ),
             started: crate::project::now_iso8601(),
             samples: Vec::new(),
@@ -155,18 +194,31 @@ impl RepeatabilityPanel {
         let job = Job::spawn(&format!("ISO 9283 {name}"), repaint, move |ctx| {
             let mut robot = VirtualRobot::new(robot_choice.config(seed))
                 .map_err(|e| JobError::Failed(e.to_string()))?;
-            let mut meter = VirtualPoseMeter::seed_000(seed.wrapping_add(1000));
-            let samples = execute_run_in_job(
-                ctx,
-                &plan,
-                &mut robot,
-                &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-                |s| {
-                    std::thread::sleep(pace);
-                    tx.send(*s)
-                        .map_err(|_| "the workbench stopped listening".to_string())
-                },
-            )?;
+            let mut measure: Box<dyn FnMut(&VirtualRobot) -> Result<_, String>> = match meter_choice
+            {
+                MeterChoice::PoseMeter => {
+                    let mut meter = VirtualPoseMeter::seed_000(seed.wrapping_add(1000));
+                    Box::new(move |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())))
+                }
+                MeterChoice::LaserCross => {
+                    ctx.progress(0.0, "reference images");
+                    let commanded: Vec<_> =
+                        plan.points.iter().map(|p| p.base_from_flange()).collect();
+                    let mut meter =
+                        LaserCrossPoseMeter::typical(&commanded, seed.wrapping_add(1000))
+                            .map_err(|e| JobError::Failed(e.to_string()))?;
+                    Box::new(move |r: &VirtualRobot| {
+                        meter
+                            .measure(&r.actual_flange_pose())
+                            .map_err(|e| e.to_string())
+                    })
+                }
+            };
+            let samples = execute_run_in_job(ctx, &plan, &mut robot, &mut *measure, |s| {
+                std::thread::sleep(pace);
+                tx.send(*s)
+                    .map_err(|_| "the workbench stopped listening".to_string())
+            })?;
             ctx.progress(1.0, "evaluating");
             let results =
                 evaluate_run(&plan, &samples, 10).map_err(|e| JobError::Failed(e.to_string()))?;
@@ -271,10 +323,24 @@ impl RepeatabilityPanel {
                 }
                 match result {
                     Ok(outcome) => self.outcome = Some(outcome),
-                    Err(e) => self.error = Some(e.to_string()),
+                    Err(e) => self.error = Some(self.run_error(project, &e)),
                 }
             }
             JobState::Done => self.job = None,
+        }
+    }
+
+    /// What the user reads when a run ends without results: a cancelled
+    /// run says how many poses it kept (they are in the project).
+    fn run_error(&self, project: &Project, e: &JobError) -> String {
+        let run = self.run_index.and_then(|i| project.runs.get(i));
+        match (e, run) {
+            (JobError::Cancelled, Some(run)) => format!(
+                "Cancelled; the {} poses measured are kept in {}.",
+                run.samples.len(),
+                run.name
+            ),
+            _ => e.to_string(),
         }
     }
 
@@ -290,7 +356,7 @@ impl RepeatabilityPanel {
             self.drain(project);
             match result {
                 Ok(outcome) => self.outcome = Some(outcome),
-                Err(e) => self.error = Some(e.to_string()),
+                Err(e) => self.error = Some(self.run_error(project, &e)),
             }
         }
     }
@@ -333,6 +399,13 @@ impl RepeatabilityPanel {
             ui.add(egui::Slider::new(&mut self.cycles, 2..=60).text("cycles"));
             ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "));
             ui.add(egui::Slider::new(&mut self.pace_ms, 0..=50).text("ms per move"));
+            egui::ComboBox::new("repeatability-meter", "meter")
+                .selected_text(self.meter.label())
+                .show_ui(ui, |ui| {
+                    for m in [MeterChoice::LaserCross, MeterChoice::PoseMeter] {
+                        ui.selectable_value(&mut self.meter, m, m.label());
+                    }
+                });
             if before != (self.robot, self.edge_mm, self.cycles) {
                 self.make_plan();
             }
@@ -401,7 +474,7 @@ impl RepeatabilityPanel {
                 ui.label(m);
             }
         }
-        ui.weak("Measured by the virtual pose meter (σ 0.75 µm, 1″), seed 000's stated accuracy.");
+        ui.weak(self.meter.description());
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }

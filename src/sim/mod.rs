@@ -6,6 +6,7 @@
 pub mod ellipse_render;
 pub mod handeye_stations;
 pub mod lasercross_images;
+pub mod lasercross_meter;
 pub mod lasercross_rig;
 pub mod pose_meter;
 pub mod robot;

@@ -427,3 +427,63 @@ fn samples_group_by_point_in_point_order() {
         vec![1, 2]
     );
 }
+
+#[test]
+fn the_laser_cross_fixture_measures_a_run_as_the_truth_within_its_noise() {
+    use crate::sim::lasercross_meter::LaserCrossPoseMeter;
+    let spec = crate::sim::robot::models::irb2600();
+    let mut plan = seed_plan(&spec);
+    // Four cycles keep the rendered-image chain's test short; the meter's
+    // effect on RP does not depend on the cycle count.
+    plan.moves.retain(|m| m.cycle <= 4);
+    plan.cycles = 4;
+    let commanded: Vec<_> = plan.points.iter().map(|p| p.base_from_flange()).collect();
+    let mut meter = LaserCrossPoseMeter::typical(&commanded, 11).unwrap();
+    let mut robot = VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap();
+    let mut truth = Vec::new();
+    let mut collect = Collect::new(None);
+    execute_run(
+        &plan,
+        &mut robot,
+        &mut |r: &VirtualRobot| {
+            truth.push(r.actual_flange_pose());
+            meter
+                .measure(&r.actual_flange_pose())
+                .map_err(|e| e.to_string())
+        },
+        &mut collect,
+    )
+    .unwrap();
+    let measured = collect.samples;
+    assert_eq!(measured.len(), 20);
+    let true_samples: Vec<PoseSample> = measured
+        .iter()
+        .zip(&truth)
+        .map(|(s, pose)| sample_from_pose(s.point, s.cycle, pose))
+        .collect();
+    let rp = |samples: &[PoseSample]| -> Vec<_> {
+        samples_by_point(samples)
+            .iter()
+            .map(|p| point_repeatability(&p.point, &p.samples).unwrap())
+            .collect()
+    };
+    for (m, t) in rp(&measured).iter().zip(rp(&true_samples)) {
+        let d_rp_um = (m.rp_mm - t.rp_mm) * 1e3;
+        let d_rpa_arcsec = (m.rp_abc_deg - t.rp_abc_deg).amax() * 3600.0;
+        eprintln!(
+            "{}: RP true {:.2} µm, laser cross {:.2} µm; max |ΔRPa,b,c| {:.2}″",
+            m.point,
+            t.rp_mm * 1e3,
+            m.rp_mm * 1e3,
+            d_rpa_arcsec
+        );
+        // The chain's noise (≈ 0.5 µm, 0.4″ per component) moves RP by well
+        // under a micron; 2 µm and 2″ are beyond 3σ of that effect.
+        assert!(d_rp_um.abs() < 2.0, "{}: ΔRP {d_rp_um} µm", m.point);
+        assert!(d_rpa_arcsec < 2.0, "{}: ΔRPabc {d_rpa_arcsec}″", m.point);
+        assert!(
+            t.rp_mm > 0.01,
+            "the robot scatter must dominate the meter's"
+        );
+    }
+}
