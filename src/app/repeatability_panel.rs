@@ -56,6 +56,9 @@ impl RobotChoice {
     }
 }
 
+/// Measures the robot's attained pose (base_from_flange) for a run.
+type MeasureFn = dyn FnMut(&VirtualRobot) -> Result<nalgebra::Isometry3<f64>, String>;
+
 /// Which virtual measuring system measures the attained poses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MeterChoice {
@@ -194,8 +197,7 @@ impl RepeatabilityPanel {
         let job = Job::spawn(&format!("ISO 9283 {name}"), repaint, move |ctx| {
             let mut robot = VirtualRobot::new(robot_choice.config(seed))
                 .map_err(|e| JobError::Failed(e.to_string()))?;
-            let mut measure: Box<dyn FnMut(&VirtualRobot) -> Result<_, String>> = match meter_choice
-            {
+            let mut measure: Box<MeasureFn> = match meter_choice {
                 MeterChoice::PoseMeter => {
                     let mut meter = VirtualPoseMeter::seed_000(seed.wrapping_add(1000));
                     Box::new(move |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())))
