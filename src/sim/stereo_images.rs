@@ -15,9 +15,15 @@
 //! p₀ = `pixel_of_normalized(e)` is the distorted centre, J = ∂x_d/∂x at e
 //! and K₂ = diag(fx, fy). Its centre is therefore exactly the biased
 //! ellipse centre that `ellipse_centre_pixel` reports for the same target
-//! (the observation model of [`super::stereo_rig::CentreModel::EllipseCentre`]),
-//! and the neglected curvature of the distortion over a ~20 px target is of
-//! the order of k₁ (r/f)² · r ≈ 1e-6 px here.
+//! (the observation model of [`super::stereo_rig::CentreModel::EllipseCentre`]).
+//! What the expansion leaves out is the distortion's curvature over the
+//! target: averaged over a circle of normalised radius ρ = a/f about a
+//! point x, the second-order term shifts the centre by ¼ ρ² ∇²x_d,
+//! ≈ 2 k₁ ρ² x in normalised units, i.e. 2 |k₁| (a/f)² |x| f ≈ 4e-4 px for
+//! an 8 px target 0.1 off axis (the seed's 12 mm stickers at 2 m), 0.01 px
+//! for a 22 px target 0.22 off axis. The rendered images therefore carry
+//! the perspective bias of ellipse centres exactly and the distortion's
+//! centre bias only to that level.
 //!
 //! # Visibility
 //!
@@ -37,9 +43,13 @@ use nalgebra::{Matrix2, Matrix3, Point2, Point3, Unit, Vector2, Vector3};
 use thiserror::Error;
 
 use super::ellipse_render::{render_targets, EllipseSpec, RenderError, RenderParams};
-use super::stereo_rig::CircularTarget;
+use super::stereo_rig::{CalibrationEndEffector, CircularTarget};
 use crate::pipeline::geometry::camera::{CameraModel, PosedCamera};
 use crate::pipeline::geometry::ellipse_bias::{projected_circle_conic, CircleInCamera};
+use crate::pipeline::geometry::fronto_parallel::PlacedImage;
+use crate::pipeline::geometry::iterative_refinement::{
+    RefinementPoint, RefinementTarget, RefinementView,
+};
 use crate::pipeline::image::{BitDepth, GrayImage};
 use crate::pipeline::targets::conic::Conic;
 
@@ -52,6 +62,27 @@ pub enum StereoImageError {
     /// The scale of [`scaled_camera`] is not a positive number.
     #[error("image scale {0} is not a positive number")]
     BadScale(f64),
+    /// The margin of [`render_target_patches`] is not in 1..=1000 px.
+    #[error("patch margin {0} px is not in 1..=1000")]
+    BadMargin(f64),
+    /// True and measured grid points differ in number.
+    #[error("{truth} true grid points but {measured} measured")]
+    CountMismatch {
+        /// True points.
+        truth: usize,
+        /// Measured points.
+        measured: usize,
+    },
+    /// A calibration target is not seen.
+    #[error("grid point {point}: target {target} is not seen ({why:?})")]
+    NotVisible {
+        /// The grid point.
+        point: usize,
+        /// The target.
+        target: usize,
+        /// Why.
+        why: Hidden,
+    },
 }
 
 /// Why a target is not in a camera's image.
@@ -232,6 +263,176 @@ pub fn render_camera_image(
     })
 }
 
+/// Default margin of [`render_target_patches`] around a target's ellipse
+/// (px): room for the blurred edge, the detector's ROI margin and the
+/// fronto-parallel view of `pipeline::geometry::fronto_parallel`.
+pub const PATCH_MARGIN_PX: f64 = 20.0;
+
+/// One target's cut-out of a camera frame and the truth behind it.
+#[derive(Debug, Clone)]
+pub struct TargetPatch {
+    /// The target's image ellipse and centre (frame pixels).
+    pub truth: ImagedTarget,
+    /// The patch and its place in the frame.
+    pub patch: PlacedImage,
+}
+
+/// A camera's target patches.
+#[derive(Debug, Clone)]
+pub struct CameraPatches {
+    /// One patch per drawn target, in target order.
+    pub patches: Vec<TargetPatch>,
+    /// The targets not drawn, with the reason.
+    pub hidden: Vec<(usize, Hidden)>,
+}
+
+/// Renders, for every target `camera` sees, only the square of the frame
+/// within `margin_px` of its ellipse (clipped to the frame), with every
+/// target that reaches into that square: the pixels a detector's ROI uses,
+/// without the cost of a whole 2048x1536 frame. The renderer is exact
+/// under integer shifts (area sampling on the pixel grid), so a patch
+/// equals the same square of [`render_camera_image`]'s frame up to the
+/// noise, which is seeded per patch from `seed` and the target's index.
+pub fn render_target_patches(
+    camera: &PosedCamera,
+    targets: &[CircularTarget],
+    params: &RenderParams,
+    seed: u64,
+    margin_px: f64,
+) -> Result<CameraPatches, StereoImageError> {
+    if !(margin_px.is_finite() && margin_px >= 1.0 && margin_px <= 1000.0) {
+        return Err(StereoImageError::BadMargin(margin_px));
+    }
+    let mut imaged = Vec::with_capacity(targets.len());
+    let mut hidden = Vec::new();
+    for (i, t) in targets.iter().enumerate() {
+        match target_ellipse(camera, i, t) {
+            Ok(it) => imaged.push(it),
+            Err(why) => hidden.push((i, why)),
+        }
+    }
+    let (width, height) = (camera.model.width as i64, camera.model.height as i64);
+    // Blur reach of a neighbour into the patch.
+    let reach = 4.0 * params.blur_sigma_px + 2.0;
+    let mut patches = Vec::with_capacity(imaged.len());
+    for it in &imaged {
+        let e = &it.ellipse;
+        let h = (e.semi_major + margin_px).ceil() as i64;
+        let (cx, cy) = (e.x.round() as i64, e.y.round() as i64);
+        let (x0, y0) = ((cx - h).max(0), (cy - h).max(0));
+        let (x1, y1) = ((cx + h).min(width - 1), (cy + h).min(height - 1));
+        let specs: Vec<EllipseSpec> = imaged
+            .iter()
+            .map(|o| o.ellipse)
+            .filter(|o| {
+                let r = o.semi_major + reach;
+                o.x + r >= x0 as f64
+                    && o.x - r <= x1 as f64
+                    && o.y + r >= y0 as f64
+                    && o.y - r <= y1 as f64
+            })
+            .map(|o| EllipseSpec {
+                x: o.x - x0 as f64,
+                y: o.y - y0 as f64,
+                ..o
+            })
+            .collect();
+        let patch_seed = seed ^ (it.index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let image = render_targets(
+            (x1 - x0 + 1) as u32,
+            (y1 - y0 + 1) as u32,
+            &specs,
+            params,
+            patch_seed,
+        )?;
+        patches.push(TargetPatch {
+            truth: *it,
+            patch: PlacedImage {
+                image,
+                origin_px: (x0 as u32, y0 as u32),
+            },
+        });
+    }
+    Ok(CameraPatches { patches, hidden })
+}
+
+/// One camera's rendered calibration data: the seed's end effector at
+/// every grid point, one patch per target (§3.2), in the form
+/// `pipeline::geometry::iterative_refinement` calibrates from.
+#[derive(Debug, Clone)]
+pub struct CalibrationImages {
+    /// One view: the tracker's SMR readings, each marked by the end
+    /// effector's targets (nominal offsets from their barycentre).
+    pub views: Vec<RefinementView>,
+    /// The patches the targets refer to.
+    pub images: Vec<PlacedImage>,
+    /// The drawn targets' truth, per grid point.
+    pub truth: Vec<Vec<ImagedTarget>>,
+}
+
+/// Renders `camera`'s images of `effector` with its SMR at each of
+/// `smr_mm` (truth); `measured_mm` are the tracker's readings, the object
+/// points. Every target must be seen.
+pub fn render_calibration_grid(
+    camera: &PosedCamera,
+    smr_mm: &[Point3<f64>],
+    measured_mm: &[Point3<f64>],
+    effector: &CalibrationEndEffector,
+    params: &RenderParams,
+    seed: u64,
+) -> Result<CalibrationImages, StereoImageError> {
+    if smr_mm.len() != measured_mm.len() {
+        return Err(StereoImageError::CountMismatch {
+            truth: smr_mm.len(),
+            measured: measured_mm.len(),
+        });
+    }
+    let mut points = Vec::with_capacity(smr_mm.len());
+    let mut images = Vec::with_capacity(smr_mm.len() * effector.nominal_mm.len());
+    let mut truth = Vec::with_capacity(smr_mm.len());
+    for (p, (smr, measured)) in smr_mm.iter().zip(measured_mm).enumerate() {
+        let point_seed = seed.wrapping_add((p as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let drawn = render_target_patches(
+            camera,
+            &effector.targets_at(smr),
+            params,
+            point_seed,
+            PATCH_MARGIN_PX,
+        )?;
+        if let Some(&(target, why)) = drawn.hidden.first() {
+            return Err(StereoImageError::NotVisible {
+                point: p,
+                target,
+                why,
+            });
+        }
+        let mut targets = Vec::with_capacity(drawn.patches.len());
+        let mut point_truth = Vec::with_capacity(drawn.patches.len());
+        for patch in drawn.patches {
+            let c = patch.truth.ellipse_centre_px();
+            targets.push(RefinementTarget {
+                image: images.len(),
+                hint_px: Point2::new(c.x.round(), c.y.round()),
+                offset_mm: effector.nominal_mm[patch.truth.index],
+                normal: effector.normal,
+                radius_mm: effector.radius_mm,
+            });
+            point_truth.push(patch.truth);
+            images.push(patch.patch);
+        }
+        points.push(RefinementPoint {
+            object_mm: *measured,
+            targets,
+        });
+        truth.push(point_truth);
+    }
+    Ok(CalibrationImages {
+        views: vec![RefinementView { points }],
+        images,
+        truth,
+    })
+}
+
 /// The workbench's demo target set around `centre` (rig frame, mm): twelve
 /// 12 mm retro-reflective stickers on a 3D fixture about 300 x 200 x 150 mm,
 /// each facing the rig origin but tilted by up to ~25° so that the
@@ -272,191 +473,4 @@ pub fn demo_target_set(centre: &Point3<f64>) -> Vec<CircularTarget> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::pipeline::geometry::ellipse_bias::ellipse_centre_pixel;
-    use crate::pipeline::targets::{locate_targets, Method, Params};
-    use crate::sim::stereo_rig::{true_cameras, StereoRigConfig};
-
-    /// The rig's cameras at a quarter of the pixels per axis (512x384).
-    fn small_rig() -> Vec<PosedCamera> {
-        true_cameras(&StereoRigConfig::default())
-            .into_iter()
-            .map(|mut c| {
-                c.model = scaled_camera(&c.model, 0.25).unwrap();
-                c
-            })
-            .collect()
-    }
-
-    /// Targets large enough to be ~8 px in radius in the 512x384 image
-    /// (the 2048 px camera's 12 mm stickers are ~8 px at 2 m too).
-    fn big_targets() -> Vec<CircularTarget> {
-        demo_target_set(&Point3::new(0.0, 0.0, 2000.0))
-            .into_iter()
-            .map(|mut t| {
-                t.radius_mm = 24.0;
-                t
-            })
-            .collect()
-    }
-
-    #[test]
-    fn the_ellipse_centre_is_the_observation_models_biased_centre() {
-        let cam = &true_cameras(&StereoRigConfig::default())[0];
-        for (i, t) in demo_target_set(&Point3::new(0.0, 0.0, 2000.0))
-            .iter()
-            .enumerate()
-        {
-            let it = target_ellipse(cam, i, t).unwrap();
-            let camera_from_rig = cam.rig_from_camera.inverse();
-            let circle = CircleInCamera {
-                centre_mm: camera_from_rig * t.centre_mm,
-                normal: Unit::new_normalize(camera_from_rig * t.normal.into_inner()),
-                radius_mm: t.radius_mm,
-            };
-            let biased = ellipse_centre_pixel(&cam.model, &circle).unwrap();
-            assert!((it.ellipse_centre_px() - biased).norm() < 1e-9);
-            // 12 mm at ~2 m: radius 2800 · 6 / 2000 ≈ 8.4 px, tilt ≤ ~30°.
-            assert!(
-                it.ellipse.semi_major > 7.5 && it.ellipse.semi_major < 9.5,
-                "{it:?}"
-            );
-            assert!(it.ellipse.semi_minor / it.ellipse.semi_major > 0.8);
-            // The bias is real but small (module docs of ellipse_bias).
-            let bias = (it.ellipse_centre_px() - it.centre_px).norm();
-            assert!(bias < 0.05, "bias {bias} px");
-        }
-    }
-
-    #[test]
-    fn the_ellipse_matches_densely_projected_circle_points() {
-        // Independent check of shape and orientation: project points of
-        // the circle through the full (distorted) camera and evaluate them
-        // in the drawn ellipse's own axes: ρ = 1 to the distortion's
-        // curvature over the target (~1e-5).
-        let cam = &true_cameras(&StereoRigConfig::default())[1];
-        let t = demo_target_set(&Point3::new(0.0, 0.0, 2000.0))[3];
-        let it = target_ellipse(cam, 3, &t).unwrap();
-        let n = t.normal.into_inner();
-        let a = n.cross(&Vector3::x()).normalize();
-        let b = n.cross(&a);
-        let e = &it.ellipse;
-        let (s, c) = e.angle_deg.to_radians().sin_cos();
-        let mut worst: f64 = 0.0;
-        for k in 0..360 {
-            let th = f64::from(k).to_radians();
-            let p = t.centre_mm + t.radius_mm * (th.cos() * a + th.sin() * b);
-            let px = cam.project(&p).unwrap();
-            let (dx, dy) = (px.x - e.x, px.y - e.y);
-            let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
-            let rho = ((u / e.semi_major).powi(2) + (v / e.semi_minor).powi(2)).sqrt();
-            worst = worst.max((rho - 1.0).abs());
-        }
-        assert!(worst < 1e-4, "worst |ρ − 1| = {worst}");
-    }
-
-    #[test]
-    fn rendered_centres_are_located_back_within_the_noise() {
-        let rig = small_rig();
-        let targets = big_targets();
-        let params = ir_render_params();
-        let locate = Params::default();
-        for (k, cam) in rig.iter().enumerate() {
-            let frame = render_camera_image(cam, &targets, &params, 7 + k as u64).unwrap();
-            assert_eq!((frame.image.width(), frame.image.height()), (512, 384));
-            assert_eq!(frame.targets.len(), 12, "hidden: {:?}", frame.hidden);
-            let report = locate_targets(&frame.image, Method::PointLine, &locate).unwrap();
-            assert_eq!(report.targets.len(), 12, "{:?}", report.warnings);
-            let mut sum2 = 0.0;
-            for truth in &frame.targets {
-                let c = truth.ellipse_centre_px();
-                let found = report
-                    .targets
-                    .iter()
-                    .min_by(|p, q| {
-                        let d =
-                            |t: &&crate::pipeline::targets::Target| (t.x - c.x).hypot(t.y - c.y);
-                        d(p).total_cmp(&d(q))
-                    })
-                    .unwrap();
-                let err = (found.x - c.x).hypot(found.y - c.y);
-                // Point-line on an 8 px target with 1.5 gray levels of noise
-                // over 200 of contrast: a few hundredths of a pixel (the
-                // targets module's accuracy table); 4σ of its own estimate
-                // plus 0.01 px of method bias.
-                let sigma = found.sigma_px.unwrap();
-                assert!(
-                    err < 4.0 * sigma * std::f64::consts::SQRT_2 + 0.01,
-                    "camera {k} target {}: error {err} px, σ {sigma}",
-                    truth.index
-                );
-                sum2 += err * err;
-            }
-            let rms = (sum2 / 12.0).sqrt();
-            assert!(rms < 0.05, "camera {k}: rms {rms} px");
-        }
-    }
-
-    #[test]
-    fn noise_free_centres_are_located_to_a_hundredth_of_a_pixel() {
-        let rig = small_rig();
-        let params = RenderParams {
-            noise_sigma: 0.0,
-            ..ir_render_params()
-        };
-        let frame = render_camera_image(&rig[0], &big_targets(), &params, 1).unwrap();
-        let report = locate_targets(&frame.image, Method::PointLine, &Params::default()).unwrap();
-        for truth in &frame.targets {
-            let c = truth.ellipse_centre_px();
-            let err = report
-                .targets
-                .iter()
-                .map(|t| (t.x - c.x).hypot(t.y - c.y))
-                .fold(f64::MAX, f64::min);
-            assert!(err < 0.01, "target {}: {err} px", truth.index);
-        }
-    }
-
-    #[test]
-    fn hidden_targets_and_bad_scales_are_reported() {
-        let cam = &small_rig()[0];
-        let centre = Point3::new(0.0, 0.0, 2000.0);
-        let away = CircularTarget {
-            centre_mm: centre,
-            normal: Vector3::z_axis(),
-            radius_mm: 6.0,
-        };
-        let outside = CircularTarget {
-            centre_mm: Point3::new(1500.0, 0.0, 2000.0),
-            normal: -Vector3::z_axis(),
-            radius_mm: 6.0,
-        };
-        let behind = CircularTarget {
-            centre_mm: Point3::new(0.0, 0.0, -500.0),
-            normal: Vector3::z_axis(),
-            radius_mm: 6.0,
-        };
-        let frame =
-            render_camera_image(cam, &[away, outside, behind], &ir_render_params(), 3).unwrap();
-        assert!(frame.targets.is_empty());
-        assert_eq!(
-            frame.hidden,
-            vec![
-                (0, Hidden::FacingAway),
-                (1, Hidden::OutsideImage),
-                (2, Hidden::NotAnEllipse)
-            ]
-        );
-        assert!(matches!(
-            scaled_camera(&cam.model, 0.0),
-            Err(StereoImageError::BadScale(_))
-        ));
-        // Scaling keeps the principal point's place on the sensor.
-        let full = &true_cameras(&StereoRigConfig::default())[0].model;
-        let half = scaled_camera(full, 0.5).unwrap();
-        assert_eq!((half.width, half.height), (1024, 768));
-        let rel = |m: &CameraModel| (m.intrinsics.cx + 0.5) / f64::from(m.width);
-        assert!((rel(full) - rel(&half)).abs() < 1e-12);
-    }
-}
+mod tests;

@@ -316,6 +316,75 @@ pub fn calibration_grid(centre: &Point3<f64>, size_mm: f64) -> Vec<Point3<f64>> 
         .collect()
 }
 
+/// The seed's calibration end effector (§3.2): nine passive 12 mm targets
+/// around a laser-tracker SMR on a plate that faces the rig, "made by
+/// manually positioning the passive targets", so their barycentre misses
+/// the SMR and each target misses its design position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationEndEffector {
+    /// Design positions relative to the targets' barycentre (mm, rig
+    /// frame): a 3x3 grid at 30 mm pitch in the plate. This is what a
+    /// calibration knows.
+    pub nominal_mm: Vec<Vector3<f64>>,
+    /// As-built positions relative to the SMR (mm, rig frame).
+    pub actual_mm: Vec<Vector3<f64>>,
+    /// The plate's normal (rig frame), towards the rig.
+    pub normal: Unit<Vector3<f64>>,
+    /// Target radius (mm).
+    pub radius_mm: f64,
+}
+
+impl CalibrationEndEffector {
+    /// The as-built targets with the SMR at `smr_mm` (the end effector is
+    /// only translated between grid points, as in the seed).
+    pub fn targets_at(&self, smr_mm: &Point3<f64>) -> Vec<CircularTarget> {
+        self.actual_mm
+            .iter()
+            .map(|o| CircularTarget {
+                centre_mm: smr_mm + o,
+                normal: self.normal,
+                radius_mm: self.radius_mm,
+            })
+            .collect()
+    }
+
+    /// The as-built barycentre − SMR (mm): the constant offset that only
+    /// translates a calibration's frame.
+    pub fn barycentre_offset_mm(&self) -> Vector3<f64> {
+        self.actual_mm.iter().sum::<Vector3<f64>>() / self.actual_mm.len() as f64
+    }
+}
+
+/// The end effector of the virtual rig: the plate faces −z (the rig), the
+/// barycentre is (2.5, −1.8, 1.2) mm from the SMR, and each target is
+/// placed with σ = 0.3 mm per in-plane axis (seeded).
+pub fn calibration_end_effector(seed: u64) -> CalibrationEndEffector {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let placement = Normal::new(0.0, 0.3).expect("a positive constant sigma");
+    let nominal_mm: Vec<Vector3<f64>> = (0..9)
+        .map(|k| {
+            Vector3::new(
+                30.0 * f64::from(k % 3) - 30.0,
+                30.0 * f64::from(k / 3) - 30.0,
+                0.0,
+            )
+        })
+        .collect();
+    let miss = Vector3::new(2.5, -1.8, 1.2);
+    let actual_mm = nominal_mm
+        .iter()
+        .map(|n| {
+            n + miss + Vector3::new(placement.sample(&mut rng), placement.sample(&mut rng), 0.0)
+        })
+        .collect();
+    CalibrationEndEffector {
+        nominal_mm,
+        actual_mm,
+        normal: -Vector3::z_axis(),
+        radius_mm: 6.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,6 +444,30 @@ mod tests {
             .sum::<f64>()
             / 4000.0;
         assert!((d.sqrt() / (0.015 * 3f64.sqrt()) - 1.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn the_end_effector_is_built_by_hand() {
+        let e = calibration_end_effector(4);
+        assert_eq!(e.nominal_mm.len(), 9);
+        let nominal_mean = e.nominal_mm.iter().sum::<Vector3<f64>>() / 9.0;
+        assert!(nominal_mean.norm() < 1e-12);
+        // The barycentre misses the SMR by the built-in (2.5, −1.8, 1.2) mm
+        // plus the mean placement error (σ 0.3/3 = 0.1 mm per axis).
+        let miss = e.barycentre_offset_mm() - Vector3::new(2.5, -1.8, 1.2);
+        assert!(miss.norm() < 0.5 && miss.z.abs() < 1e-12, "{miss}");
+        let smr = Point3::new(10.0, 20.0, 2000.0);
+        for (t, (a, n)) in e
+            .targets_at(&smr)
+            .iter()
+            .zip(e.actual_mm.iter().zip(&e.nominal_mm))
+        {
+            assert_eq!(t.centre_mm, smr + a);
+            let placement = a - n - Vector3::new(2.5, -1.8, 1.2);
+            assert!(placement.norm() < 1.5, "{placement}");
+        }
+        assert_eq!(calibration_end_effector(4), e);
+        assert_ne!(calibration_end_effector(5), e);
     }
 
     #[test]

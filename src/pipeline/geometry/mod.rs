@@ -16,6 +16,8 @@
 //! | `pose_parameters`, `equilibrated_covariance` | shared pieces of the fits | |
 //! | `ellipse_bias` | perspective bias of ellipse centres | [`ellipse_bias::perspective_bias_px`] |
 //! | `bias_corrected_targets` | triangulation with the bias removed | [`bias_corrected_targets::triangulate_bias_corrected`] |
+//! | `fronto_parallel` | a target re-located in a rectified view of its plane | [`fronto_parallel::relocate_target`] |
+//! | `iterative_refinement` | calibration with re-located target centres (ref. \[55\]) | [`iterative_refinement::calibrate_iteratively`] |
 //!
 //! Every result is plain data a panel can show directly: parameters with
 //! their standard deviations and "poorly observed" flags
@@ -29,6 +31,8 @@ pub mod calibration_init;
 pub mod camera;
 pub mod ellipse_bias;
 pub mod equilibrated_covariance;
+pub mod fronto_parallel;
+pub mod iterative_refinement;
 pub mod pose;
 pub mod pose_parameters;
 pub mod rigid;
