@@ -1,5 +1,6 @@
-//! Speed of the geometry core: undistortion, triangulation, the rigid fit
-//! and camera calibration (release build:
+//! Speed of the geometry core: undistortion, triangulation, the rigid fit,
+//! camera calibration, and the iterative calibration from images (one
+//! target's fronto-parallel re-localisation, the whole refinement) (release build:
 //! `cargo bench --no-default-features --bench geometry`).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -7,9 +8,16 @@ use nalgebra::{Point2, Point3, Vector3};
 use poselab::pipeline::geometry::calibration::{
     calibrate_camera, CalibrationOptions, CalibrationView,
 };
+use poselab::pipeline::geometry::ellipse_bias::CircleInCamera;
+use poselab::pipeline::geometry::fronto_parallel::relocate_target;
+use poselab::pipeline::geometry::iterative_refinement::{calibrate_iteratively, RefinementOptions};
 use poselab::pipeline::geometry::rigid::rigid_transform;
 use poselab::pipeline::geometry::triangulation::triangulate_point;
-use poselab::sim::stereo_rig::{calibration_grid, StereoRigConfig, VirtualStereoRig};
+use poselab::pipeline::targets::{Method, Params, TargetWorkspace};
+use poselab::sim::stereo_images::{ir_render_params, render_calibration_grid};
+use poselab::sim::stereo_rig::{
+    calibration_end_effector, calibration_grid, StereoRigConfig, VirtualStereoRig,
+};
 use std::hint::black_box;
 
 fn rig(sigma_px: f64) -> VirtualStereoRig {
@@ -112,11 +120,63 @@ fn bench_calibrate(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_refinement(c: &mut Criterion) {
+    let sim = rig(0.0);
+    let camera = sim.cameras[0];
+    let grid = calibration_grid(&sim.volume_centre(), 400.0);
+    let effector = calibration_end_effector(2);
+    let data = render_calibration_grid(&camera, &grid, &grid, &effector, &ir_render_params(), 3)
+        .expect("the grid is seen");
+    let mut g = c.benchmark_group("iterative_refinement");
+    // One seed-sized target (12 mm at 2 m, ~8 px), re-located with the
+    // true model: the unit of work of an iteration (1125 per camera).
+    let target = effector.targets_at(&grid[62])[4];
+    let camera_from_rig = camera.rig_from_camera.inverse();
+    let circle = CircleInCamera {
+        centre_mm: camera_from_rig * target.centre_mm,
+        normal: camera_from_rig.rotation * target.normal,
+        radius_mm: target.radius_mm,
+    };
+    let placed = &data.images[data.views[0].points[62].targets[4].image];
+    let mut workspace = TargetWorkspace::default();
+    g.bench_function("relocate one target (point-line)", |b| {
+        b.iter(|| {
+            relocate_target(
+                black_box(placed),
+                &camera.model,
+                &circle,
+                Method::PointLine,
+                &Params::default(),
+                12.0,
+                &mut workspace,
+            )
+            .map(|r| r.pixel.x)
+            .unwrap_or(0.0)
+        })
+    });
+    g.sample_size(10);
+    g.bench_function("calibrate_iteratively, 5x5x5 grid x 9 targets", |b| {
+        b.iter(|| {
+            calibrate_iteratively(
+                2048,
+                1536,
+                black_box(&data.views),
+                &data.images,
+                &RefinementOptions::default(),
+            )
+            .map(|r| r.calibration.rms_px)
+            .unwrap_or(0.0)
+        })
+    });
+    g.finish();
+}
+
 criterion_group!(
     benches,
     bench_undistort,
     bench_triangulate,
     bench_rigid,
-    bench_calibrate
+    bench_calibrate,
+    bench_refinement
 );
 criterion_main!(benches);

@@ -1,7 +1,8 @@
 //! Snapshots of the Stereo panel (feature `snapshots`): the virtual IR
 //! stereo system's two frames with located targets and ids, the
-//! triangulated points in top/side views with reprojection errors, and the
-//! calibration result with 1σ per parameter. `UPDATE_SNAPSHOTS=1` rewrites
+//! triangulated points in top/side views with reprojection errors and the
+//! perspective-bias correction per point, and the calibration result with
+//! 1σ per parameter. `UPDATE_SNAPSHOTS=1` rewrites
 //! the references; `POSELAB_SCREENSHOTS=1` also writes `screenshots/`.
 
 use egui_kittest::kittest::Queryable;
@@ -48,16 +49,57 @@ fn images_and_triangulated_points() {
         // plus the calibration's error and the ~0.01 px perspective bias.
         let e = p.error_um.unwrap();
         assert!(e < 150.0, "T{}: {e} µm from truth", n + 1);
-        // What the table shows is the pipeline's number.
+        // The bias correction: a few thousandths of a pixel for 12 mm
+        // targets tilted ≤ 35° at 2 m (`ellipse_bias` tests), a few µm in
+        // 3D; far below the ~30 µm localisation noise.
+        let c = p
+            .corrected
+            .as_ref()
+            .expect("every identified point is corrected");
+        for b in c.correction_px {
+            assert!(b > 1e-4 && b < 0.05, "T{}: correction {b} px", n + 1);
+        }
+        assert!(c.shift_um > 0.01 && c.shift_um < 30.0, "T{}: {c:?}", n + 1);
+        assert!(c.error_um < 150.0, "T{}: {c:?}", n + 1);
+        // What the table shows is the pipeline's number: the corrected
+        // triangulation and its correction, by default.
+        let shown = &c.triangulated;
         for text in [
-            format!("{:.3}", t.point_mm.z),
-            format!("{:.4} px", t.reproj_rms_px),
+            format!("{:.3}", shown.point_mm.z),
+            format!("{:.4} px", shown.reproj_rms_px),
+            format!("{:.4} px", c.correction_px[1]),
+            format!("{:.1} µm", c.shift_um),
         ] {
             assert!(h.query_all_by_label(&text).next().is_some(), "{text}");
         }
     }
     h.get_by_label("12 of 12 targets triangulated · located 12/12 (cameras 0/1) · point-line");
+    let largest = capture
+        .points
+        .iter()
+        .filter_map(|p| p.corrected.as_ref())
+        .flat_map(|c| c.correction_px)
+        .fold(0.0, f64::max);
+    let moved = capture
+        .points
+        .iter()
+        .filter_map(|p| p.corrected.as_ref())
+        .map(|c| c.shift_um)
+        .fold(0.0, f64::max);
+    h.get_by_label(&format!(
+        "Perspective bias removed from 12 of 12 points (radius 6 mm): ellipse centres moved up to {largest:.4} px, points up to {moved:.1} µm"
+    ));
     snapshot(&mut h, "stereo_points");
+
+    // Off: the plain triangulation of the ellipse centres, no bias columns.
+    h.get_by_label("Correct perspective bias").click();
+    h.run();
+    assert!(!h.state().correct_bias);
+    assert!(h.query_by_label("bias cam 0").is_none());
+    for p in &capture.points {
+        let plain = format!("{:.4} px", p.triangulated.reproj_rms_px);
+        assert!(h.query_all_by_label(&plain).next().is_some(), "{plain}");
+    }
 }
 
 #[test]

@@ -3,19 +3,26 @@
 //! (observation level), renders both cameras' frames of a 3D target set
 //! (`sim::stereo_images`), locates the targets with the targets module,
 //! matches them between the cameras by triangulating every pair and keeping
-//! the consistent ones, and triangulates. The panel shows the two images
-//! with the located ellipses and ids, the points in top and side views,
-//! per-point reprojection errors and the calibration with 1σ per parameter.
+//! the consistent ones, and triangulates. The targets' radius and the
+//! fixture's design layout are known, so the job also triangulates the
+//! identified targets with the perspective bias of their ellipse centres
+//! removed (`pipeline::geometry::bias_corrected_targets`); a toggle picks
+//! which of the two results the panel shows, and the table gives each
+//! point's correction (px per camera, µm in 3D). The panel shows the two
+//! images with the located ellipses and ids, the points in top and side
+//! views, per-point reprojection errors and the calibration with 1σ per
+//! parameter.
 
 use std::sync::Arc;
 
 use egui::Color32;
 use egui_plot::{Plot, PlotPoint, PlotPoints, Points, Text};
-use nalgebra::Point3;
+use nalgebra::{Point2, Point3};
 
 use super::camera_view::CameraView;
 use super::overlay::Shape;
 use crate::jobs::{Job, JobContext, JobError, JobState, Progress};
+use crate::pipeline::geometry::bias_corrected_targets::triangulate_bias_corrected;
 use crate::pipeline::geometry::calibration::{
     calibrate_camera, CalibrationOptions, CalibrationView, CameraCalibration,
 };
@@ -56,6 +63,19 @@ impl Default for StereoSettings {
     }
 }
 
+/// A target triangulated from bias-corrected centres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CorrectedPoint {
+    /// The pipeline's triangulation of the corrected centres.
+    pub triangulated: TriangulatedPoint,
+    /// Size of the correction of the ellipse centre in each camera (px).
+    pub correction_px: [f64; 2],
+    /// How far the correction moved the 3D point (µm).
+    pub shift_um: f64,
+    /// Distance to the true target centre (µm).
+    pub error_um: f64,
+}
+
 /// One triangulated target.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StereoPoint {
@@ -70,6 +90,18 @@ pub struct StereoPoint {
     pub sigma_um: Option<f64>,
     /// Distance to the true target centre (µm), if identified.
     pub error_um: Option<f64>,
+    /// The bias-corrected triangulation (identified targets).
+    pub corrected: Option<CorrectedPoint>,
+}
+
+impl StereoPoint {
+    /// The triangulation shown: corrected when asked for and available.
+    pub fn shown(&self, corrected: bool) -> &TriangulatedPoint {
+        match (&self.corrected, corrected) {
+            (Some(c), true) => &c.triangulated,
+            _ => &self.triangulated,
+        }
+    }
 }
 
 /// What a capture produces.
@@ -89,6 +121,10 @@ pub struct StereoCapture {
     pub layout_len: usize,
     /// The simulator's true camera parameters (fx … k3), per camera.
     pub true_params: Vec<[f64; 9]>,
+    /// The targets' radius the bias correction used (mm).
+    pub target_radius_mm: f64,
+    /// Why the bias correction could not be applied, if it could not.
+    pub correction_error: Option<String>,
 }
 
 fn failed(what: &str) -> impl Fn(String) -> JobError + '_ {
@@ -211,9 +247,14 @@ pub fn run_capture(settings: StereoSettings, ctx: &JobContext) -> Result<StereoC
             sigma_um,
             error_um: nearest.map(|(_, d)| d * 1000.0),
             triangulated: t,
+            corrected: None,
         });
     }
     points.sort_by_key(|p| p.id.unwrap_or(usize::MAX));
+    ctx.checkpoint()?;
+    ctx.progress(0.95, "removing the perspective bias");
+    let radius_mm = layout.first().map_or(6.0, |t| t.radius_mm);
+    let correction_error = correct_bias(&mut points, &reports, &cameras, &layout, radius_mm).err();
     ctx.progress(1.0, "done");
     Ok(StereoCapture {
         settings,
@@ -223,7 +264,51 @@ pub fn run_capture(settings: StereoSettings, ctx: &JobContext) -> Result<StereoC
         points,
         layout_len: layout.len(),
         true_params: sim.cameras.iter().map(|c| c.model.params()).collect(),
+        target_radius_mm: radius_mm,
+        correction_error,
     })
+}
+
+/// Triangulates the identified points again from bias-corrected centres:
+/// the fixture's design layout (the demo set's positions and normals)
+/// gives the rigid set whose pose supplies each target's normal.
+fn correct_bias(
+    points: &mut [StereoPoint],
+    reports: &[TargetReport],
+    cameras: &[PosedCamera],
+    layout: &[crate::sim::stereo_rig::CircularTarget],
+    radius_mm: f64,
+) -> Result<(), String> {
+    let identified: Vec<usize> = (0..points.len())
+        .filter(|&i| points[i].id.is_some())
+        .collect();
+    let pixels: Vec<Vec<Point2<f64>>> = identified
+        .iter()
+        .map(|&i| {
+            let p = &points[i];
+            (0..2)
+                .map(|k| {
+                    let t = &reports[k].targets[p.detections[k]];
+                    Point2::new(t.x, t.y)
+                })
+                .collect()
+        })
+        .collect();
+    let design = |i: &usize| &layout[points[*i].id.unwrap_or(1) - 1];
+    let layout_mm: Vec<Point3<f64>> = identified.iter().map(|i| design(i).centre_mm).collect();
+    let normals: Vec<_> = identified.iter().map(|i| design(i).normal).collect();
+    let fixed = triangulate_bias_corrected(cameras, &pixels, &layout_mm, &normals, radius_mm)
+        .map_err(|e| format!("bias correction: {e}"))?;
+    for (n, (&i, t)) in identified.iter().zip(fixed.targets).enumerate() {
+        let p = &mut points[i];
+        p.corrected = Some(CorrectedPoint {
+            correction_px: [0, 1].map(|k| (fixed.corrected_px[n][k] - pixels[n][k]).norm()),
+            shift_um: (t.point_mm - p.triangulated.point_mm).norm() * 1000.0,
+            error_um: (t.point_mm - layout_mm[n]).norm() * 1000.0,
+            triangulated: t,
+        });
+    }
+    Ok(())
 }
 
 /// Which part of the panel is shown.
@@ -237,12 +322,13 @@ pub enum StereoView {
 }
 
 /// The Stereo panel's state.
-#[derive(Default)]
 pub struct StereoPanel {
     /// Settings of the next capture.
     pub settings: StereoSettings,
     /// The part shown.
     pub view: StereoView,
+    /// Show the triangulation of the bias-corrected centres.
+    pub correct_bias: bool,
     /// The last capture.
     pub capture: Option<StereoCapture>,
     /// The last failure.
@@ -252,6 +338,22 @@ pub struct StereoPanel {
     job: Option<Job<StereoCapture>>,
     progress: Progress,
     cameras: [CameraView; 2],
+}
+
+impl Default for StereoPanel {
+    fn default() -> Self {
+        Self {
+            settings: StereoSettings::default(),
+            view: StereoView::default(),
+            correct_bias: true,
+            capture: None,
+            error: None,
+            started: false,
+            job: None,
+            progress: Progress::default(),
+            cameras: Default::default(),
+        }
+    }
 }
 
 const MATCHED: Color32 = Color32::from_rgb(60, 220, 90);
@@ -367,9 +469,19 @@ impl StereoPanel {
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
-        if self.capture.is_none() {
+        let Some(capture) = &self.capture else {
             ui.label("No capture yet.");
             return;
+        };
+        if self.correct_bias {
+            match &capture.correction_error {
+                Some(e) => {
+                    ui.colored_label(ui.visuals().warn_fg_color, e);
+                }
+                None => {
+                    ui.label(bias_summary(capture));
+                }
+            }
         }
         match self.view {
             StereoView::Points => self.points_ui(ui),
@@ -394,6 +506,11 @@ impl StereoPanel {
                         ui.selectable_value(&mut self.settings.method, m, m.name());
                     }
                 });
+            ui.checkbox(&mut self.correct_bias, "Correct perspective bias")
+                .on_hover_text(
+                    "Triangulate the identified targets from ellipse centres corrected for the \
+                     perspective bias (known radius and layout)",
+                );
             ui.separator();
             ui.selectable_value(&mut self.view, StereoView::Points, "Images & points");
             ui.selectable_value(&mut self.view, StereoView::Calibration, "Calibration");
@@ -430,6 +547,7 @@ impl StereoPanel {
         let Some(capture) = &self.capture else {
             return;
         };
+        let corrected = self.correct_bias;
         let avail = ui.available_size();
         let image_h = (avail.y * 0.5).max(150.0);
         let half_w = (avail.x - ui.spacing().item_spacing.x) / 2.0;
@@ -453,12 +571,17 @@ impl StereoPanel {
             let xz: Vec<[f64; 2]> = capture
                 .points
                 .iter()
-                .map(|p| [p.triangulated.point_mm.x, p.triangulated.point_mm.z])
+                .map(|p| [p.shown(corrected).point_mm.x, p.shown(corrected).point_mm.z])
                 .collect();
             let zy: Vec<[f64; 2]> = capture
                 .points
                 .iter()
-                .map(|p| [p.triangulated.point_mm.z, -p.triangulated.point_mm.y])
+                .map(|p| {
+                    [
+                        p.shown(corrected).point_mm.z,
+                        -p.shown(corrected).point_mm.y,
+                    ]
+                })
                 .collect();
             let labels: Vec<String> = capture
                 .points
@@ -502,7 +625,7 @@ impl StereoPanel {
                 egui::ScrollArea::vertical()
                     .id_salt("stereo-points-table")
                     .max_height(rest_h - 24.0)
-                    .show(ui, |ui| points_table(ui, capture));
+                    .show(ui, |ui| points_table(ui, capture, corrected));
             });
         });
     }
@@ -576,27 +699,53 @@ impl StereoPanel {
     }
 }
 
-fn points_table(ui: &mut egui::Ui, capture: &StereoCapture) {
+/// The line above the points: the size of the bias correction.
+fn bias_summary(capture: &StereoCapture) -> String {
+    let corrected: Vec<&CorrectedPoint> = capture
+        .points
+        .iter()
+        .filter_map(|p| p.corrected.as_ref())
+        .collect();
+    let px = corrected
+        .iter()
+        .flat_map(|c| c.correction_px)
+        .fold(0.0, f64::max);
+    let um = corrected.iter().map(|c| c.shift_um).fold(0.0, f64::max);
+    format!(
+        "Perspective bias removed from {} of {} points (radius {} mm): ellipse centres moved up to {px:.4} px, points up to {um:.1} µm",
+        corrected.len(),
+        capture.points.len(),
+        capture.target_radius_mm
+    )
+}
+
+fn points_table(ui: &mut egui::Ui, capture: &StereoCapture, corrected: bool) {
+    let with_bias = corrected && capture.correction_error.is_none();
+    let mut headers = vec![
+        "id",
+        "X (mm)",
+        "Y (mm)",
+        "Z (mm)",
+        "σ 3D",
+        "|e| cam 0",
+        "|e| cam 1",
+        "RMS",
+        "Δ truth",
+    ];
+    if with_bias {
+        headers.extend(["bias cam 0", "bias cam 1", "3D shift"]);
+    }
     egui::Grid::new("stereo-points")
         .striped(true)
-        .num_columns(9)
+        .num_columns(headers.len())
         .show(ui, |ui| {
-            for h in [
-                "id",
-                "X (mm)",
-                "Y (mm)",
-                "Z (mm)",
-                "σ 3D",
-                "|e| cam 0",
-                "|e| cam 1",
-                "RMS",
-                "Δ truth",
-            ] {
-                ui.strong(h);
+            for h in &headers {
+                ui.strong(*h);
             }
             ui.end_row();
             for p in &capture.points {
-                let t = &p.triangulated;
+                let fix = p.corrected.as_ref().filter(|_| with_bias);
+                let t = p.shown(with_bias);
                 ui.monospace(p.id.map_or("T?".to_string(), |id| format!("T{id}")));
                 for v in [t.point_mm.x, t.point_mm.y, t.point_mm.z] {
                     ui.monospace(format!("{v:.3}"));
@@ -606,7 +755,23 @@ fn points_table(ui: &mut egui::Ui, capture: &StereoCapture) {
                     ui.monospace(format!("{:.4} px", e.norm()));
                 }
                 ui.monospace(format!("{:.4} px", t.reproj_rms_px));
-                ui.monospace(p.error_um.map_or("–".into(), |e| format!("{e:.1} µm")));
+                let error = fix.map(|c| c.error_um).or(p.error_um);
+                ui.monospace(error.map_or("–".into(), |e| format!("{e:.1} µm")));
+                if with_bias {
+                    match fix {
+                        Some(c) => {
+                            for b in c.correction_px {
+                                ui.monospace(format!("{b:.4} px"));
+                            }
+                            ui.monospace(format!("{:.1} µm", c.shift_um));
+                        }
+                        None => {
+                            for _ in 0..3 {
+                                ui.monospace("–");
+                            }
+                        }
+                    }
+                }
                 ui.end_row();
             }
         });

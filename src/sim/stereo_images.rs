@@ -232,14 +232,12 @@ pub fn target_ellipse(
     })
 }
 
-/// Renders `camera`'s frame of `targets` (its model's image size); `seed`
-/// seeds the sensor noise.
-pub fn render_camera_image(
+/// The targets `camera` sees (their image ellipses) and the others with
+/// the reason.
+fn imaged_targets(
     camera: &PosedCamera,
     targets: &[CircularTarget],
-    params: &RenderParams,
-    seed: u64,
-) -> Result<CameraImage, StereoImageError> {
+) -> (Vec<ImagedTarget>, Vec<(usize, Hidden)>) {
     let mut imaged = Vec::with_capacity(targets.len());
     let mut hidden = Vec::new();
     for (i, t) in targets.iter().enumerate() {
@@ -248,6 +246,18 @@ pub fn render_camera_image(
             Err(why) => hidden.push((i, why)),
         }
     }
+    (imaged, hidden)
+}
+
+/// Renders `camera`'s frame of `targets` (its model's image size); `seed`
+/// seeds the sensor noise.
+pub fn render_camera_image(
+    camera: &PosedCamera,
+    targets: &[CircularTarget],
+    params: &RenderParams,
+    seed: u64,
+) -> Result<CameraImage, StereoImageError> {
+    let (imaged, hidden) = imaged_targets(camera, targets);
     let specs: Vec<EllipseSpec> = imaged.iter().map(|t| t.ellipse).collect();
     let image = render_targets(
         camera.model.width,
@@ -303,14 +313,7 @@ pub fn render_target_patches(
     if !(margin_px.is_finite() && margin_px >= 1.0 && margin_px <= 1000.0) {
         return Err(StereoImageError::BadMargin(margin_px));
     }
-    let mut imaged = Vec::with_capacity(targets.len());
-    let mut hidden = Vec::new();
-    for (i, t) in targets.iter().enumerate() {
-        match target_ellipse(camera, i, t) {
-            Ok(it) => imaged.push(it),
-            Err(why) => hidden.push((i, why)),
-        }
-    }
+    let (imaged, hidden) = imaged_targets(camera, targets);
     let (width, height) = (camera.model.width as i64, camera.model.height as i64);
     // Blur reach of a neighbour into the patch.
     let reach = 4.0 * params.blur_sigma_px + 2.0;

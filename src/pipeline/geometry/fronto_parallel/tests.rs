@@ -4,7 +4,9 @@ use super::*;
 use crate::pipeline::geometry::camera::tests::rig_camera;
 use crate::pipeline::geometry::camera::PosedCamera;
 use crate::sim::ellipse_render::RenderParams;
-use crate::sim::stereo_images::{ir_render_params, render_target_patches, PATCH_MARGIN_PX};
+use crate::sim::stereo_images::{
+    ir_render_params, render_target_patches, TargetPatch, PATCH_MARGIN_PX,
+};
 use crate::sim::stereo_rig::CircularTarget;
 use nalgebra::{Isometry3, UnitQuaternion};
 
@@ -54,13 +56,38 @@ fn noise_free() -> RenderParams {
     }
 }
 
+/// The noise-free patch of one target in `cam`.
+fn rendered(cam: &PosedCamera, target: &CircularTarget) -> TargetPatch {
+    render_target_patches(cam, &[*target], &noise_free(), 1, PATCH_MARGIN_PX)
+        .unwrap()
+        .patches
+        .remove(0)
+}
+
+/// Point-line re-localisation with a 12 px margin.
+fn relocate(
+    placed: &PlacedImage,
+    model: &CameraModel,
+    circle: &CircleInCamera,
+    method: Method,
+) -> Result<RelocatedTarget, RelocationError> {
+    relocate_target(
+        placed,
+        model,
+        circle,
+        method,
+        &Params::default(),
+        12.0,
+        &mut TargetWorkspace::default(),
+    )
+}
+
 #[test]
 fn the_view_is_a_circle_on_the_target_plane() {
     let cam = camera();
     let target = tilted_target(50.0);
-    let patches =
-        render_target_patches(&cam, &[target], &noise_free(), 1, PATCH_MARGIN_PX).unwrap();
-    let placed = &patches.patches[0].patch;
+    let patch = rendered(&cam, &target);
+    let placed = &patch.patch;
     let view = fronto_parallel_view(placed, &cam.model, &circle_of(&target), 12.0).unwrap();
     let [a, b] = view.axes;
     let n = target.normal.into_inner();
@@ -82,7 +109,7 @@ fn the_view_is_a_circle_on_the_target_plane() {
     .unwrap();
     assert_eq!(fit.targets.len(), 1, "{:?}", fit.warnings);
     let t = &fit.targets[0];
-    let raw = patches.patches[0].truth.ellipse;
+    let raw = patch.truth.ellipse;
     assert!(raw.semi_minor / raw.semi_major < 0.7, "{raw:?}");
     // The PSF, isotropic in the raw image, is stretched by 1/cos 50° along
     // one axis of the view; that changes the fitted axes slightly but, by
@@ -101,9 +128,7 @@ fn relocation_finds_the_image_of_the_centre_not_the_ellipse_centre() {
     println!("tilt  |ellipse centre − truth|  |raw fit − truth|  |relocated − truth| (px)");
     for tilt in [0.0, 30.0, 45.0, 60.0] {
         let target = tilted_target(tilt);
-        let patches =
-            render_target_patches(&cam, &[target], &noise_free(), 1, PATCH_MARGIN_PX).unwrap();
-        let p = &patches.patches[0];
+        let p = rendered(&cam, &target);
         let truth = p.truth.centre_px;
         let raw = locate_targets_with(
             &p.patch.image,
@@ -120,16 +145,8 @@ fn relocation_finds_the_image_of_the_centre_not_the_ellipse_centre() {
         );
         let raw_error = (Point2::new(raw.x + ox, raw.y + oy) - truth).norm();
         let bias = (p.truth.ellipse_centre_px() - truth).norm();
-        let relocated = relocate_target(
-            &p.patch,
-            &cam.model,
-            &circle_of(&target),
-            Method::PointLine,
-            &Params::default(),
-            12.0,
-            &mut TargetWorkspace::default(),
-        )
-        .unwrap();
+        let relocated =
+            relocate(&p.patch, &cam.model, &circle_of(&target), Method::PointLine).unwrap();
         let error = (relocated.pixel - truth).norm();
         println!("{tilt:>4.0}°  {bias:>10.4}  {raw_error:>10.4}  {error:>10.4}");
         // Point-line's noise-free error is ~0.002 px (targets accuracy
@@ -154,23 +171,13 @@ fn a_slightly_wrong_model_still_finds_the_centre() {
     // beyond a first calibration's errors.
     let cam = pinhole_camera();
     let target = tilted_target(45.0);
-    let patches =
-        render_target_patches(&cam, &[target], &noise_free(), 1, PATCH_MARGIN_PX).unwrap();
-    let p = &patches.patches[0];
-    let relocate = |model: &CameraModel, circle: &CircleInCamera| {
-        relocate_target(
-            &p.patch,
-            model,
-            circle,
-            Method::PointLine,
-            &Params::default(),
-            12.0,
-            &mut TargetWorkspace::default(),
-        )
-        .unwrap()
-        .pixel
+    let p = rendered(&cam, &target);
+    let at = |model: &CameraModel, circle: &CircleInCamera| {
+        relocate(&p.patch, model, circle, Method::PointLine)
+            .unwrap()
+            .pixel
     };
-    let exact = relocate(&cam.model, &circle_of(&target));
+    let exact = at(&cam.model, &circle_of(&target));
     let mut wrong = cam.model;
     wrong.intrinsics.fx *= 1.001;
     wrong.intrinsics.fy *= 1.001;
@@ -182,7 +189,7 @@ fn a_slightly_wrong_model_still_finds_the_centre() {
         normal: tilt * target.normal,
         radius_mm: target.radius_mm,
     };
-    let moved = (relocate(&wrong, &guess) - exact).norm();
+    let moved = (at(&wrong, &guess) - exact).norm();
     // The plane's 1° error leaves the bias of a circle tilted by 1°,
     // f (r/Z)² δ = 2800 · (12/1500)² · 0.0175 = 0.0031 px; each of the
     // other errors moves the centre by under 0.001 px.
@@ -205,19 +212,8 @@ fn with_the_seeds_targets_the_distortion_left_out_by_the_renderer_is_negligible(
         normal: Unit::new_normalize(Vector3::new(0.4, -0.2, -1.0)),
         radius_mm: 6.0,
     };
-    let patches =
-        render_target_patches(&cam, &[target], &noise_free(), 1, PATCH_MARGIN_PX).unwrap();
-    let p = &patches.patches[0];
-    let found = relocate_target(
-        &p.patch,
-        &cam.model,
-        &circle_of(&target),
-        Method::PointLine,
-        &Params::default(),
-        12.0,
-        &mut TargetWorkspace::default(),
-    )
-    .unwrap();
+    let p = rendered(&cam, &target);
+    let found = relocate(&p.patch, &cam.model, &circle_of(&target), Method::PointLine).unwrap();
     let error = (found.pixel - p.truth.centre_px).norm();
     let bias = (p.truth.ellipse_centre_px() - p.truth.centre_px).norm();
     assert!(bias > 0.003, "bias {bias}");
@@ -231,9 +227,8 @@ fn with_the_seeds_targets_the_distortion_left_out_by_the_renderer_is_negligible(
 fn bad_inputs_are_refused() {
     let cam = camera();
     let target = tilted_target(30.0);
-    let patches =
-        render_target_patches(&cam, &[target], &noise_free(), 1, PATCH_MARGIN_PX).unwrap();
-    let placed = &patches.patches[0].patch;
+    let patch = rendered(&cam, &target);
+    let placed = &patch.patch;
     let circle = circle_of(&target);
     let view =
         |c: &CircleInCamera, margin: f64| fronto_parallel_view(placed, &cam.model, c, margin);
@@ -293,15 +288,7 @@ fn bad_inputs_are_refused() {
         .unwrap(),
         origin_px: placed.origin_px,
     };
-    let found = relocate_target(
-        &blank,
-        &cam.model,
-        &circle,
-        Method::Centroid,
-        &Params::default(),
-        12.0,
-        &mut TargetWorkspace::default(),
-    );
+    let found = relocate(&blank, &cam.model, &circle, Method::Centroid);
     assert!(
         matches!(found, Err(RelocationError::NotFound(_))),
         "{found:?}"

@@ -10,6 +10,25 @@ use crate::sim::stereo_rig::{
     StereoRigConfig,
 };
 
+fn noise_free() -> RenderParams {
+    RenderParams {
+        noise_sigma: 0.0,
+        ..ir_render_params()
+    }
+}
+
+/// The refinement with the default options.
+fn refine(scene: &Scene) -> RefinedCalibration {
+    calibrate_iteratively(
+        2048,
+        1536,
+        &scene.data.views,
+        &scene.data.images,
+        &RefinementOptions::default(),
+    )
+    .unwrap()
+}
+
 struct Scene {
     camera: PosedCamera,
     effector: CalibrationEndEffector,
@@ -130,19 +149,8 @@ fn noise_free_refinement_removes_the_single_pass_bias_in_a_few_iterations() {
     // Noise-free images and tracker: the single pass's error is the bias
     // of its image points (ellipse centres and 2D barycentres), the
     // refined one the localisation method's own noise-free error.
-    let params = RenderParams {
-        noise_sigma: 0.0,
-        ..ir_render_params()
-    };
-    let scene = scene(0, &params, 0.0, 10);
-    let refined = calibrate_iteratively(
-        2048,
-        1536,
-        &scene.data.views,
-        &scene.data.images,
-        &RefinementOptions::default(),
-    )
-    .unwrap();
+    let scene = scene(0, &noise_free(), 0.0, 10);
+    let refined = refine(&scene);
     println!("noise-free images, camera 0, point-line:");
     print_comparison(&scene, &refined);
     let (bias, barycentre) = single_pass_biases_px(&scene);
@@ -170,14 +178,7 @@ fn with_noise_the_refined_calibration_is_closer_to_the_truth() {
     // AT960's 15 µm per axis: both cameras of the rig.
     for k in 0..2 {
         let scene = scene(k, &ir_render_params(), 0.015, 20 + 10 * k as u64);
-        let refined = calibrate_iteratively(
-            2048,
-            1536,
-            &scene.data.views,
-            &scene.data.images,
-            &RefinementOptions::default(),
-        )
-        .unwrap();
+        let refined = refine(&scene);
         println!("camera {k}, sensor noise 1.5, tracker 15 µm, point-line:");
         print_comparison(&scene, &refined);
         let single = projection_error_px(&scene, &refined.single_pass);
@@ -208,11 +209,7 @@ fn with_noise_the_refined_calibration_is_closer_to_the_truth() {
 
 #[test]
 fn bad_inputs_and_the_stopping_rule() {
-    let params = RenderParams {
-        noise_sigma: 0.0,
-        ..ir_render_params()
-    };
-    let scene = scene(1, &params, 0.0, 40);
+    let scene = scene(1, &noise_free(), 0.0, 40);
     let (views, images) = (&scene.data.views, &scene.data.images);
     let run = |views: &[RefinementView], options: &RefinementOptions| {
         calibrate_iteratively(2048, 1536, views, images, options)
