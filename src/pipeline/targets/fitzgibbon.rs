@@ -40,59 +40,9 @@ use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
 
 use super::conic::Conic;
 use super::edges::EdgePoint;
+use super::scatter::{PointMoments, Scatter};
 use super::uncertainty::{conic_centre_covariance, scale_covariance};
 use super::{EllipseFit, FitError};
-
-/// A symmetric 6x6 scatter matrix Σ w rrᵀ accumulated row by row (upper
-/// triangle only; no allocation).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Scatter {
-    upper: [f64; 21],
-    rows: usize,
-}
-
-impl Scatter {
-    /// Adds the row `r` with weight `w`.
-    #[inline]
-    pub fn add(&mut self, r: &[f64; 6], w: f64) {
-        let mut k = 0;
-        for i in 0..6 {
-            let wi = w * r[i];
-            for rj in &r[i..] {
-                self.upper[k] += wi * rj;
-                k += 1;
-            }
-        }
-        self.rows += 1;
-    }
-
-    /// Adds another scatter matrix (stacking design matrices, eq. 12).
-    pub fn add_scatter(&mut self, other: &Scatter) {
-        for (a, b) in self.upper.iter_mut().zip(other.upper.iter()) {
-            *a += b;
-        }
-        self.rows += other.rows;
-    }
-
-    /// Number of rows added.
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-
-    /// The full symmetric matrix.
-    pub fn matrix(&self) -> Matrix6<f64> {
-        let mut m = Matrix6::zeros();
-        let mut k = 0;
-        for i in 0..6 {
-            for j in i..6 {
-                m[(i, j)] = self.upper[k];
-                m[(j, i)] = self.upper[k];
-                k += 1;
-            }
-        }
-        m
-    }
-}
 
 /// Hartley normalisation: p' = (p − mean)·scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -227,12 +177,12 @@ pub fn fit_point_ellipse(points: &[EdgePoint]) -> Result<EllipseFit, FitError> {
     }
     let norm = Normalisation::of_points(points.iter().map(|p| (p.x, p.y)))
         .ok_or(FitError::Degenerate("edge points coincide"))?;
-    let mut sc = Scatter::default();
+    let mut moments = PointMoments::default();
     for p in points {
         let (u, v) = norm.apply(p.x, p.y);
-        sc.add(&point_row(u, v), 1.0);
+        moments.add(u, v, 1.0);
     }
-    let mut fit = finish_constrained_fit(&sc, &norm)?;
+    let mut fit = finish_constrained_fit(&moments.scatter(), &norm)?;
     fit.centre_cov_px2 = fit
         .centre_cov_px2
         .map(|c| c * EDGE_CORRELATION_VARIANCE_FACTOR);

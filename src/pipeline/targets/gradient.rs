@@ -24,6 +24,10 @@ pub struct GradPixel {
     pub x: f64,
     /// Local row.
     pub y: f64,
+    /// Local column as an index.
+    pub col: u32,
+    /// Local row as an index.
+    pub row: u32,
     /// Unit gradient x.
     pub nx: f64,
     /// Unit gradient y.
@@ -54,39 +58,56 @@ impl GradientField {
         let (w, h) = (roi.width as usize, roi.height as usize);
         let n = w * h;
         self.roi = Some(roi);
-        for buf in [&mut self.gx, &mut self.gy, &mut self.mag] {
-            buf.clear();
-            buf.resize(n, 0.0);
-        }
         self.max_mag = 0.0;
         if w < 3 || h < 3 {
+            for buf in [&mut self.gx, &mut self.gy, &mut self.mag] {
+                buf.clear();
+                buf.resize(n, 0.0);
+            }
             return;
+        }
+        // Every interior pixel is written below; only the outer ring is
+        // zeroed, so the buffers are not cleared as a whole.
+        for buf in [&mut self.gx, &mut self.gy, &mut self.mag] {
+            buf.resize(n, 0.0);
+            buf[..w].fill(0.0);
+            buf[n - w..n].fill(0.0);
+            for row in buf[..n].chunks_exact_mut(w) {
+                row[0] = 0.0;
+                row[w - 1] = 0.0;
+            }
         }
         let stride = image.width() as usize;
         let data = image.data();
         let base = roi.y0 as usize * stride + roi.x0 as usize;
+        // The interior of each row as equal-length slices, so that the
+        // compiler drops the bounds checks and vectorises the row.
+        let m = w - 2;
+        let mut max = 0.0f32;
         for y in 1..h - 1 {
-            let r0 = &data[base + (y - 1) * stride..base + (y - 1) * stride + w];
-            let r1 = &data[base + y * stride..base + y * stride + w];
-            let r2 = &data[base + (y + 1) * stride..base + (y + 1) * stride + w];
-            for x in 1..w - 1 {
-                let (a, b, c) = (r0[x - 1] as i32, r0[x] as i32, r0[x + 1] as i32);
-                let (d, f) = (r1[x - 1] as i32, r1[x + 1] as i32);
-                let (g, hh, i) = (r2[x - 1] as i32, r2[x] as i32, r2[x + 1] as i32);
+            let row = |dy: usize| &data[base + (y + dy - 1) * stride..][..w];
+            let (r0, r1, r2) = (row(0), row(1), row(2));
+            let (a, b, c) = (&r0[..m], &r0[1..m + 1], &r0[2..m + 2]);
+            let (d, f) = (&r1[..m], &r1[2..m + 2]);
+            let (g, hh, i) = (&r2[..m], &r2[1..m + 1], &r2[2..m + 2]);
+            let k = y * w + 1;
+            let gx = &mut self.gx[k..k + m];
+            let gy = &mut self.gy[k..k + m];
+            let mag = &mut self.mag[k..k + m];
+            for j in 0..m {
+                let (a, b, c) = (a[j] as i32, b[j] as i32, c[j] as i32);
+                let (d, f) = (d[j] as i32, f[j] as i32);
+                let (g, hh, i) = (g[j] as i32, hh[j] as i32, i[j] as i32);
                 let sx = (c + 2 * f + i) - (a + 2 * d + g);
                 let sy = (g + 2 * hh + i) - (a + 2 * b + c);
-                let gx = sx as f32 * 0.125;
-                let gy = sy as f32 * 0.125;
-                let m = (gx * gx + gy * gy).sqrt();
-                let k = y * w + x;
-                self.gx[k] = gx;
-                self.gy[k] = gy;
-                self.mag[k] = m;
-                if m > self.max_mag {
-                    self.max_mag = m;
-                }
+                let (fx, fy) = (sx as f32 * 0.125, sy as f32 * 0.125);
+                gx[j] = fx;
+                gy[j] = fy;
+                mag[j] = (fx * fx + fy * fy).sqrt();
             }
+            max = mag.iter().fold(max, |acc, &v| acc.max(v));
         }
+        self.max_mag = max;
     }
 
     /// Collects the pixels whose magnitude is at least `min_fraction` of the
@@ -120,6 +141,8 @@ impl GradientField {
                 out.push(GradPixel {
                     x,
                     y,
+                    col: col as u32,
+                    row: row as u32,
                     nx,
                     ny,
                     mag: m as f64,

@@ -82,6 +82,7 @@ pub mod heikkila;
 pub mod ouellet;
 pub mod ownership;
 pub mod patraucean;
+pub mod scatter;
 pub mod uncertainty;
 
 use std::fmt;

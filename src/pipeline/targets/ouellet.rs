@@ -54,9 +54,10 @@ use nalgebra::{Matrix3, Matrix5, Vector5};
 
 use super::conic::Conic;
 use super::detection::Roi;
-use super::fitzgibbon::{Normalisation, Scatter};
+use super::fitzgibbon::Normalisation;
 use super::gradient::GradPixel;
-use super::uncertainty::NoisePropagation;
+use super::scatter::Scatter;
+use super::uncertainty::{pixel_ranges, NoisePropagation, V2};
 use super::{EllipseFit, FitError};
 
 /// Fits the line ellipse to `pixels` (ROI-local, from
@@ -144,6 +145,11 @@ pub fn fit_line_ellipse(
 }
 
 /// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
+///
+/// The row r = [a², ab, b², ac, bc, c²] of the line l = (a, b, c) is the
+/// quadratic form lᵀ·Q·l of a symmetric 3x3 Q, so θ·r and G_k·r are
+/// evaluated as ½ l·∇(lᵀQl) and their derivatives with respect to the
+/// gradient direction as ∇(lᵀQl)·l′, without building r or r′.
 fn propagate(
     pixels: &[GradPixel],
     roi: Roi,
@@ -153,44 +159,45 @@ fn propagate(
     prop: &mut NoisePropagation,
 ) {
     // δp = −H⁻¹[δSθ̃]₀..₅ and c = m + (p₃, p₄)/(2s): the centre's response
-    // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s).
+    // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s); its sixth entry (the
+    // fixed F) is 0.
     let k = -0.5 / norm.scale;
-    let g3: [f64; 5] = std::array::from_fn(|j| inv[(3, j)] * k);
-    let g4: [f64; 5] = std::array::from_fn(|j| inv[(4, j)] * k);
-    let g = |v: &[f64; 6]| -> [f64; 2] {
-        let (mut a, mut b) = (0.0, 0.0);
-        for j in 0..5 {
-            a += g3[j] * v[j];
-            b += g4[j] * v[j];
-        }
-        [a, b]
-    };
-    prop.reset(roi.width as usize, roi.height as usize);
+    // The five rows' coefficients as 2-vectors (x and y of the centre); the
+    // sixth (the fixed F) is 0.
+    let g: [V2; 5] = std::array::from_fn(|j| V2([inv[(3, j)] * k, inv[(4, j)] * k]));
+    let [t0, t1, t2, t3, t4, t5] = *theta;
+    let (xs, ys) = pixel_ranges(pixels.iter().map(|p| (p.col, p.row)));
+    prop.reset(roi.width as usize, roi.height as usize, xs, ys);
     for px in pixels {
         let (a, b, m) = (px.nx, px.ny, px.mag);
         let (u, v) = norm.apply(px.x, px.y);
         let c = -(a * u + b * v);
-        let r = [a * a, a * b, b * b, a * c, b * c, c * c];
-        // d/dφ of the row for n = (cos φ, sin φ).
+        // d/dφ of the line for n = (cos φ, sin φ).
         let (da, db, dc) = (-b, a, b * u - a * v);
-        let dr = [
-            2.0 * a * da,
-            da * b + a * db,
-            2.0 * b * db,
-            da * c + a * dc,
-            db * c + b * dc,
-            2.0 * c * dc,
+        // ∇ of θ·r with respect to (a, b, c), θ·r = ½ l·∇ and its
+        // derivative ∇·l′.
+        let te = [
+            2.0 * t0 * a + t1 * b + t3 * c,
+            t1 * a + 2.0 * t2 * b + t4 * c,
+            t3 * a + t4 * b + 2.0 * t5 * c,
         ];
-        let e: f64 = r.iter().zip(theta).map(|(x, t)| x * t).sum();
-        let de: f64 = dr.iter().zip(theta).map(|(x, t)| x * t).sum();
+        let e = 0.5 * (a * te[0] + b * te[1] + c * te[2]);
+        let de = da * te[0] + db * te[1] + dc * te[2];
+        // The same for the two rows of G at once.
+        let tg = [
+            g[0] * (2.0 * a) + g[1] * b + g[3] * c,
+            g[1] * a + g[2] * (2.0 * b) + g[4] * c,
+            g[3] * a + g[4] * b,
+        ];
+        let gr = (tg[0] * a + tg[1] * b + tg[2] * c) * 0.5;
+        let gdr = tg[0] * da + tg[1] * db + tg[2] * dc;
         // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
         // δm = n·δg, δφ = t·δg/m with t = (−b, a); G is linear, so apply
         // it to r and r′ once.
-        let (gr, gdr) = (g(&r), g(&dr));
-        let gm = [2.0 * m * e * gr[0], 2.0 * m * e * gr[1]];
-        let gphi = [m * (e * gdr[0] + de * gr[0]), m * (e * gdr[1] + de * gr[1])];
-        let ax = [gm[0] * a - gphi[0] * b, gm[1] * a - gphi[1] * b];
-        let ay = [gm[0] * b + gphi[0] * a, gm[1] * b + gphi[1] * a];
-        prop.add(px.x as usize, px.y as usize, ax, ay);
+        let gm = gr * (2.0 * m * e);
+        let gphi = (gdr * e + gr * de) * m;
+        let ax = gm * a - gphi * b;
+        let ay = gm * b + gphi * a;
+        prop.add(px.col as usize, px.row as usize, ax, ay);
     }
 }

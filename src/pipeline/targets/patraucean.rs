@@ -44,10 +44,11 @@ use super::conic::Conic;
 use super::detection::Roi;
 use super::edges::EdgePoint;
 use super::fitzgibbon::{
-    finish_constrained_fit, point_row, solve_ellipse_constrained, Normalisation, Scatter,
+    finish_constrained_fit, point_row, solve_ellipse_constrained, Normalisation,
 };
 use super::gradient::GradPixel;
-use super::uncertainty::{constrained_centre_response, NoisePropagation};
+use super::scatter::{PointMoments, Scatter};
+use super::uncertainty::{constrained_centre_response, pixel_ranges, NoisePropagation, V2};
 use super::{EllipseFit, FitError};
 use nalgebra::SMatrix;
 
@@ -116,13 +117,17 @@ pub fn fit_point_line_region(
     let norm = Normalisation::of_points(pixels.iter().map(|p| (p.x, p.y)))
         .ok_or(FitError::Degenerate("edge pixels coincide"))?;
     let max2 = pixels.iter().map(|p| p.mag).fold(0.0, f64::max).powi(2);
-    let mut sc = Scatter::default();
+    // Point rows as moments, tangent rows (last entry 0) directly.
+    let (mut points, mut tangents) = (PointMoments::default(), Scatter::default());
+    let inv_max2 = 1.0 / max2;
     for p in pixels {
         let (x, y) = norm.apply(p.x, p.y);
-        let wt = p.mag * p.mag / max2;
-        sc.add(&point_row(x, y), wt);
-        sc.add(&tangent_row(x, y, p.nx, p.ny), wt * TANGENT_WEIGHT);
+        let wt = p.mag * p.mag * inv_max2;
+        points.add(x, y, wt);
+        tangents.add_without_last(&tangent_row5(x, y, p.nx, p.ny), wt * TANGENT_WEIGHT);
     }
+    let mut sc = points.scatter();
+    sc.add_scatter(&tangents);
     let s = sc.matrix();
     let theta = solve_ellipse_constrained(&s)?;
     let mut ellipse = norm.denormalise(&Conic { theta }).to_ellipse()?;
@@ -130,7 +135,7 @@ pub fn fit_point_line_region(
     ellipse.y += roi.y0 as f64;
     let cov = noise_sigma.and_then(|sigma| {
         let g = constrained_centre_response(&s, &theta)? / norm.scale;
-        propagate(pixels, roi, &norm, &g, &theta, max2, prop);
+        propagate(pixels, roi, &norm, &g, &theta, inv_max2, prop);
         prop.covariance(sigma)
     });
     Ok(EllipseFit {
@@ -140,49 +145,62 @@ pub fn fit_point_line_region(
     })
 }
 
+/// [`tangent_row`] without its last entry, which is always 0.
+#[inline]
+fn tangent_row5(x: f64, y: f64, nx: f64, ny: f64) -> [f64; 5] {
+    let (tx, ty) = (-ny, nx);
+    [tx * x, 0.5 * (tx * y + ty * x), ty * y, 0.5 * tx, 0.5 * ty]
+}
+
 /// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
+///
+/// For a pixel at normalised p with unit gradient n, t = (−n_y, n_x), the
+/// three rows involved are the point row r, the tangent row q(t) and its
+/// derivative q′ = q(−n) with respect to the gradient direction. Their
+/// products with θ are F(p), ½∇F·t and −½∇F·n; their products with a row
+/// G_k of the centre response are the conic G_k evaluated at p (G_k·r) and
+/// U_k t_x + V_k t_y, −(U_k n_x + V_k n_y) with (U_k, V_k) = ½∇G_k(p), so
+/// no row is built.
 fn propagate(
     pixels: &[GradPixel],
     roi: Roi,
     norm: &Normalisation,
     g: &SMatrix<f64, 2, 6>,
     theta: &[f64; 6],
-    max2: f64,
+    inv_max2: f64,
     prop: &mut NoisePropagation,
 ) {
-    let (g0, g1): ([f64; 6], [f64; 6]) = (
-        std::array::from_fn(|c| g[(0, c)]),
-        std::array::from_fn(|c| g[(1, c)]),
-    );
-    let apply = |v: &[f64; 6]| -> [f64; 2] {
-        let (mut a, mut b) = (0.0, 0.0);
-        for c in 0..6 {
-            a += g0[c] * v[c];
-            b += g1[c] * v[c];
-        }
-        [a, b]
-    };
-    let dot = |a: &[f64; 6]| a.iter().zip(theta).map(|(x, t)| x * t).sum::<f64>();
+    let [a, b, c, d, e, f] = *theta;
+    // The centre response as six 2-vectors, one per conic coefficient.
+    let [g0, g1, g2, g3, g4, g5]: [V2; 6] = std::array::from_fn(|i| V2([g[(0, i)], g[(1, i)]]));
     let kw = TANGENT_WEIGHT;
-    prop.reset(roi.width as usize, roi.height as usize);
+    let (xs, ys) = pixel_ranges(pixels.iter().map(|p| (p.col, p.row)));
+    prop.reset(roi.width as usize, roi.height as usize, xs, ys);
     for p in pixels {
         let (nx, ny, m) = (p.nx, p.ny, p.mag);
         let (x, y) = norm.apply(p.x, p.y);
-        let pr = point_row(x, y);
-        let q = tangent_row(x, y, nx, ny);
-        // d/dφ of the tangent row: t′ = −n, i.e. the row of (−ny, nx).
-        let dq = tangent_row(x, y, -ny, nx);
-        let (ep, eq, deq) = (dot(&pr), dot(&q), dot(&dq));
+        let (xx, xy, yy) = (x * x, x * y, y * y);
+        // θ·r, ½∇F, θ·q and θ·q′.
+        let ep = a * xx + b * xy + c * yy + d * x + e * y + f;
+        let fx = a * x + 0.5 * (b * y + d);
+        let fy = c * y + 0.5 * (b * x + e);
+        let eq = fy * nx - fx * ny;
+        let deq = -(fx * nx + fy * ny);
+        // The same for the two rows of G at once.
+        let gp = g0 * xx + g1 * xy + g2 * yy + g3 * x + g4 * y + g5;
+        let u = g0 * x + (g1 * y + g3) * 0.5;
+        let v = g2 * y + (g1 * x + g4) * 0.5;
+        let gq = v * nx - u * ny;
+        let gdq = (u * nx + v * ny) * -1.0;
         // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ with w = m²/max²,
-        // δm = n·δg, δφ = t·δg/m, t = (−ny, nx); G is linear, so apply it
-        // to the three rows once.
-        let (wt, dw) = (m * m / max2, 2.0 * m / max2);
-        let (gp, gq, gdq) = (apply(&pr), apply(&q), apply(&dq));
-        let gm: [f64; 2] = std::array::from_fn(|i| dw * (ep * gp[i] + kw * eq * gq[i]));
-        let kphi = kw * wt / m;
-        let gphi: [f64; 2] = std::array::from_fn(|i| kphi * (eq * gdq[i] + deq * gq[i]));
-        let ax = [gm[0] * nx - gphi[0] * ny, gm[1] * nx - gphi[1] * ny];
-        let ay = [gm[0] * ny + gphi[0] * nx, gm[1] * ny + gphi[1] * nx];
-        prop.add(p.x as usize, p.y as usize, ax, ay);
+        // δm = n·δg, δφ = t·δg/m; G is linear, so it is applied to the
+        // three rows once.
+        let dw = 2.0 * m * inv_max2;
+        let kphi = kw * m * inv_max2;
+        let gm = (gp * ep + gq * (kw * eq)) * dw;
+        let gphi = (gdq * eq + gq * deq) * kphi;
+        let ax = gm * nx - gphi * ny;
+        let ay = gm * ny + gphi * nx;
+        prop.add(p.col as usize, p.row as usize, ax, ay);
     }
 }
