@@ -23,20 +23,32 @@
 //!
 //! # Filters and partial targets
 //!
-//! Blobs outside [`DetectionParams::min_area_px`]..=`max_area_px`, with too
-//! small a minor/major axis ratio (from the second moments), or a peak less
-//! than `min_contrast` above the local background are dropped. The local
-//! background and noise are the median and the MAD·1.4826 of the ROI's
-//! one-pixel border ring. Blobs touching the image border, or whose ROI
-//! would leave the image, are kept with [`PartialReason::Border`]; blobs
-//! whose pixel area is less than `min_fill_ratio` of the area of their
-//! moment ellipse (π·a·b with a, b = 2√λ of the second-moment matrix, exact
-//! for a filled ellipse) are kept with [`PartialReason::Merged`]: two
-//! touching equal discs have a fill ratio of 0.89 (0.94 when they overlap by
-//! a pixel), a digitised blurred ellipse with
-//! semi-axes ≥ 3 px has 0.97–1.0. Partial targets are reported, never
-//! fitted as if they were whole.
+//! Blobs outside [`DetectionParams::min_area_px`]..=`max_area_px` or with a
+//! peak less than `min_contrast` above the local background are dropped.
+//! The local background and noise are the median and the MAD·1.4826 of the
+//! ROI's one-pixel border ring. Blobs touching the image border, or whose
+//! ROI would leave the image, are kept with [`PartialReason::Border`].
+//!
+//! A blob whose threshold contour is not the ellipse of its own second
+//! moments within a noise-derived tolerance (`boundary.rs`) is kept with
+//! [`PartialReason::Merged`]: two merged targets, a target touching a bar
+//! or any other bright structure. The tests (`merged_tests.rs`) flag none
+//! of 500 whole ellipses (semi-axes 3–25 px, eccentricity ≤ 0.9, blur
+//! 0.5–1.5, noise 0–8), 343 of 345 merged pairs and all 200 targets
+//! touching a bar or a clump of small blobs. A fill ratio below
+//! `min_fill_ratio` (pixel area over the moment ellipse's π·a·b) also marks
+//! a blob merged. Only a blob that *is* one ellipse is dropped for too
+//! small a minor/major axis ratio (`min_axis_ratio`): a target merged with
+//! a long bar is elongated, and it is reported, not lost.
+//!
+//! # Touching groups of runs
+//!
+//! Runs of two scanned rows are joined when they overlap, so two blobs
+//! separated by fewer rows than the stride can form one group; every run
+//! that the group's first fill did not reach seeds a fill of its own.
+//! Partial targets are reported, never fitted as if they were whole.
 
+use super::boundary::{check_boundary, BoundaryPoint};
 use super::TargetError;
 use crate::pipeline::image::{BitDepth, GrayImage};
 
@@ -171,6 +183,10 @@ pub struct Blob {
     pub background: f64,
     /// Local noise: MAD·1.4826 of the border ring (gray levels).
     pub noise_sigma: f64,
+    /// Largest distance of the blob's threshold contour from its moment
+    /// ellipse relative to the point's tolerance (`boundary.rs`); above 1
+    /// at two or more points the blob is not one ellipse.
+    pub boundary_misfit: f64,
     /// Set if the blob is reported but must not be fitted.
     pub partial: Option<PartialReason>,
 }
@@ -183,6 +199,12 @@ pub struct DetectionScratch {
     visited: Vec<u8>,
     stack: Vec<(u32, u32)>,
     ring: Vec<u16>,
+    boundary: Vec<BoundaryPoint>,
+    /// Group index of each run, and the run indices ordered by group.
+    group_of: Vec<u32>,
+    members: Vec<u32>,
+    /// The window [x0, y0, x1, y1] of the last flood.
+    window: [i64; 4],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -220,19 +242,59 @@ pub fn detect_targets_with(
     }
     scan_runs(image, threshold, params.scan_stride, scratch);
     let groups = group_runs(params.scan_stride, scratch);
+    let mut members = std::mem::take(&mut scratch.members);
+    members.clear();
+    members.extend(0..scratch.runs.len() as u32);
+    members.sort_by_key(|&i| scratch.group_of[i as usize]);
     let mut blobs: Vec<Blob> = Vec::new();
-    for (seed, bbox) in groups {
-        if let Some(mut blob) = fill_blob(image, threshold, seed, bbox, params, scratch) {
-            let duplicate = blobs
+    let mut start = 0;
+    for (g, (_, bbox)) in groups.iter().enumerate() {
+        let end = start
+            + members[start..]
                 .iter()
-                .any(|b| b.bbox == blob.bbox && b.area_px == blob.area_px);
-            if !duplicate {
-                blob.id = blobs.len();
-                blobs.push(blob);
+                .take_while(|&&i| scratch.group_of[i as usize] == g as u32)
+                .count();
+        // Runs of consecutive scanned rows overlap although the blobs are
+        // apart when the gap between them is shorter than the stride: fill
+        // from every run that no earlier fill of the group reached.
+        for k in start..end {
+            let run = scratch.runs[members[k] as usize];
+            if run.x1 == u32::MAX {
+                continue;
+            }
+            let seed = (run.x0, run.y);
+            let blob = fill_blob(image, threshold, seed, *bbox, params, scratch);
+            for &j in &members[k..end] {
+                let r = scratch.runs[j as usize];
+                if r.x1 != u32::MAX && visited_in_last_flood(scratch, r.x0, r.y) {
+                    scratch.runs[j as usize].x1 = u32::MAX;
+                }
+            }
+            if let Some(mut blob) = blob {
+                let duplicate = blobs
+                    .iter()
+                    .any(|b| b.bbox == blob.bbox && b.area_px == blob.area_px);
+                if !duplicate {
+                    blob.id = blobs.len();
+                    blobs.push(blob);
+                }
             }
         }
+        start = end;
     }
+    scratch.members = members;
     Ok(blobs)
+}
+
+/// Was image pixel (x, y) filled by the last flood?
+fn visited_in_last_flood(scratch: &DetectionScratch, x: u32, y: u32) -> bool {
+    let [wx0, wy0, wx1, wy1] = scratch.window;
+    let (x, y) = (x as i64, y as i64);
+    if x < wx0 || x > wx1 || y < wy0 || y > wy1 {
+        return false;
+    }
+    let ww = (wx1 - wx0 + 1) as usize;
+    scratch.visited[(y - wy0) as usize * ww + (x - wx0) as usize] != 0
 }
 
 /// Otsu's threshold on a subsampled 256-bin histogram, in sample units;
@@ -350,12 +412,16 @@ fn group_runs(stride: u32, scratch: &mut DetectionScratch) -> Vec<((u32, u32), [
     }
     let mut groups: Vec<((u32, u32), [u32; 4])> = Vec::new();
     let mut index_of_root: Vec<u32> = vec![u32::MAX; runs.len()];
+    let group_of = &mut scratch.group_of;
+    group_of.clear();
     for (i, &r) in runs.iter().enumerate() {
         let root = find(parent, i as u32) as usize;
         if index_of_root[root] == u32::MAX {
             index_of_root[root] = groups.len() as u32;
+            group_of.push(groups.len() as u32);
             groups.push(((r.x0, r.y), [r.x0, r.y, r.x1, r.y]));
         } else {
+            group_of.push(index_of_root[root]);
             let g = &mut groups[index_of_root[root] as usize].1;
             g[0] = g[0].min(r.x0);
             g[2] = g[2].max(r.x1);
@@ -415,7 +481,7 @@ fn fill_blob(
     let cyy = fill.syy / n - my * my + 1.0 / 12.0;
     let cxy = fill.sxy / n - mx * my;
     let (semi_major, semi_minor, angle_deg) = moment_axes(cxx, cxy, cyy);
-    if semi_major <= 0.0 || semi_minor / semi_major < params.min_axis_ratio {
+    if semi_major <= 0.0 {
         return None;
     }
     let m = params.margin_px as i64;
@@ -435,10 +501,17 @@ fn fill_blob(
     if (fill.peak as f64) - background < params.min_contrast {
         return None;
     }
+    let boundary = check_boundary(&scratch.boundary, (mx, my), [cxx, cxy, cyy], noise_sigma);
+    let elliptic = boundary.is_some_and(|c| c.is_elliptic());
+    // A whole ellipse too elongated for a target is dropped; a blob that is
+    // not one ellipse is reported (it may hide a target) whatever its shape.
+    if elliptic && semi_minor / semi_major < params.min_axis_ratio {
+        return None;
+    }
     let fill_ratio = n / (std::f64::consts::PI * semi_major * semi_minor);
     let partial = if clipped || fill.hit_window {
         Some(PartialReason::Border)
-    } else if fill_ratio < params.min_fill_ratio {
+    } else if !elliptic || fill_ratio < params.min_fill_ratio {
         Some(PartialReason::Merged)
     } else {
         None
@@ -461,6 +534,7 @@ fn fill_blob(
         peak: fill.peak,
         background,
         noise_sigma,
+        boundary_misfit: boundary.map_or(f64::MAX, |c| c.worst_ratio),
         partial,
     })
 }
@@ -495,6 +569,8 @@ fn flood(
     scratch.visited.clear();
     scratch.visited.resize(ww * wh, 0);
     scratch.stack.clear();
+    scratch.boundary.clear();
+    scratch.window = win;
     let mut fill = Fill {
         bbox: [u32::MAX, u32::MAX, 0, 0],
         ..Fill::default()
@@ -527,15 +603,27 @@ fn flood(
                 if (dx == 0 && dy == 0) || nx < 0 || ny < 0 || nx >= iw || ny >= ih {
                     continue;
                 }
+                let nv = data[ny as usize * stride + nx as usize];
+                if (dx == 0 || dy == 0) && nv <= threshold {
+                    // A crack of the 4-connected boundary: the threshold
+                    // crossing interpolated between the two samples
+                    // (`boundary.rs`).
+                    let step = (v - nv) as f64;
+                    let t = (v - threshold) as f64 / step;
+                    scratch.boundary.push(BoundaryPoint {
+                        x: fx + dx as f64 * t,
+                        y: fy + dy as f64 * t,
+                        step,
+                    });
+                }
                 if nx < wx0 || nx > wx1 || ny < wy0 || ny > wy1 {
-                    if data[ny as usize * stride + nx as usize] > threshold {
+                    if nv > threshold {
                         fill.hit_window = true;
                     }
                     continue;
                 }
                 let li = local(nx as u32, ny as u32);
-                if scratch.visited[li] == 0 && data[ny as usize * stride + nx as usize] > threshold
-                {
+                if scratch.visited[li] == 0 && nv > threshold {
                     scratch.visited[li] = 1;
                     scratch.stack.push((nx as u32, ny as u32));
                 }

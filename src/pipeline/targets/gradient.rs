@@ -122,9 +122,14 @@ impl GradientField {
         if w == 0 {
             return;
         }
-        for (row, mags) in self.mag.chunks_exact(w).enumerate() {
+        let rows = self
+            .mag
+            .chunks_exact(w)
+            .zip(self.gx.chunks_exact(w))
+            .zip(self.gy.chunks_exact(w));
+        for (row, ((mags, gxs), gys)) in rows.enumerate() {
             let y = row as f64;
-            for (col, &m) in mags.iter().enumerate() {
+            for (col, ((&m, &gx), &gy)) in mags.iter().zip(gxs).zip(gys).enumerate() {
                 if m < cut {
                     continue;
                 }
@@ -132,9 +137,8 @@ impl GradientField {
                 if !(owner.is_alone() || owner.owns(x + x0, y + y0)) {
                     continue;
                 }
-                let k = row * w + col;
                 let inv = 1.0 / m as f64;
-                let (nx, ny) = (self.gx[k] as f64 * inv, self.gy[k] as f64 * inv);
+                let (nx, ny) = (gx as f64 * inv, gy as f64 * inv);
                 if !owner.faces_inwards(x + x0, y + y0, nx, ny) {
                     continue;
                 }

@@ -72,6 +72,7 @@
 //! within 0.82–1.11, centroid 0.95–1.10, point 0.75–0.90.
 
 pub mod binary_centroid;
+pub mod boundary;
 pub mod centroid;
 pub mod conic;
 pub mod detection;
@@ -496,3 +497,5 @@ pub fn fit_blob_among(
 
 #[cfg(test)]
 mod accuracy_tests;
+#[cfg(test)]
+mod merged_tests;
