@@ -152,7 +152,35 @@ fn cpu_time_report() {
 
 criterion_group!(benches, bench);
 
+/// `POSELAB_STRIPE_PROFILE=METHOD[:N]` runs only `find_cross` N times
+/// (default 20) on the typical image with that method and exits: a
+/// deterministic workload for `valgrind --tool=callgrind`, whose
+/// instruction counts do not depend on the load of a shared machine.
+fn profile_only() -> bool {
+    let Ok(spec) = std::env::var("POSELAB_STRIPE_PROFILE") else {
+        return false;
+    };
+    let (name, n) = spec.split_once(':').unwrap_or((spec.as_str(), "20"));
+    let n: u32 = n.parse().unwrap_or(20);
+    let method = CenterMethod::ALL
+        .into_iter()
+        .find(|m| m.name() == name)
+        .unwrap_or_default();
+    let img = render_cross(&CrossScene::typical(1)).expect("render");
+    let params = CrossParams {
+        method,
+        ..Default::default()
+    };
+    for _ in 0..n {
+        black_box(find_cross(black_box(&img), &params).expect("cross"));
+    }
+    true
+}
+
 fn main() {
+    if profile_only() {
+        return;
+    }
     cpu_time_report();
     benches();
     Criterion::default().configure_from_args().final_summary();

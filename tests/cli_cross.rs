@@ -36,6 +36,7 @@ fn finds_the_cross_in_8_and_16_bit_png() {
         (BitDepth::Sixteen, "steger"),
         (BitDepth::Eight, "gray-gravity"),
         (BitDepth::Eight, "gaussian"),
+        (BitDepth::Eight, "log-parabola"),
     ] {
         let path = dir.path().join("k0.png");
         render_cross(&scene(depth))
@@ -53,13 +54,17 @@ fn finds_the_cross_in_8_and_16_bit_png() {
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["format"], 1);
         assert_eq!(v["image"], p);
-        // ~500 sections on this small image: 1-sigma ≈ 0.003 px; 0.02 is > 5 sigma.
+        // ~500 sections on this small image: 1-sigma ≈ 0.003 px; 0.02 is > 5
+        // sigma. The three-point log-parabola sits on the clipped plateau of
+        // this saturated stripe and quantises its centres to half pixels,
+        // which a 0.8° tilt averages only over ~4 phase cycles: 0.1 px.
+        let tol = if method == "log-parabola" { 0.1 } else { 0.02 };
         assert!(
-            (v["center"]["x"].as_f64().unwrap() - 161.3).abs() < 0.02,
+            (v["center"]["x"].as_f64().unwrap() - 161.3).abs() < tol,
             "{method}: {v}"
         );
         assert!(
-            (v["center"]["y"].as_f64().unwrap() - 118.8).abs() < 0.02,
+            (v["center"]["y"].as_f64().unwrap() - 118.8).abs() < tol,
             "{method}: {v}"
         );
     }

@@ -19,7 +19,7 @@ use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult
 /// The section-centre method on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
-    /// IGCF fused with gray gravity by minimum-variance weights (default).
+    /// IGCF-W, LP-S and gray gravity fused by line-variance weights (default).
     IgcfFused,
     /// The seed's IGCF (saturation rule, 5-9 samples, Gaussian fit).
     Igcf,
@@ -27,6 +27,8 @@ pub enum MethodArg {
     GrayGravity,
     /// Plain Gaussian fit without the saturation rule (baseline).
     Gaussian,
+    /// Three-point log-parabola (Gaussian interpolation) at the maximum (baseline).
+    LogParabola,
     /// Steger's Hessian line detector (baseline).
     Steger,
 }
@@ -38,6 +40,7 @@ impl From<MethodArg> for CenterMethod {
             MethodArg::Igcf => CenterMethod::Igcf,
             MethodArg::GrayGravity => CenterMethod::GrayGravity,
             MethodArg::Gaussian => CenterMethod::Gaussian,
+            MethodArg::LogParabola => CenterMethod::LogParabola,
             MethodArg::Steger => CenterMethod::Steger,
         }
     }

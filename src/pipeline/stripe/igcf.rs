@@ -31,7 +31,7 @@
 //!    rejected (and never reaches the line fit).
 
 use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
-use super::profile::{estimate_background, Background, Profile, SectionCenter, SectionReject};
+use super::profile::{with_signal, Prepared, Profile, SectionCenter, SectionReject};
 
 /// Largest number of samples per side in the reduced window (seed: 5–9 in all).
 const MAX_PER_SIDE: usize = 4;
@@ -45,89 +45,19 @@ pub fn excluded_by_saturation_rule(values: &[u16], i: usize, saturation: u16) ->
             || (i + 1 < values.len() && values[i + 1] == saturation))
 }
 
-/// The coarse centre (sample index, may be half-integer), the number of
-/// samples excluded by the saturation rule and the largest background-free
-/// sample `max(v_i − b(i))`.
-pub fn coarse_center(values: &[u16], bg: &Background, saturation: u16) -> (f64, u32, f64) {
-    let mut best_run = (0usize, 0usize);
-    let mut excluded = 0u32;
-    let (mut arg, mut zmax) = (0usize, f64::NEG_INFINITY);
-    let mut run_start = None;
-    for (i, &v) in values.iter().enumerate() {
-        let z = v as f64 - bg.at(i);
-        if z > zmax {
-            zmax = z;
-            arg = i;
-        }
-        if v == saturation {
-            run_start.get_or_insert(i);
-        }
-        if v != saturation || i + 1 == values.len() {
-            if let Some(start) = run_start.take() {
-                let end = if v == saturation { i + 1 } else { i };
-                let len = end - start;
-                if len >= 2 {
-                    excluded += len as u32;
-                    if len > best_run.1 {
-                        best_run = (start, len);
-                    }
-                }
-            }
-        }
-    }
-    let c = if best_run.1 >= 2 {
-        best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0)
-    } else {
-        arg as f64
-    };
-    (c, excluded, zmax)
-}
-
-/// What every section method needs first: the background, the coarse
-/// centre, the saturation count (computed once when two methods share a
-/// section, as the fused default does).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Prepared {
-    /// The linear background.
-    pub bg: Background,
-    /// The coarse centre (sample index, may be half-integer).
-    pub center: f64,
-    /// Samples excluded by the saturation rule.
-    pub excluded: u32,
-}
-
-/// Background and coarse centre of a profile; rejects profiles shorter
-/// than 7 samples and profiles with nothing above the background.
-pub fn prepare(profile: &Profile) -> Result<Prepared, SectionReject> {
-    let v = profile.values;
-    if v.len() < 7 {
-        return Err(SectionReject::TooShort);
-    }
-    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
-    let (center, excluded, zmax) = coarse_center(v, &bg, profile.saturation);
-    if zmax <= 0.0 {
-        return Err(SectionReject::NoSignal);
-    }
-    Ok(Prepared {
-        bg,
-        center,
-        excluded,
-    })
-}
-
-/// The IGCF centre of one cross-section.
-pub fn igcf_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
-    igcf_center_prepared(profile, &prepare(profile)?)
-}
-
-/// The IGCF centre of a section already [`prepare`]d.
-pub fn igcf_center_prepared(
+/// The seed's reduced window (step 4): the offsets `u_i = i − c` from the
+/// coarse centre `c` and the background-free values `z_i` of the selected
+/// samples, in `u` and `z` (at least 9 long); returns how many.
+pub fn seed_window(
     profile: &Profile,
     prep: &Prepared,
-) -> Result<SectionCenter, SectionReject> {
+    z: &[f64],
+    u_out: &mut [f64],
+    z_out: &mut [f64],
+) -> usize {
     let v = profile.values;
     let n = v.len();
-    let (bg, c, excluded) = (prep.bg, prep.center, prep.excluded);
+    let c = prep.center;
     let usable = |i: usize| !excluded_by_saturation_rule(v, i, profile.saturation);
     // Nearest usable samples on each side of the coarse centre.
     let mut left = [0usize; MAX_PER_SIDE];
@@ -154,12 +84,10 @@ pub fn igcf_center_prepared(
         i += 1;
     }
     let k = nl.min(nr);
-    let mut u = [0.0f64; 2 * MAX_PER_SIDE + 1];
-    let mut z = [0.0f64; 2 * MAX_PER_SIDE + 1];
     let mut m = 0;
     let mut push = |idx: usize| {
-        u[m] = idx as f64 - c;
-        z[m] = v[idx] as f64 - bg.at(idx);
+        u_out[m] = idx as f64 - c;
+        z_out[m] = z[idx];
         m += 1;
     };
     for &idx in left[..k].iter().rev() {
@@ -171,30 +99,53 @@ pub fn igcf_center_prepared(
     for &idx in &right[..k] {
         push(idx);
     }
+    m
+}
+
+/// The IGCF centre of one cross-section.
+pub fn igcf_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
+    with_signal(profile, |prep, z| igcf_center_prepared(profile, prep, z))
+}
+
+/// The IGCF centre of a section already prepared (`z` its background-free
+/// samples, see [`super::profile::prepare`]).
+pub fn igcf_center_prepared(
+    profile: &Profile,
+    prep: &Prepared,
+    z: &[f64],
+) -> Result<SectionCenter, SectionReject> {
+    let mut u = [0.0f64; 2 * MAX_PER_SIDE + 1];
+    let mut zs = [0.0f64; 2 * MAX_PER_SIDE + 1];
+    let m = seed_window(profile, prep, z, &mut u, &mut zs);
     if m < 5 {
         return Err(SectionReject::TooFewUsable);
     }
-    let fit = fit_selected(&u[..m], &z[..m])?;
-    let span = u[m - 1] - u[0];
-    if fit.center < u[0]
-        || fit.center > u[m - 1]
-        || fit.sigma < 0.3
-        || fit.sigma > span.max(1.0) * 4.0
-    {
-        return Err(SectionReject::BadFit);
-    }
+    let fit = fit_selected(&u[..m], &zs[..m])?;
+    check_fit(&fit, &u[..m])?;
     Ok(SectionCenter {
-        center_px: profile.start_px as f64 + c + fit.center,
+        center_px: profile.start_px as f64 + prep.center + fit.center,
         width_px: fit.sigma,
         amplitude_gray: fit.amplitude,
         used: m as u32,
-        saturated_excluded: excluded,
+        saturated_excluded: prep.excluded,
     })
 }
 
-/// Log-parabola start, LM refinement; a crude start if the log-parabola fails.
-fn fit_selected(u: &[f64], z: &[f64]) -> Result<GaussFit, SectionReject> {
-    let start = log_parabola(u, z).unwrap_or_else(|| {
+/// The quality flag (step 6): the centre within the fitted span, σ between
+/// 0.3 px and four times the span.
+pub fn check_fit(fit: &GaussFit, u: &[f64]) -> Result<(), SectionReject> {
+    let (first, last) = (u[0], u[u.len() - 1]);
+    let span = last - first;
+    if fit.center < first || fit.center > last || fit.sigma < 0.3 || fit.sigma > span.max(1.0) * 4.0
+    {
+        return Err(SectionReject::BadFit);
+    }
+    Ok(())
+}
+
+/// The weighted log-parabola, or a crude start if it fails.
+pub fn log_parabola_start(u: &[f64], z: &[f64]) -> GaussFit {
+    log_parabola(u, z).unwrap_or_else(|| {
         let amp = z.iter().fold(1.0f64, |a, &b| a.max(b));
         GaussFit {
             amplitude: amp,
@@ -204,8 +155,12 @@ fn fit_selected(u: &[f64], z: &[f64]) -> Result<GaussFit, SectionReject> {
             rms: f64::INFINITY,
             converged: false,
         }
-    });
-    refine_lm(u, z, start, 2).ok_or(SectionReject::BadFit)
+    })
+}
+
+/// Log-parabola start, LM refinement.
+fn fit_selected(u: &[f64], z: &[f64]) -> Result<GaussFit, SectionReject> {
+    refine_lm(u, z, log_parabola_start(u, z), 2).ok_or(SectionReject::BadFit)
 }
 
 #[cfg(test)]
@@ -274,8 +229,8 @@ mod tests {
         fn excluded_count_matches_a_naive_reference(v in proptest::collection::vec(proptest::sample::select(vec![0u16, 100, 254, 255]), 7..40)) {
             // Naive: mark every sample of a saturated run of length >= 2.
             let naive = (0..v.len()).filter(|&i| excluded_by_saturation_rule(&v, i, 255)).count() as u32;
-            let bg = Background { offset_gray: 0.0, slope_gray_per_px: 0.0 };
-            let (c, excluded, _) = coarse_center(&v, &bg, 255);
+            let z: Vec<f64> = v.iter().map(|&x| x as f64).collect();
+            let (c, excluded, _) = crate::pipeline::stripe::profile::coarse_center(&v, &z, 255);
             proptest::prop_assert_eq!(excluded, naive);
             proptest::prop_assert!(c >= 0.0 && c <= (v.len() - 1) as f64);
         }

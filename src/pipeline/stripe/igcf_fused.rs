@@ -1,51 +1,86 @@
-//! IGCF-F ("IGCF fused"): the default section-centre method, our
-//! improvement of the seed's IGCF.
+//! IGCF-fused, the default section-centre method: our improvement of the
+//! seed's IGCF for the two error sources of a real laser stripe.
 //!
-//! See [`fused_points`] for the model and the equation. The accuracy table
-//! (`accuracy` test module) shows where it helps: it equals IGCF where the
-//! sensor noise limits and the centroid where laser speckle does.
+//! # The estimators
+//!
+//! Every section gets three centres on one preparation of its profile
+//! (background, seed saturation rule):
+//!
+//! - `a`: **IGCF-W** ([`super::igcf_wide`]), the seed's IGCF with the
+//!   Gaussian fit extended over the whole usable flank: the efficient
+//!   estimate when the additive sensor noise limits;
+//! - `b`: **LP-S** ([`super::speckle_log`]), the unweighted log-domain
+//!   parabola: the efficient estimate when multiplicative laser speckle
+//!   limits;
+//! - `g`: the **gray-gravity** centroid ([`super::section_baselines`]), in
+//!   between.
+//!
+//! All three are unbiased for a symmetric profile (averaged over pixel
+//! phases), so any combination `c_i = w_a a_i + w_b b_i + w_g g_i` with
+//! `w_a + w_b + w_g = 1` is too; the weights only trade their variances,
+//! and they are estimated from the image itself.
+//!
+//! # The weights
+//!
+//! What matters is the error of the *line*, not of a section. The line's
+//! offset error is a weighted mean of ~1000 section errors that are
+//! correlated along the stripe (speckle grains, the smoothing of a stripe
+//! several pixels wide), and its variance is the *long-run* variance
+//! `Σ_k γ(k)` of the error sequence, not the per-section `γ(0)`: an
+//! estimator whose errors are mostly independent noise averages out along
+//! the line, one whose errors follow the speckle grain does not. (On
+//! rendered lines with 5 % speckle LP-S has a 60 % larger section scatter
+//! than the centroid but a 4 % smaller line error.) So:
+//!
+//! 1. the bisquare line of the `a` centres gives residuals `r_a,i`;
+//! 2. the others' residuals follow without another fit:
+//!    `r_e,i = r_a,i + n_⊥ (e_i − a_i − t(i))`, `n_⊥` the line normal's
+//!    section-axis component and `t` the least-squares line through
+//!    `e_i − a_i` along the stripe (it absorbs the small offset and tilt
+//!    difference between the estimators' lines), over the `a` inliers;
+//! 3. the residual vectors `(r_a, r_b, r_g)` are averaged over blocks of
+//!    [`BLOCK_SECTIONS`] consecutive sections, and the covariance `C` of
+//!    the block means estimates the long-run covariance (the method of
+//!    batch means: for blocks longer than the correlation length, the
+//!    block means are nearly independent and their covariance is
+//!    `Σ_k Γ(k) / B`);
+//! 4. `w = argmin wᵀCw` over the simplex `w ≥ 0, Σw = 1` (the
+//!    minimum-variance unbiased combination, `w ∝ C⁻¹1` on the best
+//!    support; negative weights would extrapolate, amplifying the
+//!    centroid's pixel-phase bias on untilted stripes, so they are not
+//!    allowed).
+//!
+//! Below 0.005 px residual rms the image is practically noise-free and `C`
+//! undetermined: IGCF-W (unbiased at every pixel phase) is kept. With
+//! fewer than [`MIN_BLOCKS`] blocks likewise.
+//!
+//! On a noise-limited image `w → (1, 0, 0)`; under strong speckle the
+//! weight moves to LP-S. The accuracy table in the `accuracy` test module
+//! shows both.
 
-use super::bisquare_line::{fit_line_bisquare, fit_line_bisquare_from, LineFitError};
+use super::bisquare_line::{fit_line_bisquare, LineFitError};
 use super::sections::{SectionAxis, SectionPoint};
+
+/// Sections per block of the batch-means covariance: longer than the
+/// residual correlation (a few px of speckle grain and stripe width),
+/// short enough for ~100 blocks per stripe.
+pub const BLOCK_SECTIONS: usize = 8;
+
+/// Fewest blocks for a covariance estimate (3x3: 6 unknowns).
+pub const MIN_BLOCKS: usize = 12;
 
 /// The output of [`fused_points`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct FusedPoints {
     /// The fused section centres (x, y px), in section order.
     pub points: Vec<(f64, f64)>,
-    /// The IGCF fit's bisquare weights (a warm start for the final fit).
+    /// The IGCF-W fit's bisquare weights (a warm start for the final fit).
     pub start_weights: Vec<f64>,
-    /// The weight `w` of the IGCF centres (1 − w for gray gravity).
-    pub igcf_weight: f64,
+    /// The weights of IGCF-W, LP-S and gray gravity (sum 1, each ≥ 0).
+    pub weights: [f64; 3],
 }
 
-/// The fused section centres of IGCF-F ("IGCF fused"), the default method.
-///
-/// IGCF's Gaussian fit of the flanks and the gray-gravity centroid of the
-/// whole profile respond differently to the two error sources of a real
-/// stripe: sensor noise (where IGCF's fit of the steep flanks is better,
-/// see the accuracy table) and the multiplicative speckle pattern of the
-/// laser on the screen (where the centroid, which averages the speckle over
-/// the whole profile, is better). Per stripe we have both centres `a_i`
-/// (IGCF) and `b_i` (gray gravity) of every section. Their residuals to
-/// their own bisquare lines estimate the 2x2 covariance `C` of the two
-/// estimators' errors (the common line offset drops out; the inliers of
-/// both fits are used), and the minimum-variance unbiased combination is
-///
-/// ```text
-/// c_i = w a_i + (1 − w) b_i,   w = (C_bb − C_ab) / (C_aa + C_bb − 2 C_ab)
-/// ```
-///
-/// clamped to [0, 1] (and 1 when IGCF's residual rms is below 0.01 px:
-/// then the image is practically noise-free and `C` undetermined). Both
-/// estimators are unbiased for a symmetric profile when averaged over pixel
-/// phases (a tilted line); on an untilted line the centroid keeps a
-/// phase-dependent bias of up to 0.01 px on saturated stripes, which the
-/// fused result inherits in proportion to `1 − w`. Otherwise,
-/// so any such combination is too; the weight only trades their variances,
-/// and it is estimated from the image itself (no tuning to a condition).
-/// On a noise-dominated image `w → 1` (IGCF), on a speckle-dominated one it
-/// moves towards the centroid.
+/// The fused section centres of IGCF-fused (see the module doc).
 pub fn fused_points(
     points: &[SectionPoint],
     axis: SectionAxis,
@@ -55,47 +90,234 @@ pub fn fused_points(
         SectionAxis::Column => p.y_px,
         SectionAxis::Row => p.x_px,
     };
+    let along = |p: &SectionPoint| match axis {
+        SectionAxis::Column => p.x_px,
+        SectionAxis::Row => p.y_px,
+    };
     let compose = |p: &SectionPoint, v: f64| match axis {
         SectionAxis::Column => (p.x_px, v),
         SectionAxis::Row => (v, p.y_px),
     };
-    let a: Vec<(f64, f64)> = points.iter().map(|p| compose(p, across(p))).collect();
-    let b: Vec<(f64, f64)> = points
-        .iter()
-        .map(|p| compose(p, p.gray_gravity_px.unwrap_or(across(p))))
-        .collect();
+    let a: Vec<(f64, f64)> = points.iter().map(|p| (p.x_px, p.y_px)).collect();
     let fa = fit_line_bisquare(&a, c)?;
-    let fb = fit_line_bisquare_from(&b, c, Some(&fa.weights))?;
-    let (mut caa, mut cbb, mut cab, mut n) = (0.0, 0.0, 0.0, 0.0);
-    for i in 0..points.len() {
-        if fa.weights[i] > 0.0 && fb.weights[i] > 0.0 {
-            // Residuals share the sign convention only if the normals agree.
-            let sign = (fa.normal().0 * fb.normal().0 + fa.normal().1 * fb.normal().1).signum();
-            let (ra, rb) = (fa.residuals_px[i], sign * fb.residuals_px[i]);
-            caa += ra * ra;
-            cbb += rb * rb;
-            cab += ra * rb;
-            n += 1.0;
+    let n_across = match axis {
+        SectionAxis::Column => fa.normal().1,
+        SectionAxis::Row => fa.normal().0,
+    };
+    // Sections with all three centres, inliers of the IGCF-W line.
+    let used: Vec<usize> = (0..points.len())
+        .filter(|&i| {
+            fa.weights[i] > 0.0
+                && points[i].gray_gravity_px.is_some()
+                && points[i].speckle_px.is_some()
+        })
+        .collect();
+    let other = |p: &SectionPoint, k: usize| {
+        let v = if k == 0 {
+            p.speckle_px
+        } else {
+            p.gray_gravity_px
+        };
+        v.unwrap_or(across(p))
+    };
+    let mut residuals: Vec<[f64; 3]> = used
+        .iter()
+        .map(|&i| [fa.residuals_px[i], 0.0, 0.0])
+        .collect();
+    for k in 0..2 {
+        let d: Vec<(f64, f64)> = used
+            .iter()
+            .map(|&i| (along(&points[i]), other(&points[i], k) - across(&points[i])))
+            .collect();
+        let (t0, t1, mean_t) = trend(&d);
+        for (r, &(t, di)) in residuals.iter_mut().zip(&d) {
+            r[k + 1] = r[0] + n_across * (di - (t0 + t1 * (t - mean_t)));
         }
     }
-    let denom = caa + cbb - 2.0 * cab;
-    // Below 0.01 px rms the image is practically noise-free and the
-    // covariance says nothing; IGCF (unbiased at every pixel phase) is kept.
-    let w = if n >= 10.0 && denom > 0.0 && caa / n > 1e-4 {
-        ((cbb - cab) / denom).clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
+    let weights = simplex_weights(&block_covariance(&residuals));
     let fused = points
         .iter()
         .map(|p| {
-            let v = w * across(p) + (1.0 - w) * p.gray_gravity_px.unwrap_or(across(p));
+            let v = weights[0] * across(p) + weights[1] * other(p, 0) + weights[2] * other(p, 1);
             compose(p, v)
         })
         .collect();
     Ok(FusedPoints {
         points: fused,
         start_weights: fa.weights,
-        igcf_weight: w,
+        weights,
     })
+}
+
+/// Least-squares line `d ≈ t0 + t1 (t − mean t)`; returns (t0, t1, mean t).
+fn trend(d: &[(f64, f64)]) -> (f64, f64, f64) {
+    if d.is_empty() {
+        return (0.0, 0.0, 0.0);
+    }
+    let n = d.len() as f64;
+    let mean_t = d.iter().map(|p| p.0).sum::<f64>() / n;
+    let mean_d = d.iter().map(|p| p.1).sum::<f64>() / n;
+    let (mut stt, mut std) = (0.0, 0.0);
+    for &(t, v) in d {
+        stt += (t - mean_t) * (t - mean_t);
+        std += (t - mean_t) * (v - mean_d);
+    }
+    let slope = if stt > 0.0 { std / stt } else { 0.0 };
+    (mean_d, slope, mean_t)
+}
+
+/// The covariance of the block means of the residual vectors; `None` if
+/// too few blocks or the residuals are practically zero.
+fn block_covariance(residuals: &[[f64; 3]]) -> Option<[[f64; 3]; 3]> {
+    let blocks = residuals.len() / BLOCK_SECTIONS;
+    if blocks < MIN_BLOCKS {
+        return None;
+    }
+    let mut cov = [[0.0f64; 3]; 3];
+    let mut sum_a2 = 0.0;
+    for block in residuals.chunks_exact(BLOCK_SECTIONS) {
+        let mut m = [0.0f64; 3];
+        for r in block {
+            for k in 0..3 {
+                m[k] += r[k];
+            }
+            sum_a2 += r[0] * r[0];
+        }
+        for row in 0..3 {
+            for col in 0..3 {
+                cov[row][col] += m[row] * m[col];
+            }
+        }
+    }
+    let rms_a = (sum_a2 / (blocks * BLOCK_SECTIONS) as f64).sqrt();
+    // Practically noise-free: the covariance says nothing.
+    (rms_a > 5e-3).then_some(cov)
+}
+
+/// `argmin wᵀCw` over `w ≥ 0, Σw = 1`, by trying every support (7 for
+/// three estimators); `(1, 0, 0)` without a covariance.
+pub fn simplex_weights(cov: &Option<[[f64; 3]; 3]>) -> [f64; 3] {
+    let Some(c) = cov else {
+        return [1.0, 0.0, 0.0];
+    };
+    let quad = |w: &[f64; 3]| {
+        let mut q = 0.0;
+        for r in 0..3 {
+            for k in 0..3 {
+                q += w[r] * c[r][k] * w[k];
+            }
+        }
+        q
+    };
+    let mut best = ([1.0, 0.0, 0.0], c[0][0]);
+    let mut consider = |w: [f64; 3]| {
+        if w.iter().all(|&x| x.is_finite() && x >= 0.0) {
+            let q = quad(&w);
+            if q < best.1 {
+                best = (w, q);
+            }
+        }
+    };
+    for j in 0..3 {
+        let mut w = [0.0; 3];
+        w[j] = 1.0;
+        consider(w);
+    }
+    for (j, k) in [(0, 1), (0, 2), (1, 2)] {
+        let denom = c[j][j] + c[k][k] - 2.0 * c[j][k];
+        if denom > 0.0 {
+            let wj = (c[k][k] - c[j][k]) / denom;
+            let mut w = [0.0; 3];
+            w[j] = wj;
+            w[k] = 1.0 - wj;
+            consider(w);
+        }
+    }
+    // Interior: w ∝ C⁻¹ 1, the row sums of the adjugate (cyclic cofactors).
+    let cof = |r: usize, k: usize| {
+        let (r1, r2, k1, k2) = ((r + 1) % 3, (r + 2) % 3, (k + 1) % 3, (k + 2) % 3);
+        c[r1][k1] * c[r2][k2] - c[r1][k2] * c[r2][k1]
+    };
+    let sums = [0, 1, 2].map(|i| (0..3).map(|j| cof(j, i)).sum::<f64>());
+    let total: f64 = sums.iter().sum();
+    if total != 0.0 {
+        consider(sums.map(|x| x / total));
+    }
+    best.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simplex_weights_of_known_covariances() {
+        // Independent estimators with variances 1, 2, 4: w ∝ (1, ½, ¼).
+        let c = Some([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 4.0]]);
+        let w = simplex_weights(&c);
+        let s = 1.0 + 0.5 + 0.25;
+        for (got, want) in w.iter().zip([1.0 / s, 0.5 / s, 0.25 / s]) {
+            assert!((got - want).abs() < 1e-12, "{w:?}");
+        }
+        // A much worse, strongly correlated third estimator would get a
+        // negative unconstrained weight; on the simplex it gets none.
+        let c = Some([[1.0, 0.0, 1.5], [0.0, 1.0, 0.0], [1.5, 0.0, 4.0]]);
+        let w = simplex_weights(&c);
+        assert_eq!(w[2], 0.0, "{w:?}");
+        assert!(
+            (w[0] - 0.5).abs() < 1e-12 && (w[1] - 0.5).abs() < 1e-12,
+            "{w:?}"
+        );
+        assert_eq!(simplex_weights(&None), [1.0, 0.0, 0.0]);
+    }
+
+    fn section(x: f64, a: f64, b: f64, g: f64) -> SectionPoint {
+        SectionPoint {
+            x_px: x,
+            y_px: a,
+            width_px: 3.0,
+            used: 9,
+            saturated_excluded: 0,
+            gray_gravity_px: Some(g),
+            speckle_px: Some(b),
+        }
+    }
+
+    #[test]
+    fn weights_follow_the_long_run_variance() {
+        // A horizontal line y = 100 + 0.01 x. IGCF-W: white noise 0.05 px
+        // (variance 0.0025); LP-S: white 0.02 plus a slow wave of amplitude
+        // 0.1 (variance 0.0054); gray gravity: white 0.2. Per section LP-S
+        // is only twice as bad as IGCF-W (a per-section rule would give it
+        // a third of the weight), but along the line its wave does not
+        // average out: block means of 8 have variances 0.0003 against
+        // 0.005, so it gets ~0.06 and IGCF-W the rest.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let n = Normal::new(0.0, 1.0).unwrap();
+        let pts: Vec<SectionPoint> = (0..1200)
+            .map(|i| {
+                let x = i as f64;
+                let y = 100.0 + 0.01 * x;
+                let e = 0.05 * n.sample(&mut rng);
+                let wave = 0.1 * (x / 40.0).sin();
+                let b = 0.02 * n.sample(&mut rng) + wave;
+                section(x, y + e, y + b, y + 0.2 * n.sample(&mut rng))
+            })
+            .collect();
+        let f = fused_points(&pts, SectionAxis::Column, 4.685).unwrap();
+        assert!(f.weights[1] < 0.1, "{:?}", f.weights);
+        assert!(f.weights[0] > 0.8, "{:?}", f.weights);
+        assert!((f.weights.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // Noise-free sections: IGCF-W alone.
+        let exact: Vec<SectionPoint> = (0..400)
+            .map(|i| {
+                let y = 50.0 - 0.02 * i as f64;
+                section(i as f64, y, y + 0.001, y - 0.001)
+            })
+            .collect();
+        let f = fused_points(&exact, SectionAxis::Column, 4.685).unwrap();
+        assert_eq!(f.weights, [1.0, 0.0, 0.0]);
+    }
 }

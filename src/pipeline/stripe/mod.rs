@@ -7,22 +7,27 @@
 //! ```text
 //! image ─ segment (scan-line threshold, 1-D morphology, H/V separation, coarse lines)
 //!       ─ sections (every column of H, every row of V, crossing region excluded)
-//!       ─ section centres (IGCF-fused (default) | IGCF | gray gravity | plain Gaussian | Steger)
+//!       ─ section centres (IGCF-fused (default) | IGCF | gray gravity | plain Gaussian
+//!                         | log-parabola | Steger)
 //!       ─ bisquare orthogonal line fit per stripe (outliers flagged)
 //!       ─ cross: intersection, tilt = mean angle, perpendicularity, 1-sigma
 //! ```
 //!
 //! Each step is one file: [`segment`], [`sections`], [`igcf`] (with
-//! [`gauss_fit`] and [`profile`]), [`section_baselines`], [`steger`],
+//! [`gauss_fit`] and [`profile`]), [`igcf_wide`], [`speckle_log`],
+//! [`igcf_fused`], [`section_baselines`], [`log_parabola`], [`steger`],
 //! [`bisquare_line`], [`cross_geometry`]. [`find_cross`] runs them all.
 //!
-//! The default, **IGCF-fused**, is our improvement of the seed's IGCF: the
-//! IGCF centre and the gray-gravity centre of every section, combined with
-//! the minimum-variance weight estimated from the image's own line
-//! residuals ([`igcf_fused`]). It equals IGCF where sensor noise limits
-//! (saturated or not) and the centroid where laser speckle does; the
-//! measured comparison with every baseline is in the `accuracy` test module
-//! (`cargo test accuracy -- --nocapture`).
+//! The default, **IGCF-fused**, is our improvement of the seed's IGCF
+//! ([`igcf_fused`]): per section three centres on one preparation of the
+//! profile — IGCF-W (the seed's IGCF with the fit extended over the whole
+//! usable flank), LP-S (the unweighted log-domain parabola, efficient under
+//! multiplicative speckle) and the centroid — combined by the weights that
+//! minimise the *line's* error variance, estimated from the image's own
+//! line residuals (batch means along the stripe). It is IGCF-W where sensor
+//! noise limits, saturated or not, and moves to LP-S under speckle; the
+//! measured comparison with every baseline is in the `accuracy` test
+//! module (`cargo test accuracy -- --nocapture`).
 //!
 //! Nothing here makes a full-image pass: the segmentation reads scan
 //! lines, the sections read windows along the coarse lines. A 1280x960
@@ -36,10 +41,13 @@ pub mod cross_geometry;
 pub mod gauss_fit;
 pub mod igcf;
 pub mod igcf_fused;
+pub mod igcf_wide;
+pub mod log_parabola;
 pub mod profile;
 pub mod section_baselines;
 pub mod sections;
 pub mod segment;
+pub mod speckle_log;
 pub mod steger;
 
 use thiserror::Error;
@@ -122,8 +130,8 @@ pub enum StripeError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CenterMethod {
-    /// IGCF fused with the gray-gravity centre of the same section by
-    /// minimum-variance weights estimated from the line residuals (see
+    /// IGCF-W, LP-S and gray gravity of every section, fused by the
+    /// weights that minimise the line's error variance (see
     /// [`igcf_fused`]); the default.
     #[default]
     IgcfFused,
@@ -133,27 +141,32 @@ pub enum CenterMethod {
     GrayGravity,
     /// Gaussian fit of the whole window, no saturation rule (baseline).
     Gaussian,
+    /// Three-point log-parabola around the maximum (baseline).
+    LogParabola,
     /// Steger's Hessian line point (baseline, state of the art).
     Steger,
 }
 
 impl CenterMethod {
     /// All methods, the default first.
-    pub const ALL: [CenterMethod; 5] = [
+    pub const ALL: [CenterMethod; 6] = [
         CenterMethod::IgcfFused,
         CenterMethod::Igcf,
         CenterMethod::GrayGravity,
         CenterMethod::Gaussian,
+        CenterMethod::LogParabola,
         CenterMethod::Steger,
     ];
 
-    /// The CLI/file name (`igcf`, `gray-gravity`, `gaussian`, `steger`).
+    /// The CLI/file name (`igcf-fused`, `igcf`, `gray-gravity`, `gaussian`,
+    /// `log-parabola`, `steger`).
     pub fn name(self) -> &'static str {
         match self {
             CenterMethod::IgcfFused => "igcf-fused",
             CenterMethod::Igcf => "igcf",
             CenterMethod::GrayGravity => "gray-gravity",
             CenterMethod::Gaussian => "gaussian",
+            CenterMethod::LogParabola => "log-parabola",
             CenterMethod::Steger => "steger",
         }
     }
@@ -218,9 +231,9 @@ pub struct LineResult {
     pub stats: SectionStats,
     /// The coarse line of the segmentation.
     pub coarse: CoarseStripe,
-    /// IGCF-fused only: the weight of the IGCF centres in the fusion
-    /// (1 = pure IGCF, 0 = pure gray gravity).
-    pub igcf_weight: Option<f64>,
+    /// IGCF-fused only: the fusion weights of IGCF-W, LP-S and gray
+    /// gravity (each ≥ 0, sum 1).
+    pub fusion_weights: Option<[f64; 3]>,
 }
 
 /// The laser cross found in an image.
@@ -347,10 +360,10 @@ fn fit_stripe(
             needed,
         });
     }
-    let (xy, start, igcf_weight) = if params.method == CenterMethod::IgcfFused {
+    let (xy, start, fusion_weights) = if params.method == CenterMethod::IgcfFused {
         let f = fused_points(&points, axis, params.bisquare_c)
             .map_err(|source| StripeError::LineFit { line, source })?;
-        (f.points, Some(f.start_weights), Some(f.igcf_weight))
+        (f.points, Some(f.start_weights), Some(f.weights))
     } else {
         (
             points.iter().map(|p| (p.x_px, p.y_px)).collect(),
@@ -396,7 +409,7 @@ fn fit_stripe(
         points: fitted,
         stats,
         coarse: *stripe,
-        igcf_weight,
+        fusion_weights,
     })
 }
 

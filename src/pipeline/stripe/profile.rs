@@ -53,8 +53,10 @@ pub fn estimate_background(values: &[u16]) -> Option<Background> {
         return None;
     }
     let k = (n / 6).max(2);
-    let left: f64 = values[..k].iter().map(|&v| v as f64).sum::<f64>() / k as f64;
-    let right: f64 = values[n - k..].iter().map(|&v| v as f64).sum::<f64>() / k as f64;
+    // Integer sums: exact, and cheaper than converting every sample.
+    let sum = |s: &[u16]| s.iter().map(|&v| v as u64).sum::<u64>() as f64;
+    let left = sum(&values[..k]) / k as f64;
+    let right = sum(&values[n - k..]) / k as f64;
     let (il, ir) = (
         0.5 * (k as f64 - 1.0),
         n as f64 - 1.0 - 0.5 * (k as f64 - 1.0),
@@ -64,6 +66,113 @@ pub fn estimate_background(values: &[u16]) -> Option<Background> {
         offset_gray: left - slope * il,
         slope_gray_per_px: slope,
     })
+}
+
+/// Longest samples kept on the stack by [`with_signal`]; longer profiles
+/// (stripes wider than σ ≈ 10 px) use the heap.
+pub const STACK_SAMPLES: usize = 160;
+
+/// What every section method needs first, computed once per section (the
+/// fused default runs three estimators on it): the background, the
+/// background-free samples `z_i = v_i − b(i)` (in the caller's buffer),
+/// the coarse centre and the saturation count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prepared {
+    /// The linear background.
+    pub bg: Background,
+    /// The coarse centre (sample index, may be half-integer): the middle
+    /// of the longest saturated run if there is one (the clipped core is
+    /// symmetric about the true centre), otherwise the brightest sample.
+    pub center: f64,
+    /// Samples in saturated runs of two or more (the seed's rule excludes them).
+    pub excluded: u32,
+    /// The largest background-free sample.
+    pub zmax: f64,
+}
+
+/// Background, background-free samples (written to `z`, which must be as
+/// long as the profile) and coarse centre of a profile; rejects profiles
+/// shorter than 7 samples and profiles with nothing above the background.
+pub fn prepare(profile: &Profile, z: &mut [f64]) -> Result<Prepared, SectionReject> {
+    let v = profile.values;
+    if v.len() < 7 || z.len() < v.len() {
+        return Err(SectionReject::TooShort);
+    }
+    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
+    let mut b = bg.offset_gray;
+    for (zi, &vi) in z.iter_mut().zip(v) {
+        *zi = vi as f64 - b;
+        b += bg.slope_gray_per_px;
+    }
+    let (center, excluded, zmax) = coarse_center(v, &z[..v.len()], profile.saturation);
+    if zmax <= 0.0 {
+        return Err(SectionReject::NoSignal);
+    }
+    Ok(Prepared {
+        bg,
+        center,
+        excluded,
+        zmax,
+    })
+}
+
+/// Runs `f` on the prepared profile with its background-free samples in a
+/// stack buffer (heap for profiles longer than [`STACK_SAMPLES`]).
+pub fn with_signal<T>(
+    profile: &Profile,
+    f: impl FnOnce(&Prepared, &[f64]) -> Result<T, SectionReject>,
+) -> Result<T, SectionReject> {
+    let n = profile.values.len();
+    let mut stack = [0.0f64; STACK_SAMPLES];
+    let mut heap = Vec::new();
+    let z: &mut [f64] = if n <= STACK_SAMPLES {
+        &mut stack[..n]
+    } else {
+        heap.resize(n, 0.0);
+        &mut heap
+    };
+    let prep = prepare(profile, z)?;
+    f(&prep, z)
+}
+
+/// The coarse centre (sample index, may be half-integer), the number of
+/// samples in saturated runs of two or more and the largest
+/// background-free sample `max z_i`.
+pub fn coarse_center(values: &[u16], z: &[f64], saturation: u16) -> (f64, u32, f64) {
+    let mut best_run = (0usize, 0usize);
+    let mut excluded = 0u32;
+    let (mut arg, mut zmax) = (0usize, f64::NEG_INFINITY);
+    let mut run_start = None;
+    for (i, (&v, &zi)) in values.iter().zip(z).enumerate() {
+        if zi > zmax {
+            zmax = zi;
+            arg = i;
+        }
+        if v == saturation {
+            run_start.get_or_insert(i);
+        } else if let Some(start) = run_start.take() {
+            note_run(start, i, &mut excluded, &mut best_run);
+        }
+    }
+    if let Some(start) = run_start {
+        note_run(start, values.len(), &mut excluded, &mut best_run);
+    }
+    let c = if best_run.1 >= 2 {
+        best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0)
+    } else {
+        arg as f64
+    };
+    (c, excluded, zmax)
+}
+
+fn note_run(start: usize, end: usize, excluded: &mut u32, best: &mut (usize, usize)) {
+    let len = end - start;
+    if len >= 2 {
+        *excluded += len as u32;
+        if len > best.1 {
+            *best = (start, len);
+        }
+    }
 }
 
 /// The sub-pixel centre of one cross-section, from any section method.
@@ -106,6 +215,27 @@ mod tests {
         assert!((b.offset_gray - 10.0).abs() < 1e-12);
         assert!((b.slope_gray_per_px - 2.0).abs() < 1e-12);
         assert!((b.at(5) - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn prepared_samples_are_background_free() {
+        let v: Vec<u16> = (0..20)
+            .map(|i| 10 + i + if (8..11).contains(&i) { 200 } else { 0 })
+            .collect();
+        let p = Profile {
+            values: &v,
+            start_px: 0,
+            saturation: 255,
+        };
+        let mut z = vec![0.0; v.len()];
+        let prep = prepare(&p, &mut z).unwrap();
+        assert!((z[0]).abs() < 1e-12 && (z[19]).abs() < 1e-12);
+        assert!((z[9] - 200.0).abs() < 1e-12, "{z:?}");
+        assert_eq!((prep.center, prep.excluded), (8.0, 0));
+        let r = with_signal(&p, |prep, z| Ok((prep.zmax, z.len()))).unwrap();
+        assert_eq!(r, (200.0, 20));
+        let mut short = vec![0.0; 3];
+        assert_eq!(prepare(&p, &mut short), Err(SectionReject::TooShort));
     }
 
     #[test]

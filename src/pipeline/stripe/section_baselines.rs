@@ -29,105 +29,84 @@
 //! and uses more samples than IGCF's 5–9.
 
 use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
-use super::igcf::{coarse_center, prepare, Prepared};
-use super::profile::{estimate_background, Profile, SectionCenter, SectionReject};
+use super::profile::{with_signal, Prepared, Profile, SectionCenter, SectionReject};
 
 /// Fraction of the peak below which samples are left out (gray gravity, the
 /// Gaussian fit's start).
-const CUT_FRACTION: f64 = 0.05;
+pub const CUT_FRACTION: f64 = 0.05;
 
-/// The background-free samples and the peak index (the middle of the
-/// longest saturated run, else the maximum).
-fn background_free(profile: &Profile) -> Result<(Vec<f64>, usize), SectionReject> {
-    let v = profile.values;
-    if v.len() < 7 {
-        return Err(SectionReject::TooShort);
-    }
-    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
-    let (c, _, _) = coarse_center(v, &bg, profile.saturation);
-    let z = v
-        .iter()
-        .enumerate()
-        .map(|(i, &x)| x as f64 - bg.at(i))
-        .collect();
-    Ok((z, c.round() as usize))
-}
-
-/// Gray-gravity (centroid) centre of one section (no allocation: it runs
-/// in the default method's inner loop).
-pub fn gray_gravity_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
-    gray_gravity_prepared(profile, &prepare(profile)?)
-}
-
-/// The gray-gravity centre of a section already [`prepare`]d.
-pub fn gray_gravity_prepared(
-    profile: &Profile,
-    prep: &Prepared,
-) -> Result<SectionCenter, SectionReject> {
-    let v = profile.values;
-    let bg = prep.bg;
-    let p = prep.center.round() as usize;
-    let z = |i: usize| v[i] as f64 - bg.at(i);
-    let zmax = z(p);
-    if zmax <= 0.0 {
-        return Err(SectionReject::NoSignal);
-    }
-    let cut = CUT_FRACTION * zmax;
+/// The contiguous run `lo..=hi` of samples above `cut` around the peak
+/// index `p`; `None` if it reaches a window end (the profile would be cut).
+pub fn contiguous_above(z: &[f64], p: usize, cut: f64) -> Option<(usize, usize)> {
     let mut lo = p;
-    while lo > 0 && z(lo - 1) > cut {
+    while lo > 0 && z[lo - 1] > cut {
         lo -= 1;
     }
     let mut hi = p;
-    while hi + 1 < v.len() && z(hi + 1) > cut {
+    while hi + 1 < z.len() && z[hi + 1] > cut {
         hi += 1;
     }
-    if lo == 0 || hi + 1 == v.len() {
-        // The stripe runs into the window edge: the centroid would be cut.
-        return Err(SectionReject::BadFit);
+    (lo > 0 && hi + 1 < z.len()).then_some((lo, hi))
+}
+
+/// Gray-gravity (centroid) centre of one section.
+pub fn gray_gravity_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
+    with_signal(profile, |prep, z| gray_gravity_prepared(profile, prep, z))
+}
+
+/// The gray-gravity centre of a section already prepared (`z` its
+/// background-free samples).
+pub fn gray_gravity_prepared(
+    profile: &Profile,
+    prep: &Prepared,
+    z: &[f64],
+) -> Result<SectionCenter, SectionReject> {
+    let p = prep.center.round() as usize;
+    let zmax = z[p];
+    if zmax <= 0.0 {
+        return Err(SectionReject::NoSignal);
     }
-    // The background-free samples of lo-1..=hi+1 (the re-centred window
-    // never leaves that range), on the stack for the usual widths.
-    let (base, m) = (lo - 1, hi - lo + 3);
-    let mut stack = [0.0f64; 64];
-    let mut heap = Vec::new();
-    let zs: &mut [f64] = if m <= 64 {
-        &mut stack[..m]
-    } else {
-        heap.resize(m, 0.0);
-        &mut heap
-    };
-    for (k, zk) in zs.iter_mut().enumerate() {
-        *zk = z(base + k);
-    }
-    // First pass: the plain centroid of the samples above the cut.
+    // The stripe must not run into the window edge: the centroid would be cut.
+    let (lo, hi) = contiguous_above(z, p, CUT_FRACTION * zmax).ok_or(SectionReject::BadFit)?;
+    // First pass: the plain centroid of the samples above the cut (indices
+    // relative to `lo`, so that the sums stay well conditioned).
+    let zs = &z[lo - 1..=hi + 1];
+    let m = zs.len();
     let (mut s0, mut s1) = (0.0, 0.0);
-    for (k, &zk) in zs.iter().enumerate().take(m - 1).skip(1) {
+    for (k, &zk) in zs[1..m - 1].iter().enumerate() {
         s0 += zk;
-        s1 += zk * k as f64;
+        s1 += zk * (k + 1) as f64;
     }
     let mut mean = s1 / s0;
     // Re-centred passes over a window of the same width symmetric about the
     // current centre, the two boundary pixels weighted by their overlap:
     // removes the pixel-phase bias of a hard cut (up to 0.04 px at 0° tilt
-    // otherwise).
+    // otherwise). The window never leaves lo-1..=hi+1.
     let half = 0.5 * (m - 2) as f64;
     let mut s2 = 0.0;
     for pass in 0..2 {
         let (a, b) = (mean - half, mean + half);
         let first = a.round().clamp(0.0, (m - 1) as f64) as usize;
         let last = b.round().clamp(0.0, (m - 1) as f64) as usize;
-        (s0, s1, s2) = (0.0, 0.0, 0.0);
-        for (k, &zk) in zs.iter().enumerate().take(last + 1).skip(first) {
+        let edge = |k: usize| {
             let x = k as f64;
-            let w = if k == first || k == last {
-                ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0) * zk
-            } else {
-                zk
-            };
-            s0 += w;
-            s1 += w * x;
+            ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0) * zs[k]
+        };
+        let (w_first, w_last) = (edge(first), if last > first { edge(last) } else { 0.0 });
+        (s0, s1, s2) = (
+            w_first + w_last,
+            w_first * first as f64 + w_last * last as f64,
+            0.0,
+        );
+        if pass == 1 {
+            s2 = w_first * (first * first) as f64 + w_last * (last * last) as f64;
+        }
+        for (k, &zk) in zs.iter().enumerate().take(last).skip(first + 1) {
+            let x = k as f64;
+            s0 += zk;
+            s1 += zk * x;
             if pass == 1 {
-                s2 += w * x * x;
+                s2 += zk * x * x;
             }
         }
         if s0 <= 0.0 {
@@ -136,9 +115,8 @@ pub fn gray_gravity_prepared(
         mean = s1 / s0;
     }
     let width_px = (s2 / s0 - mean * mean).max(0.0).sqrt();
-    let mean = mean + base as f64;
     Ok(SectionCenter {
-        center_px: profile.start_px as f64 + mean,
+        center_px: profile.start_px as f64 + mean + (lo - 1) as f64,
         width_px,
         amplitude_gray: zmax,
         used: (hi - lo + 1) as u32,
@@ -148,38 +126,40 @@ pub fn gray_gravity_prepared(
 
 /// Plain Gaussian fit (no saturation rule) of one section.
 pub fn plain_gaussian_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
-    let (z, p) = background_free(profile)?;
-    let zmax = z[p];
-    if zmax <= 0.0 {
-        return Err(SectionReject::NoSignal);
-    }
-    let u: Vec<f64> = (0..z.len()).map(|i| i as f64 - p as f64).collect();
-    let cut = CUT_FRACTION * zmax;
-    let (us, zs): (Vec<f64>, Vec<f64>) = u
-        .iter()
-        .zip(&z)
-        .filter(|(_, &zi)| zi > cut)
-        .map(|(&a, &b)| (a, b))
-        .unzip();
-    let start = log_parabola(&us, &zs).unwrap_or(GaussFit {
-        amplitude: zmax,
-        center: 0.0,
-        sigma: 2.0,
-        sigma_center: f64::INFINITY,
-        rms: f64::INFINITY,
-        converged: false,
-    });
-    let fit = refine_lm(&u, &z, start, 30).ok_or(SectionReject::BadFit)?;
-    let half = 0.5 * z.len() as f64;
-    if fit.center.abs() > half || fit.sigma < 0.3 || fit.sigma > z.len() as f64 {
-        return Err(SectionReject::BadFit);
-    }
-    Ok(SectionCenter {
-        center_px: profile.start_px as f64 + p as f64 + fit.center,
-        width_px: fit.sigma,
-        amplitude_gray: fit.amplitude,
-        used: z.len() as u32,
-        saturated_excluded: 0,
+    with_signal(profile, |prep, z| {
+        let p = prep.center.round() as usize;
+        let zmax = z[p];
+        if zmax <= 0.0 {
+            return Err(SectionReject::NoSignal);
+        }
+        let u: Vec<f64> = (0..z.len()).map(|i| i as f64 - p as f64).collect();
+        let cut = CUT_FRACTION * zmax;
+        let (us, zs): (Vec<f64>, Vec<f64>) = u
+            .iter()
+            .zip(z)
+            .filter(|(_, &zi)| zi > cut)
+            .map(|(&a, &b)| (a, b))
+            .unzip();
+        let start = log_parabola(&us, &zs).unwrap_or(GaussFit {
+            amplitude: zmax,
+            center: 0.0,
+            sigma: 2.0,
+            sigma_center: f64::INFINITY,
+            rms: f64::INFINITY,
+            converged: false,
+        });
+        let fit = refine_lm(&u, z, start, 30).ok_or(SectionReject::BadFit)?;
+        let half = 0.5 * z.len() as f64;
+        if fit.center.abs() > half || fit.sigma < 0.3 || fit.sigma > z.len() as f64 {
+            return Err(SectionReject::BadFit);
+        }
+        Ok(SectionCenter {
+            center_px: profile.start_px as f64 + p as f64 + fit.center,
+            width_px: fit.sigma,
+            amplitude_gray: fit.amplitude,
+            used: z.len() as u32,
+            saturated_excluded: 0,
+        })
     })
 }
 

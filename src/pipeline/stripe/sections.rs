@@ -22,10 +22,13 @@
 //! Sections whose window leaves the image are skipped too (a cut profile
 //! has a wrong background and a one-sided stripe).
 
-use super::igcf::{igcf_center, igcf_center_prepared, prepare};
-use super::profile::{Profile, SectionReject};
+use super::igcf::igcf_center;
+use super::igcf_wide::igcf_wide_prepared;
+use super::log_parabola::log_parabola_center;
+use super::profile::{prepare, Profile, SectionReject};
 use super::section_baselines::{gray_gravity_center, gray_gravity_prepared, plain_gaussian_center};
 use super::segment::CoarseStripe;
+use super::speckle_log::speckle_log_prepared;
 use super::steger::{steger_center, StegerKernels};
 use super::CenterMethod;
 use crate::pipeline::image::GrayImage;
@@ -58,6 +61,9 @@ pub struct SectionPoint {
     /// The gray-gravity centre of the same section along the section axis
     /// (px), computed for the fused method only.
     pub gray_gravity_px: Option<f64>,
+    /// The speckle-limited log-parabola centre (LP-S) of the same section
+    /// along the section axis (px), computed for the fused method only.
+    pub speckle_px: Option<f64>,
 }
 
 /// Counts of skipped sections, for the warnings.
@@ -124,6 +130,7 @@ pub fn section_points(
     let mut points = Vec::with_capacity(((a1 - a0).max(0) as usize) / step + 1);
     let mut stats = SectionStats::default();
     let mut buf: Vec<u16> = Vec::with_capacity(2 * hw as usize + 1);
+    let mut z = vec![0.0f64; 2 * hw as usize + 1];
     let kernels = (method == CenterMethod::Steger)
         .then(|| StegerKernels::new(steger_sigma(stripe.run_width_px)));
     for a in (a0..=a1).step_by(step) {
@@ -141,7 +148,7 @@ pub fn section_points(
             continue;
         }
         let result = if let Some(k) = &kernels {
-            steger_center(image, axis, a as u32, lo, hi, k).map(|(al, s)| (al, s, None))
+            steger_center(image, axis, a as u32, lo, hi, k).map(|(al, s)| (al, s, None, None))
         } else {
             let values: &[u16] = match axis {
                 SectionAxis::Row => &image.row(a as u32)[lo as usize..=hi as usize],
@@ -164,18 +171,29 @@ pub fn section_points(
                 saturation: image.saturation(),
             };
             if method == CenterMethod::IgcfFused {
-                // Both estimators on one preparation of the profile.
-                prepare(&profile).and_then(|prep| {
-                    let gg = gray_gravity_prepared(&profile, &prep)?;
-                    let s = igcf_center_prepared(&profile, &prep)?;
-                    Ok((a as f64, s, Some(gg.center_px)))
+                // All three estimators on one preparation of the profile;
+                // the section counts if IGCF-W succeeds, the other two are
+                // optional inputs of the fusion.
+                let z = &mut z[..values.len()];
+                prepare(&profile, z).and_then(|prep| {
+                    let s = igcf_wide_prepared(&profile, &prep, z)?;
+                    let gg = gray_gravity_prepared(&profile, &prep, z).ok();
+                    let lps = speckle_log_prepared(&profile, &prep, z).ok();
+                    Ok((
+                        a as f64,
+                        s,
+                        gg.map(|g| g.center_px),
+                        lps.map(|l| l.center_px),
+                    ))
                 })
             } else {
-                profile_center(&profile, method).map(|s| (a as f64, s, None))
+                profile_center(&profile, method).map(|s| (a as f64, s, None, None))
             }
         };
         match result {
-            Ok((along, s, gray_gravity_px)) if (s.center_px - c_pred).abs() <= hw as f64 * 0.75 => {
+            Ok((along, s, gray_gravity_px, speckle_px))
+                if (s.center_px - c_pred).abs() <= hw as f64 * 0.75 =>
+            {
                 let (x_px, y_px) = match axis {
                     SectionAxis::Column => (along, s.center_px),
                     SectionAxis::Row => (s.center_px, along),
@@ -187,6 +205,7 @@ pub fn section_points(
                     used: s.used,
                     saturated_excluded: s.saturated_excluded,
                     gray_gravity_px,
+                    speckle_px,
                 });
             }
             _ => stats.rejected += 1,
@@ -207,8 +226,10 @@ fn profile_center(
     method: CenterMethod,
 ) -> Result<super::profile::SectionCenter, SectionReject> {
     match method {
-        CenterMethod::Igcf | CenterMethod::IgcfFused => igcf_center(profile),
+        CenterMethod::Igcf => igcf_center(profile),
+        CenterMethod::IgcfFused => super::igcf_wide::igcf_wide_center(profile),
         CenterMethod::GrayGravity => gray_gravity_center(profile),
+        CenterMethod::LogParabola => log_parabola_center(profile),
         CenterMethod::Gaussian => plain_gaussian_center(profile),
         CenterMethod::Steger => Err(SectionReject::BadFit),
     }
