@@ -44,15 +44,14 @@
 //!
 //! Detection looks at every fourth row once; everything else happens in
 //! the ROIs with buffers owned by a reusable [`TargetWorkspace`], so a frame
-//! allocates a handful of vectors, never one per target. Measured with
-//! `cargo bench --bench targets` (thread CPU time, one core of a shared
-//! 2-core VM): per 14 px target centroid 0.45 µs, binary centroid 0.84 µs,
-//! point 5.3 µs, corrected point 11.9 µs, line 6.7 µs (15.6 µs with the
-//! centre covariance), point-line 8.7 µs (18.6 µs with it) — at least 50x
-//! the seed's Table I (centroid 90x) except the gradient methods with
-//! their covariance (25–30x; [`FitParams::centre_uncertainty`] turns it
-//! off). The whole 2048x1536 demo frame with 30 targets: detection
-//! 0.37 ms, centroid 0.40 ms, point-line 1.0 ms (with covariance).
+//! allocates a handful of vectors, never one per target. The fits spend
+//! their time in the scatter matrices (`scatter.rs`, written out) and the
+//! noise propagation of the centre covariance (`uncertainty.rs`: eight
+//! neighbour updates per pixel, only the touched rectangle summed and
+//! cleared). Per 14 px target the point-line fit with its covariance costs
+//! 231k instructions (callgrind; 121k without the covariance, 404k before
+//! these changes); `cargo bench --bench targets` gives the times, and the
+//! README has the latest run.
 //!
 //! # Accuracy (synthetic, `accuracy_tests.rs`)
 //!
@@ -69,7 +68,7 @@
 //! | point-line | 0.0019 | 0.0029 | 0.0050 | 0.0098 | 0.0213 |
 //!
 //! The predicted 1-sigma of line and point-line tracks the real error
-//! within 0.82–1.11, centroid 0.95–1.10, point 0.75–0.90.
+//! within 0.86–1.10, centroid 0.90–1.07, point 0.75–0.88.
 
 pub mod binary_centroid;
 pub mod boundary;
@@ -203,7 +202,7 @@ pub struct FitParams {
     /// the ROI's maximum are left out.
     pub line_min_fraction: f32,
     /// Compute the line and point-line methods' centre covariance (noise
-    /// propagation, about as costly as the fit itself).
+    /// propagation; about as costly as the fit itself).
     pub centre_uncertainty: bool,
 }
 
