@@ -4,6 +4,7 @@
 //! and deterministic; nothing here touches the GUI.
 
 pub mod ellipse_render;
+pub mod handeye_capture;
 pub mod handeye_stations;
 pub mod lasercross_images;
 pub mod lasercross_rig;

@@ -30,7 +30,7 @@
 //! | `lu-chou` | AX=XB, eight-space quaternion system | [`lu_chou`] |
 //! | `li` | AX=YB, Kronecker, X and Y at once | [`li`] |
 //! | `shah` | AX=YB, Kronecker singular vectors | [`shah`] |
-//! | `refined` | AX=YB, nonlinear robust LS from `li` | [`refined`] |
+//! | `refined` | AX=YB, nonlinear robust LS from `li` | [`refined`], [`refined_jacobian`] |
 //!
 //! AX = XB methods find X from relative motions; Y then follows as the
 //! SE(3) mean of meas_i X⁻¹ robot_i⁻¹ ([`separable`]). `refined` models
@@ -70,6 +70,7 @@ pub mod motions;
 pub mod park;
 mod quaternion_matrices;
 pub mod refined;
+pub mod refined_jacobian;
 pub mod residuals;
 pub mod separable;
 pub mod shah;

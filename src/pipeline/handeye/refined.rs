@@ -41,10 +41,12 @@
 //! that of small translations along and rotations about the axes of the
 //! parent frame: X in the flange frame, Y in the measurement frame —
 //! directly the 1-sigma mm and degrees per axis reported by
-//! [`super::uncertainty`]. The Jacobian is taken by central differences
-//! through the same retraction.
+//! [`super::uncertainty`]. The Jacobian is analytic
+//! ([`super::refined_jacobian`], derived there for both noise frames and
+//! tested against central differences through the same retraction).
 use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 
+use super::refined_jacobian::station_jacobian;
 use super::stations::Station;
 use super::HandEyeError;
 use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
@@ -121,7 +123,7 @@ fn pack(x: &Isometry3<f64>, y: &Isometry3<f64>) -> DVector<f64> {
 }
 
 /// Raw residual of one station: (translation mm, rotation vector rad).
-fn raw_residual(
+pub(super) fn raw_residual(
     s: &Station,
     x: &Isometry3<f64>,
     y: &Isometry3<f64>,
@@ -161,19 +163,16 @@ impl LeastSquaresProblem for Problem<'_> {
     }
 
     fn jacobian(&self, params: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), LmError> {
-        let m = self.residual_count();
-        let mut plus = DVector::zeros(m);
-        let mut minus = DVector::zeros(m);
-        for j in 0..12 {
-            // Steps of 1e-4 mm and 1e-7 rad: central-difference truncation
-            // ~h² · curvature, far below the noise of any real station set.
-            let h = if j % 6 < 3 { 1e-4 } else { 1e-7 };
-            let mut delta = DVector::zeros(12);
-            delta[j] = h;
-            self.residuals(&self.retract(params, &delta), &mut plus)?;
-            delta[j] = -h;
-            self.residuals(&self.retract(params, &delta), &mut minus)?;
-            out.set_column(j, &((&plus - &minus) / (2.0 * h)));
+        let (x, y) = unpack(params);
+        for (i, s) in self.stations.iter().enumerate() {
+            let jac = station_jacobian(s, &x, &y, self.frame);
+            let w = self.sqrt_weights[i];
+            for r in 0..6 {
+                let scale = w / if r < 3 { self.sigma_mm } else { self.sigma_rad };
+                for c in 0..12 {
+                    out[(6 * i + r, c)] = scale * jac[(r, c)];
+                }
+            }
         }
         Ok(())
     }

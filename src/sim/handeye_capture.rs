@@ -1,0 +1,586 @@
+//! Hand-eye capture on the virtual rig: the DH robot moves to each planned
+//! station and the virtual measuring system measures the tool's target
+//! frame, as a real capture would (seed 001 §4.1, §4.3).
+//!
+//! # The cell
+//!
+//! A [`HandEyeCell`] holds the truth a real cell hides: X =
+//! `flange_from_target` (where the target set sits on the flange), Y =
+//! `meas_from_base` (where the robot stands in the measuring frame), the
+//! robot's actual kinematics ([`VirtualRobot`]: joint zero, link and twist
+//! errors of the "actual twin", a fresh joint scatter per move, thermal
+//! growth) and the measuring system ([`MeasuringSystem`]).
+//! [`HandEyeCell::facing_tool`] sets the measuring system up the way one
+//! would in a cell: looking at the tool's targets along their normal, with
+//! the target set at the centre of the measurement volume when the robot
+//! is at its working centre, image "down" as close to gravity as the line
+//! of sight allows.
+//!
+//! # One station
+//!
+//! 1. The plan gives the target pose meas_i wanted in the measuring
+//!    frame (uniform in the volume, ±spread about the facing orientation:
+//!    [`crate::sim::handeye_stations`], noise-free). The commanded flange
+//!    pose is Y⁻¹ meas_i X⁻¹.
+//! 2. The robot solves it by IK on its *nominal* model
+//!    ([`crate::sim::robot::dh::DhModel::inverse`]), moves, and attains the
+//!    commanded joints plus its scatter on its *actual* model. The
+//!    controller reports the nominal forward kinematics of the commanded
+//!    joints — that is the station's `base_from_flange`, which differs from
+//!    the true flange pose by the robot's accuracy and repeatability errors.
+//! 3. The target frame truly sits at Y · actual_flange · X. With the stereo
+//!    system, each target of the known layout (centre, normal, radius in
+//!    the target frame) is observed by both cameras
+//!    ([`VirtualStereoRig::observe`]: the circle's image centre, or its
+//!    projected centre, plus Gaussian pixel noise), triangulated
+//!    ([`triangulate_point`]) and the set's pose fitted to the layout by
+//!    the SVD rigid transform ([`target_set_pose`]) — the measured
+//!    `meas_from_target`. With the tracker, the 6-DoF probe's pose is
+//!    measured with the tracker's noise ([`LaserTracker::measure_pose`]).
+//!
+//! # What is not seen
+//!
+//! A target counts as visible when it is inside both images, faces both
+//! cameras, and its normal is within `max_view_angle_deg` of both lines
+//! of sight (a retro-reflector's return collapses at grazing angles). A
+//! station with fewer than `min_targets` visible targets, an unreachable
+//! command, visible targets that do not fix a pose (collinear) or a probe
+//! turned away from the tracker is *skipped*: reported with its
+//! [`SkipReason`] and never turned into a station.
+//!
+//! Everything is seeded (ChaCha8 in the robot, the stereo system, the
+//! tracker and the plan) and deterministic.
+
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use thiserror::Error;
+
+use crate::pipeline::geometry::pose::pose_from_xyz_abc;
+use crate::pipeline::geometry::target_set_pose::target_set_pose;
+use crate::pipeline::geometry::triangulation::triangulate_point;
+use crate::pipeline::handeye::Station;
+use crate::sim::handeye_stations::{simulate_stations, StationPlan};
+use crate::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
+use crate::sim::robot::{Robot, RobotError};
+use crate::sim::stereo_rig::{
+    CentreModel, CircularTarget, LaserTracker, SimError, StereoRigConfig, VirtualStereoRig,
+};
+
+/// Errors that stop a capture before it starts.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CaptureError {
+    /// A negative or non-finite setting (or a speed or distance of 0).
+    #[error("{0} must be a finite, non-negative number (positive for a speed or distance)")]
+    BadParameter(&'static str),
+    /// The tool carries too few targets to define a pose.
+    #[error("the tool carries {found} targets and needs {needed} visible per station; at least 3 are needed for a pose")]
+    TooFewToolTargets {
+        /// Targets on the tool.
+        found: usize,
+        /// Visible targets required per station.
+        needed: usize,
+    },
+    /// The virtual robot refused its configuration.
+    #[error("virtual robot: {0}")]
+    Robot(RobotError),
+    /// The virtual stereo system refused its configuration.
+    #[error("virtual stereo system: {0}")]
+    Stereo(SimError),
+}
+
+/// Why a planned station gives no measured pose.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SkipReason {
+    /// The robot cannot reach the commanded flange pose.
+    #[error("the robot cannot reach the planned flange pose ({0})")]
+    Unreachable(RobotError),
+    /// Too few targets visible to both cameras.
+    #[error("only {visible} of {total} targets visible to both cameras ({needed} needed)")]
+    TooFewTargets {
+        /// Targets visible to both cameras.
+        visible: usize,
+        /// Targets on the tool.
+        total: usize,
+        /// Targets needed.
+        needed: usize,
+    },
+    /// The visible targets do not determine a pose.
+    #[error("the visible targets do not determine a pose: {0}")]
+    NoPose(String),
+    /// The 6-DoF probe faces away from the tracker.
+    #[error("the 6-DoF probe is {angle_deg:.1}° off the tracker's line of sight (limit {limit_deg:.0}°)")]
+    ProbeTurnedAway {
+        /// Angle between the probe's axis and the line of sight (deg).
+        angle_deg: f64,
+        /// The limit (deg).
+        limit_deg: f64,
+    },
+}
+
+/// The instrument that measures the target frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MeasuringSystem {
+    /// The virtual IR stereo system observing the tool's circular targets.
+    Stereo {
+        /// Cameras, distance to the volume centre, pixel noise, seed.
+        config: StereoRigConfig,
+        /// Which image point the cameras report.
+        centre_model: CentreModel,
+    },
+    /// A laser tracker measuring a 6-DoF probe (the target frame itself).
+    Tracker {
+        /// Position noise per axis (mm).
+        sigma_mm: f64,
+        /// Orientation noise per axis (deg).
+        sigma_deg: f64,
+        /// Distance from the tracker to the volume centre (mm).
+        distance_mm: f64,
+        /// RNG seed.
+        seed: u64,
+    },
+}
+
+impl MeasuringSystem {
+    /// Distance from the measuring frame's origin to the volume centre
+    /// (the volume centre is (0, 0, distance) in the measuring frame).
+    pub fn distance_mm(&self) -> f64 {
+        match self {
+            MeasuringSystem::Stereo { config, .. } => config.distance_mm,
+            MeasuringSystem::Tracker { distance_mm, .. } => *distance_mm,
+        }
+    }
+}
+
+/// The tool: the true X and the target layout in the target frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToolTargets {
+    /// True X = `flange_from_target`.
+    pub flange_from_target: Isometry3<f64>,
+    /// The targets in the target frame (centres, normals, radii); the
+    /// layout is known (measured once on a CMM), as the seed assumes.
+    pub layout: Vec<CircularTarget>,
+}
+
+/// Eight 12 mm targets on a 120 mm plate around the target origin, facing
+/// +z of the target frame, alternately raised by 15 mm so that the set is
+/// not planar and the ellipses differ slightly in tilt.
+pub fn plate_layout() -> Vec<CircularTarget> {
+    (0..8)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 8.0 + 0.2;
+            let r = if k % 2 == 0 { 60.0 } else { 42.0 };
+            let tilt = UnitQuaternion::from_euler_angles(0.12 * a.sin(), 0.12 * a.cos(), 0.0);
+            CircularTarget {
+                centre_mm: Point3::new(
+                    r * a.cos(),
+                    r * a.sin(),
+                    if k % 2 == 0 { 0.0 } else { 15.0 },
+                ),
+                normal: tilt * Vector3::z_axis(),
+                radius_mm: 6.0,
+            }
+        })
+        .collect()
+}
+
+/// Everything a capture needs, with the truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandEyeCell {
+    /// The robot (nominal model, actual twin, scatter, drift, seed).
+    pub robot: VirtualRobotConfig,
+    /// The tool (true X and target layout).
+    pub tool: ToolTargets,
+    /// The measuring system.
+    pub system: MeasuringSystem,
+    /// True Y = `meas_from_base`.
+    pub meas_from_base: Isometry3<f64>,
+    /// Visible targets needed for a station (at least 3).
+    pub min_targets: usize,
+    /// Largest angle between a target's normal (or the probe's axis) and
+    /// the line of sight at which it is still seen (deg).
+    pub max_view_angle_deg: f64,
+    /// Path speed of the moves (mm/s).
+    pub speed_mm_s: f64,
+}
+
+impl HandEyeCell {
+    /// A cell with the measuring system set up facing the tool at the
+    /// robot's working centre (module documentation), 4 visible targets
+    /// needed, 60° view limit, a quarter of the robot's top speed.
+    pub fn facing_tool(
+        robot: VirtualRobotConfig,
+        tool: ToolTargets,
+        system: MeasuringSystem,
+    ) -> Self {
+        let spec = &robot.spec;
+        let flange = pose_from_xyz_abc(spec.working_centre_mm, spec.test_orientation_abc_deg);
+        let target = flange * tool.flange_from_target;
+        let normal = target.rotation * Vector3::z();
+        // The measuring frame looks against the target normal; its y axis
+        // (image down) is gravity (−z of the base) made perpendicular.
+        let z = -normal;
+        let down = -Vector3::z() - z * (-z.z);
+        let y = if down.norm() > 1e-6 {
+            down.normalize()
+        } else {
+            (Vector3::x() - z * z.x).normalize()
+        };
+        let x = y.cross(&z);
+        let rotation = UnitQuaternion::from_basis_unchecked(&[x, y, z]);
+        let origin = target.translation.vector + system.distance_mm() * normal;
+        let base_from_meas = Isometry3::from_parts(Translation3::from(origin), rotation);
+        let speed_mm_s = 0.25 * spec.max_speed_mm_s;
+        Self {
+            robot,
+            tool,
+            system,
+            meas_from_base: base_from_meas.inverse(),
+            min_targets: 4,
+            max_view_angle_deg: 60.0,
+            speed_mm_s,
+        }
+    }
+
+    /// The target's orientation in the measuring frame with the robot at
+    /// its working centre: the plan's nominal orientation.
+    pub fn nominal_meas_from_target(&self) -> UnitQuaternion<f64> {
+        let spec = &self.robot.spec;
+        let flange = pose_from_xyz_abc(spec.working_centre_mm, spec.test_orientation_abc_deg);
+        (self.meas_from_base * flange * self.tool.flange_from_target).rotation
+    }
+
+    fn check(&self) -> Result<(), CaptureError> {
+        if !(self.max_view_angle_deg.is_finite() && self.max_view_angle_deg >= 0.0) {
+            return Err(CaptureError::BadParameter("view angle limit"));
+        }
+        if !(self.speed_mm_s.is_finite() && self.speed_mm_s > 0.0) {
+            return Err(CaptureError::BadParameter("speed"));
+        }
+        if let MeasuringSystem::Stereo { .. } = self.system {
+            if self.min_targets < 3 || self.tool.layout.len() < self.min_targets {
+                return Err(CaptureError::TooFewToolTargets {
+                    found: self.tool.layout.len(),
+                    needed: self.min_targets,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What to capture.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CapturePlan {
+    /// Number of stations.
+    pub count: usize,
+    /// Each Euler angle uniform in ±this about the facing orientation (deg).
+    pub orientation_spread_deg: f64,
+    /// Half extents of the measurement volume box (mm, measuring frame).
+    pub volume_half_extent_mm: Vector3<f64>,
+    /// Seed of the plan.
+    pub seed: u64,
+}
+
+/// A planned station: where the target should be and the flange command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedStation {
+    /// The station's row (1-based plan index).
+    pub row: u64,
+    /// Planned target pose in the measuring frame.
+    pub meas_from_target: Isometry3<f64>,
+    /// Commanded flange pose Y⁻¹ · meas · X⁻¹.
+    pub base_from_flange: Isometry3<f64>,
+}
+
+/// The plan's stations (noise-free, from the cell's X and Y).
+pub fn plan_stations(
+    cell: &HandEyeCell,
+    plan: &CapturePlan,
+) -> Result<Vec<PlannedStation>, CaptureError> {
+    let d = cell.system.distance_mm();
+    if !(d.is_finite() && d > 0.0) {
+        return Err(CaptureError::BadParameter("measuring distance"));
+    }
+    let sim = simulate_stations(&StationPlan {
+        count: plan.count,
+        orientation_spread_deg: plan.orientation_spread_deg,
+        volume_center_mm: Vector3::new(0.0, 0.0, d),
+        volume_half_extent_mm: plan.volume_half_extent_mm,
+        nominal_meas_from_target: cell.nominal_meas_from_target(),
+        flange_from_target: cell.tool.flange_from_target,
+        meas_from_base: cell.meas_from_base,
+        meas_noise_mm: 0.0,
+        meas_noise_rad: 0.0,
+        robot_noise_mm: 0.0,
+        robot_noise_rad: 0.0,
+        seed: plan.seed,
+    })
+    .map_err(|e| match e {
+        crate::sim::handeye_stations::SimStationsError::BadParameter(name) => {
+            CaptureError::BadParameter(name)
+        }
+    })?;
+    Ok(sim
+        .stations
+        .iter()
+        .map(|s| PlannedStation {
+            row: s.row,
+            meas_from_target: s.meas_from_target,
+            base_from_flange: s.base_from_flange,
+        })
+        .collect())
+}
+
+/// One captured station with what only the simulator knows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CapturedStation {
+    /// Reported flange pose and measured target pose.
+    pub station: Station,
+    /// Targets used for the pose (`None` for the tracker's probe).
+    pub visible_targets: Option<usize>,
+    /// RMS of the rigid fit of the layout (mm; `None` for the tracker).
+    pub fit_rms_mm: Option<f64>,
+    /// Where the flange really was.
+    pub true_base_from_flange: Isometry3<f64>,
+    /// Where the target frame really was in the measuring frame.
+    pub true_meas_from_target: Isometry3<f64>,
+}
+
+/// The outcome of one planned station.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StationOutcome {
+    /// The planned station's row.
+    pub row: u64,
+    /// The captured station, or why it was skipped.
+    pub result: Result<CapturedStation, SkipReason>,
+}
+
+enum Meter {
+    Stereo(VirtualStereoRig, CentreModel),
+    Tracker(LaserTracker),
+}
+
+/// A capture in progress: an iterator over the planned stations' outcomes.
+pub struct HandEyeCapture {
+    cell: HandEyeCell,
+    robot: VirtualRobot,
+    meter: Meter,
+    planned: Vec<PlannedStation>,
+    next: usize,
+}
+
+impl HandEyeCapture {
+    /// Plans the stations and switches the robot and measuring system on.
+    pub fn new(cell: HandEyeCell, plan: &CapturePlan) -> Result<Self, CaptureError> {
+        cell.check()?;
+        let planned = plan_stations(&cell, plan)?;
+        let robot = VirtualRobot::new(cell.robot.clone()).map_err(CaptureError::Robot)?;
+        let meter = match cell.system {
+            MeasuringSystem::Stereo {
+                config,
+                centre_model,
+            } => Meter::Stereo(
+                VirtualStereoRig::new(config).map_err(CaptureError::Stereo)?,
+                centre_model,
+            ),
+            MeasuringSystem::Tracker {
+                sigma_mm,
+                sigma_deg,
+                seed,
+                ..
+            } => {
+                if !(sigma_mm.is_finite()
+                    && sigma_mm >= 0.0
+                    && sigma_deg.is_finite()
+                    && sigma_deg >= 0.0)
+                {
+                    return Err(CaptureError::BadParameter("tracker noise"));
+                }
+                Meter::Tracker(LaserTracker::new(sigma_mm, sigma_deg, seed))
+            }
+        };
+        Ok(Self {
+            cell,
+            robot,
+            meter,
+            planned,
+            next: 0,
+        })
+    }
+
+    /// The planned stations.
+    pub fn planned(&self) -> &[PlannedStation] {
+        &self.planned
+    }
+
+    /// The cell (with its truth).
+    pub fn cell(&self) -> &HandEyeCell {
+        &self.cell
+    }
+
+    fn capture(&mut self, planned: &PlannedStation) -> Result<CapturedStation, SkipReason> {
+        self.robot
+            .move_absolute(&planned.base_from_flange, self.cell.speed_mm_s)
+            .map_err(SkipReason::Unreachable)?;
+        let reported = self.robot.flange_pose();
+        let actual = self.robot.actual_flange_pose();
+        let truth = self.cell.meas_from_base * actual * self.cell.tool.flange_from_target;
+        let (measured, visible, rms) = match &mut self.meter {
+            Meter::Stereo(rig, model) => {
+                let (pose, n, rms) = measure_target_set(&self.cell, rig, *model, &truth)?;
+                (pose, Some(n), Some(rms))
+            }
+            Meter::Tracker(tracker) => {
+                let to_tracker = -truth.translation.vector;
+                let axis = truth.rotation * Vector3::z();
+                let angle_deg = axis.angle(&to_tracker).to_degrees();
+                if angle_deg > self.cell.max_view_angle_deg {
+                    return Err(SkipReason::ProbeTurnedAway {
+                        angle_deg,
+                        limit_deg: self.cell.max_view_angle_deg,
+                    });
+                }
+                (tracker.measure_pose(&truth), None, None)
+            }
+        };
+        Ok(CapturedStation {
+            station: Station {
+                row: planned.row,
+                base_from_flange: reported,
+                meas_from_target: measured,
+            },
+            visible_targets: visible,
+            fit_rms_mm: rms,
+            true_base_from_flange: actual,
+            true_meas_from_target: truth,
+        })
+    }
+}
+
+impl Iterator for HandEyeCapture {
+    type Item = StationOutcome;
+
+    /// Moves to the next planned station and measures it.
+    fn next(&mut self) -> Option<StationOutcome> {
+        let planned = *self.planned.get(self.next)?;
+        self.next += 1;
+        Some(StationOutcome {
+            row: planned.row,
+            result: self.capture(&planned),
+        })
+    }
+}
+
+/// The targets of the layout placed at `meas_from_target` (measuring frame).
+fn placed(layout: &[CircularTarget], meas_from_target: &Isometry3<f64>) -> Vec<CircularTarget> {
+    layout
+        .iter()
+        .map(|t| CircularTarget {
+            centre_mm: meas_from_target * t.centre_mm,
+            normal: Unit::new_unchecked(meas_from_target.rotation * t.normal.into_inner()),
+            radius_mm: t.radius_mm,
+        })
+        .collect()
+}
+
+/// Whether both cameras see the target within the view-angle limit.
+fn visible(
+    rig: &VirtualStereoRig,
+    target: &CircularTarget,
+    model: CentreModel,
+    max_angle_deg: f64,
+) -> bool {
+    let cos_limit = max_angle_deg.to_radians().cos();
+    (0..rig.cameras.len()).all(|k| {
+        let to_camera = rig.cameras[k].rig_from_camera.translation.vector - target.centre_mm.coords;
+        rig.image_point(k, target, model).is_some()
+            && target.normal.dot(&to_camera) >= cos_limit * to_camera.norm()
+    })
+}
+
+/// Observes, triangulates and fits the target set at its true pose:
+/// (measured pose, targets used, fit RMS mm).
+fn measure_target_set(
+    cell: &HandEyeCell,
+    rig: &mut VirtualStereoRig,
+    model: CentreModel,
+    truth: &Isometry3<f64>,
+) -> Result<(Isometry3<f64>, usize, f64), SkipReason> {
+    let layout = &cell.tool.layout;
+    let (seen_layout, seen): (Vec<Point3<f64>>, Vec<CircularTarget>) = layout
+        .iter()
+        .zip(placed(layout, truth))
+        .filter(|(_, t)| visible(rig, t, model, cell.max_view_angle_deg))
+        .map(|(l, t)| (l.centre_mm, t))
+        .unzip();
+    if seen.len() < cell.min_targets {
+        return Err(SkipReason::TooFewTargets {
+            visible: seen.len(),
+            total: layout.len(),
+            needed: cell.min_targets,
+        });
+    }
+    let pixels = rig
+        .observe(&seen, model)
+        .map_err(|e| SkipReason::NoPose(e.to_string()))?;
+    let points = pixels
+        .iter()
+        .map(|uv| {
+            triangulate_point(&rig.cameras, uv)
+                .map(|t| t.point_mm)
+                .map_err(|e| SkipReason::NoPose(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let fit = target_set_pose(&seen_layout, &points, None)
+        .map_err(|e| SkipReason::NoPose(e.to_string()))?;
+    Ok((fit.rig_from_target, seen.len(), fit.fit.rms_mm))
+}
+
+/// The nominal outcome of a planned station, before any move: whether the
+/// nominal robot reaches it from its home joints and how many targets the
+/// measuring system would see there (for the plan's diagnostics).
+pub fn check_planned(
+    cell: &HandEyeCell,
+    planned: &PlannedStation,
+) -> Result<Option<usize>, SkipReason> {
+    let spec = &cell.robot.spec;
+    spec.model
+        .inverse(&planned.base_from_flange, &spec.home_joints_rad)
+        .map_err(SkipReason::Unreachable)?;
+    match cell.system {
+        MeasuringSystem::Stereo {
+            config,
+            centre_model,
+        } => {
+            let rig =
+                VirtualStereoRig::new(config).map_err(|e| SkipReason::NoPose(e.to_string()))?;
+            let n = placed(&cell.tool.layout, &planned.meas_from_target)
+                .iter()
+                .filter(|t| visible(&rig, t, centre_model, cell.max_view_angle_deg))
+                .count();
+            if n < cell.min_targets {
+                return Err(SkipReason::TooFewTargets {
+                    visible: n,
+                    total: cell.tool.layout.len(),
+                    needed: cell.min_targets,
+                });
+            }
+            Ok(Some(n))
+        }
+        MeasuringSystem::Tracker { .. } => {
+            let axis = planned.meas_from_target.rotation * Vector3::z();
+            let angle_deg = axis
+                .angle(&(-planned.meas_from_target.translation.vector))
+                .to_degrees();
+            if angle_deg > cell.max_view_angle_deg {
+                return Err(SkipReason::ProbeTurnedAway {
+                    angle_deg,
+                    limit_deg: cell.max_view_angle_deg,
+                });
+            }
+            Ok(None)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
