@@ -9,6 +9,7 @@ pub mod lasercross_images;
 pub mod lasercross_rig;
 pub mod pose_meter;
 pub mod robot;
+pub mod screen_dot_grid;
 pub mod stereo_images;
 pub mod stereo_rig;
 pub mod stripe_render;

@@ -176,6 +176,32 @@ impl ImageFromScreen {
         Some((c + nd * f, jd * jh))
     }
 
+    /// The tangent homography at a screen point: H followed by the
+    /// first-order (affine) expansion of the distortion about the point's
+    /// ideal image, x ≈ x_d + J_d (x_ideal − x_ideal(s)). It equals the map
+    /// at the point and agrees with it to first order around it; without
+    /// distortion it is H itself. `None` if the point maps to infinity.
+    pub fn tangent_homography(&self, screen_mm: Vector2<f64>) -> Option<Matrix3<f64>> {
+        let (ideal, _) = self.ideal(screen_mm)?;
+        let c = Vector2::from(self.distortion_center_px);
+        let f = self.distortion_scale_px;
+        let (nd, jd) = self.distortion.distort((ideal - c) / f);
+        let distorted = c + nd * f;
+        let shift = distorted - jd * ideal;
+        let affine = Matrix3::new(
+            jd[(0, 0)],
+            jd[(0, 1)],
+            shift.x,
+            jd[(1, 0)],
+            jd[(1, 1)],
+            shift.y,
+            0.0,
+            0.0,
+            1.0,
+        );
+        Some(affine * self.homography_matrix())
+    }
+
     /// The pixel of a screen point (`None` if it maps to infinity).
     pub fn image_from_screen(&self, screen_mm: Vector2<f64>) -> Option<Vector2<f64>> {
         self.map_with_jacobian(screen_mm).map(|(x, _)| x)

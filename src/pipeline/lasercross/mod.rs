@@ -33,10 +33,12 @@
 //! consistency residual.
 //!
 //! Rig constants come from [`screen_calibration`] (the homography with lens
-//! distortion of each screen, from a dot grid) and [`rig_calibration`]
+//! distortion of each screen, from dot correspondences; [`dot_grid`] gets
+//! them from a camera image of a dot grid) and [`rig_calibration`]
 //! (l_x, l_y, l_z and the beam non-orthogonality, from known stage moves).
 
 pub mod chain;
+pub mod dot_grid;
 pub mod first_order;
 pub mod forward;
 pub mod image_from_screen;

@@ -24,14 +24,19 @@
 //!
 //! Reported: the RMS residual in px and in µm on the screen (each residual
 //! mapped back through the inverse of the local Jacobian), the largest
-//! residual, and the parameters' standard deviations.
+//! residual, every dot's residual, and the parameters' covariance
+//! Σ = s² (JᵀJ)⁻¹ with s² from the residual scatter (see
+//! [`crate::pipeline::levenberg_marquardt`]); from it,
+//! [`ScreenCalibration::image_covariance_px2`] propagates the uncertainty
+//! of the fitted map at any screen point, Σ_x = G Σ Gᵀ with G = ∂x/∂p
+//! (central differences with a step of 10⁻³ σ per parameter).
 //!
 //! Observability: the distortion needs dots spread over the field
 //! (radial terms grow with r²); the test grid covers the cross's working
 //! field. A grid of at least 10 dots is required (12 parameters, 2
 //! residuals per dot), and more is much better.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::image_from_screen::{ImageFromScreen, LensDistortion};
@@ -70,8 +75,87 @@ pub struct ScreenCalibration {
     /// Standard deviations of (h00, h01, h02, h10, h11, h12, h20, h21,
     /// k1, k2, p1, p2[, k3]) from the residual scatter.
     pub parameter_sigma: Vec<f64>,
+    /// Covariance of the same parameters (empty if it is not determined).
+    pub covariance: Option<DMatrix<f64>>,
     /// Dots used.
     pub dots: usize,
+    /// Per dot, in input order: modelled minus measured centre (px).
+    pub residuals_px: Vec<[f64; 2]>,
+    /// Per dot: the residual on the screen (µm along u, v).
+    pub residuals_um: Vec<[f64; 2]>,
+}
+
+/// The fitted parameter vector (h00 … h21, then the fitted distortion
+/// terms) of a map.
+fn parameters_of(map: &ImageFromScreen, distortion_terms: usize) -> DVector<f64> {
+    let h = map.homography;
+    let d = map.distortion;
+    let all = [
+        h[0][0], h[0][1], h[0][2], h[1][0], h[1][1], h[1][2], h[2][0], h[2][1], d.k1, d.k2, d.p1,
+        d.p2, d.k3,
+    ];
+    DVector::from_iterator(
+        8 + distortion_terms,
+        all.into_iter().take(8 + distortion_terms),
+    )
+}
+
+/// The map with parameters `p` (see [`parameters_of`]) in a template's
+/// camera.
+fn map_with_parameters(
+    template: &ImageFromScreen,
+    p: &DVector<f64>,
+    distortion_terms: usize,
+) -> ImageFromScreen {
+    let mut m = template.clone();
+    m.homography = [[p[0], p[1], p[2]], [p[3], p[4], p[5]], [p[6], p[7], 1.0]];
+    let d = |k: usize| {
+        if k < distortion_terms {
+            p[8 + k]
+        } else {
+            0.0
+        }
+    };
+    m.distortion = LensDistortion {
+        k1: d(0),
+        k2: d(1),
+        p1: d(2),
+        p2: d(3),
+        k3: d(4),
+    };
+    m
+}
+
+impl ScreenCalibration {
+    /// The covariance (px², 2x2) of the fitted map's image of a screen
+    /// point, propagated from the parameter covariance (see the module
+    /// doc). `None` without a covariance or where the map is undefined.
+    pub fn image_covariance_px2(&self, screen_mm: Vector2<f64>) -> Option<Matrix2<f64>> {
+        let cov = self.covariance.as_ref()?;
+        let terms = cov.nrows().checked_sub(8)?;
+        let p = parameters_of(&self.image_from_screen, terms);
+        let mut g = DMatrix::zeros(2, p.len());
+        for j in 0..p.len() {
+            let sigma = cov[(j, j)].sqrt();
+            if !(sigma.is_finite() && sigma > 0.0) {
+                return None;
+            }
+            let h = 1e-3 * sigma;
+            let mut plus = p.clone();
+            let mut minus = p.clone();
+            plus[j] += h;
+            minus[j] -= h;
+            let a = map_with_parameters(&self.image_from_screen, &plus, terms)
+                .image_from_screen(screen_mm)?;
+            let b = map_with_parameters(&self.image_from_screen, &minus, terms)
+                .image_from_screen(screen_mm)?;
+            let column = (a - b) / (2.0 * h);
+            g[(0, j)] = column.x;
+            g[(1, j)] = column.y;
+        }
+        let s = &g * cov * g.transpose();
+        Some(Matrix2::new(s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]))
+    }
 }
 
 /// Minimum number of dots.
@@ -155,23 +239,7 @@ struct FitProblem<'a> {
 
 impl FitProblem<'_> {
     fn map_of(&self, p: &DVector<f64>) -> ImageFromScreen {
-        let mut m = self.template.clone();
-        m.homography = [[p[0], p[1], p[2]], [p[3], p[4], p[5]], [p[6], p[7], 1.0]];
-        let d = |k: usize| {
-            if k < self.distortion_terms {
-                p[8 + k]
-            } else {
-                0.0
-            }
-        };
-        m.distortion = LensDistortion {
-            k1: d(0),
-            k2: d(1),
-            p1: d(2),
-            p2: d(3),
-            k3: d(4),
-        };
-        m
+        map_with_parameters(&self.template, p, self.distortion_terms)
     }
 }
 
@@ -248,8 +316,11 @@ pub fn calibrate_screen(
     map.validate().map_err(LaserCrossError::Calibration)?;
     let mut sum_um2 = 0.0;
     let mut max_um = 0.0f64;
+    let mut residuals_px = Vec::with_capacity(dots.len());
+    let mut residuals_um = Vec::with_capacity(dots.len());
     for (k, dot) in dots.iter().enumerate() {
         let r = Vector2::new(report.residuals[2 * k], report.residuals[2 * k + 1]);
+        residuals_px.push([r.x, r.y]);
         let (_, jac) = map
             .map_with_jacobian(Vector2::from(dot.screen_mm))
             .ok_or_else(|| LaserCrossError::Calibration("a dot maps to infinity".into()))?;
@@ -257,13 +328,17 @@ pub fn calibrate_screen(
             .try_inverse()
             .ok_or_else(|| LaserCrossError::Calibration("the map folds at a dot".into()))?
             * r;
+        residuals_um.push([on_screen.x * 1000.0, on_screen.y * 1000.0]);
         let um = on_screen.norm() * 1000.0;
         sum_um2 += um * um;
         max_um = max_um.max(um);
     }
-    let parameter_sigma = report
-        .standard_deviations(None)
-        .map(|s| s.iter().copied().collect())
+    let covariance = report
+        .covariance(None)
+        .filter(|c| c.iter().all(|v| v.is_finite()));
+    let parameter_sigma = covariance
+        .as_ref()
+        .map(|c| (0..c.nrows()).map(|i| c[(i, i)].sqrt()).collect())
         .unwrap_or_default();
     Ok(ScreenCalibration {
         image_from_screen: map,
@@ -271,7 +346,10 @@ pub fn calibrate_screen(
         rms_um: (sum_um2 / dots.len() as f64).sqrt(),
         max_residual_um: max_um,
         parameter_sigma,
+        covariance,
         dots: dots.len(),
+        residuals_px,
+        residuals_um,
     })
 }
 
