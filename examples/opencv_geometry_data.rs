@@ -43,7 +43,10 @@ fn noisy(p: Point2<f64>, noise: &Normal<f64>, rng: &mut ChaCha8Rng) -> [f64; 2] 
     [p.x + noise.sample(rng), p.y + noise.sample(rng)]
 }
 
-fn calibration_file(model: &CameraModel, views: &[(Vec<Point3<f64>>, Vec<[f64; 2]>)]) -> Value {
+/// One view: board corners (mm) and their noisy image points (px).
+type View = (Vec<Point3<f64>>, Vec<[f64; 2]>);
+
+fn calibration_file(model: &CameraModel, views: &[View]) -> Value {
     json!({
         "format": 1,
         "width": model.width,
@@ -56,11 +59,7 @@ fn calibration_file(model: &CameraModel, views: &[(Vec<Point3<f64>>, Vec<[f64; 2
 }
 
 /// Eight random board poses whose 108 corners all project into the image.
-fn board_views(
-    camera: &CameraModel,
-    noise: &Normal<f64>,
-    rng: &mut ChaCha8Rng,
-) -> Vec<(Vec<Point3<f64>>, Vec<[f64; 2]>)> {
+fn board_views(camera: &CameraModel, noise: &Normal<f64>, rng: &mut ChaCha8Rng) -> Vec<View> {
     let board: Vec<Point3<f64>> = (0..108)
         .map(|i| Point3::new(f64::from(i % 12) * 40.0, f64::from(i / 12) * 40.0, 0.0))
         .collect();

@@ -190,11 +190,14 @@ fn stats(errors: &[f64]) -> (f64, f64) {
     (mean_abs, std)
 }
 
+/// Distance errors (mm) for 1–4 targets per end effector.
+type ErrorsPerCount = [Vec<f64>; 4];
+
 /// §3.3 distance errors (mm) against the tracker's distance and against
 /// the true 100 mm: `[row][targets − 1]` with one row per method (the
 /// refined rig) and a last row for point-line measured with the
 /// single-pass rig.
-fn distance_errors(pairs: usize, seed: u64) -> (Vec<[Vec<f64>; 4]>, Vec<[Vec<f64>; 4]>) {
+fn distance_errors(pairs: usize, seed: u64) -> (Vec<ErrorsPerCount>, Vec<ErrorsPerCount>) {
     let rig = calibrated_rig();
     let mut tracker = LaserTracker::at960(seed + 1000);
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 3000);
@@ -285,8 +288,14 @@ fn print_distance_rows(errors: &[[Vec<f64>; 4]], pairs: usize) -> Vec<[(f64, f64
     table
 }
 
+/// Per method row: (mean |e|, std e) for 1–4 targets.
+type DistanceRows = Vec<[(f64, f64); 4]>;
+
+/// The §3.3 tables against the tracker and against the truth.
+type DistanceTables = (DistanceRows, DistanceRows);
+
 /// The §3.3 tables (against the tracker, against the truth).
-fn distance_table(pairs: usize) -> (Vec<[(f64, f64); 4]>, Vec<[(f64, f64); 4]>) {
+fn distance_table(pairs: usize) -> DistanceTables {
     let (errors, own) = distance_errors(pairs, 11);
     println!("§3.3 distance accuracy, {pairs} pairs 100 mm apart (mm): mean |e| / std e");
     println!(" against the tracker's distance (the seed's measure):");
@@ -296,7 +305,7 @@ fn distance_table(pairs: usize) -> (Vec<[(f64, f64); 4]>, Vec<[(f64, f64); 4]>) 
     (tracker, truth)
 }
 
-fn check_distance_table((tracker, truth): &(Vec<[(f64, f64); 4]>, Vec<[(f64, f64); 4]>)) {
+fn check_distance_table((tracker, truth): &DistanceTables) {
     // The tracker alone contributes σ = 0.015 √2 = 0.021 mm to each
     // distance (mean |e| ≥ 0.017 mm). The seed: line and point-line
     // 0.033 mm with 1 target, 0.025 mm with 4; the others 0.075 → 0.050.

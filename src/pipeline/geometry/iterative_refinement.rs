@@ -463,11 +463,13 @@ fn progress(
         return Ok(true);
     }
     match previous {
-        Some(p) if !(step.change_px <= p.change_px) => Err(RefinementError::Diverged {
-            iteration,
-            change_px: step.change_px,
-            previous_px: p.change_px,
-        }),
+        Some(p) if step.change_px.is_nan() || step.change_px > p.change_px => {
+            Err(RefinementError::Diverged {
+                iteration,
+                change_px: step.change_px,
+                previous_px: p.change_px,
+            })
+        }
         _ => Ok(false),
     }
 }

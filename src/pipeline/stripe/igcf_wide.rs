@@ -79,10 +79,10 @@ pub fn igcf_wide_prepared(
         heap_z.resize(span, 0.0);
         (&mut heap_u[..], &mut heap_z[..])
     };
-    for i in first..=last {
+    for (i, &zi) in z.iter().enumerate().take(last + 1).skip(first) {
         if !excluded_by_saturation_rule(v, i, profile.saturation) {
             u[m] = i as f64 - c;
-            zs[m] = z[i];
+            zs[m] = zi;
             m += 1;
         }
     }

@@ -67,12 +67,12 @@ pub fn speckle_log_prepared(
     let (mut s0, mut s1, mut s2, mut s3, mut s4) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut t0, mut t1, mut t2) = (0.0, 0.0, 0.0);
     let (mut count, mut u_min, mut u_max) = (0usize, f64::INFINITY, f64::NEG_INFINITY);
-    for i in lo..=hi {
+    for (i, &zi) in z.iter().enumerate().take(hi + 1).skip(lo) {
         if excluded_by_saturation_rule(v, i, profile.saturation) {
             continue;
         }
         let u = i as f64 - c;
-        let (u2, l) = (u * u, z[i].ln());
+        let (u2, l) = (u * u, zi.ln());
         s0 += 1.0;
         s1 += u;
         s2 += u2;
@@ -90,12 +90,12 @@ pub fn speckle_log_prepared(
     }
     // Cramer's rule on [[s0 s1 s2] [s1 s2 s3] [s2 s3 s4]] (a, b, c₂) = (t0, t1, t2).
     let det = s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2);
-    if !(det.abs() > 1e-12 * s0 * s2 * s4) {
+    if det.is_nan() || det.abs() <= 1e-12 * s0 * s2 * s4 {
         return Err(SectionReject::BadFit);
     }
     let b = (s0 * (t1 * s4 - s3 * t2) - t0 * (s1 * s4 - s3 * s2) + s2 * (s1 * t2 - t1 * s2)) / det;
     let c2 = (s0 * (s2 * t2 - t1 * s3) - s1 * (s1 * t2 - t1 * s2) + t0 * (s1 * s3 - s2 * s2)) / det;
-    if !(c2 < 0.0) {
+    if c2.is_nan() || c2 >= 0.0 {
         return Err(SectionReject::BadFit);
     }
     let mu = -b / (2.0 * c2);

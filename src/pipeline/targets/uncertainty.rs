@@ -160,6 +160,9 @@ mod tests {
     }
 
     #[test]
+    // The Sobel kernel is indexed both as KX[dy][dx] and transposed (the
+    // y derivative): index loops say that more plainly than iterators.
+    #[allow(clippy::needless_range_loop)]
     fn noise_propagation_equals_the_explicit_sobel_sum() {
         // Reference: d_k = Σ_i (a_i^x K_x(k − i) + a_i^y K_y(k − i)) with
         // the Sobel/8 kernels written out, Σc = σ² Σ_k d_k d_kᵀ.

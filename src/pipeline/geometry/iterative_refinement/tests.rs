@@ -195,13 +195,11 @@ fn with_noise_the_refined_calibration_is_closer_to_the_truth() {
         // The refined focal lengths are honest to their 1σ; the single
         // pass's are not.
         let truth = scene.camera.model.params();
-        for j in 0..2 {
-            let p = &refined.calibration.parameters[j];
+        for (p, t) in refined.calibration.parameters.iter().zip(truth).take(2) {
             assert!(
-                (p.value - truth[j]).abs() < 3.0 * p.std,
-                "camera {k} {}: {p:?} vs {}",
-                p.name,
-                truth[j]
+                (p.value - t).abs() < 3.0 * p.std,
+                "camera {k} {}: {p:?} vs {t}",
+                p.name
             );
         }
     }

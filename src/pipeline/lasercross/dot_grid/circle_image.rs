@@ -28,7 +28,7 @@
 //! rig's |k1| ≤ 0.008 and a 20 px dot at the field edge (measured by
 //! `the_tangent_map_bounds_the_true_outline` below).
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2};
 
 use crate::pipeline::lasercross::image_from_screen::ImageFromScreen;
 use crate::pipeline::targets::conic::Conic;
@@ -74,8 +74,9 @@ pub fn centre_bias_px(
 }
 
 /// The tangent homography applied to a screen point (px).
+#[cfg(test)]
 fn apply(p: &Matrix3<f64>, s: Vector2<f64>) -> Vector2<f64> {
-    let x = p * Vector3::new(s.x, s.y, 1.0);
+    let x = p * nalgebra::Vector3::new(s.x, s.y, 1.0);
     Vector2::new(x.x / x.z, x.y / x.z)
 }
 
