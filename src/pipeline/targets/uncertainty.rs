@@ -181,11 +181,13 @@ mod tests {
         prop.reset(w, h, (0, w - 1), (0, h - 1));
         for &(x, y, ax, ay) in &inputs {
             prop.add(x, y, V2(ax), V2(ay));
-            for dy in 0..3 {
-                for dx in 0..3 {
+            for (dy, kx_row) in KX.iter().enumerate() {
+                for (dx, &kx) in kx_row.iter().enumerate() {
+                    // K_y is the transpose of K_x.
+                    let ky = KX[dx][dy];
                     let k = (y + dy - 1) * w + x + dx - 1;
                     for c in 0..2 {
-                        reference[k][c] += (ax[c] * KX[dy][dx] + ay[c] * KX[dx][dy]) / 8.0;
+                        reference[k][c] += (ax[c] * kx + ay[c] * ky) / 8.0;
                     }
                 }
             }
