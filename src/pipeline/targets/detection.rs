@@ -257,6 +257,8 @@ pub fn detect_targets_with(
         // Runs of consecutive scanned rows overlap although the blobs are
         // apart when the gap between them is shorter than the stride: fill
         // from every run that no earlier fill of the group reached.
+        // A run that a fill reached is marked by x1 = u32::MAX (runs are
+        // not used after grouping otherwise).
         for k in start..end {
             let run = scratch.runs[members[k] as usize];
             if run.x1 == u32::MAX {
