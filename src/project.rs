@@ -255,36 +255,42 @@ impl Project {
 
     /// Saves atomically, keeping the previous file as `<path>.bak`.
     pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
-        let text = self.to_ron()?;
-        let io = |action: &'static str, p: &Path| {
-            let p = p.display().to_string();
-            move |source| ProjectError::Io {
-                action,
-                source,
-                path: p,
-            }
-        };
-        let tmp = sibling(path, ".tmp");
-        {
-            let mut file =
-                std::fs::File::create(&tmp).map_err(io("cannot create temporary file", &tmp))?;
-            file.write_all(text.as_bytes())
-                .map_err(io("cannot write temporary file", &tmp))?;
-            file.sync_all()
-                .map_err(io("cannot flush temporary file", &tmp))?;
-        }
-        if path.exists() {
-            let bak = sibling(path, ".bak");
-            if let Err(e) = std::fs::copy(path, &bak) {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(io("cannot keep backup", &bak)(e));
-            }
-        }
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io("cannot replace project", path)(e)
-        })
+        save_text_atomically(path, &self.to_ron()?)
     }
+}
+
+/// Writes `text` to `path` atomically as the module doc describes (the
+/// previous file kept as `<path>.bak`); also used for the other files
+/// poselab rewrites in place (the laser-cross rig).
+pub fn save_text_atomically(path: &Path, text: &str) -> Result<(), ProjectError> {
+    let io = |action: &'static str, p: &Path| {
+        let p = p.display().to_string();
+        move |source| ProjectError::Io {
+            action,
+            source,
+            path: p,
+        }
+    };
+    let tmp = sibling(path, ".tmp");
+    {
+        let mut file =
+            std::fs::File::create(&tmp).map_err(io("cannot create temporary file", &tmp))?;
+        file.write_all(text.as_bytes())
+            .map_err(io("cannot write temporary file", &tmp))?;
+        file.sync_all()
+            .map_err(io("cannot flush temporary file", &tmp))?;
+    }
+    if path.exists() {
+        let bak = sibling(path, ".bak");
+        if let Err(e) = std::fs::copy(path, &bak) {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(io("cannot keep backup", &bak)(e));
+        }
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io("cannot replace file", path)(e)
+    })
 }
 
 /// The current UTC time as ISO 8601 (`2026-12-12T19:04:05Z`), for record

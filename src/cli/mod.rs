@@ -8,6 +8,7 @@ pub mod calibrate_camera;
 pub mod cross;
 pub mod handeye;
 pub mod lasercross;
+pub mod lasercross_screen;
 pub mod repeatability;
 pub mod targets;
 pub mod triangulate;
@@ -108,6 +109,9 @@ pub enum Command {
     Targets(targets::TargetsArgs),
     /// The laser-cross fixture's 6-DoF deviation from reference and current crosses.
     Lasercross(lasercross::LaserCrossArgs),
+    /// One laser-cross screen's image_from_screen from a dot-grid image
+    /// (README "lasercross-screen"); --write stores it in the rig.
+    LasercrossScreen(lasercross_screen::LaserCrossScreenArgs),
     /// Hand-eye calibration: X = flange_from_target and Y = meas_from_base
     /// from a station table (FORMATS.md).
     Handeye(handeye::HandeyeArgs),
@@ -130,6 +134,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Cross(args) => cross::run(args),
         Command::Targets(args) => targets::run(args),
         Command::Lasercross(args) => lasercross::run(args),
+        Command::LasercrossScreen(args) => lasercross_screen::run(args),
         Command::Handeye(args) => handeye::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
