@@ -462,6 +462,53 @@ mod tests {
     }
 
     #[test]
+    fn the_propagated_map_uncertainty_matches_the_scatter() {
+        // 60 grids with independent 0.05 px dot noise: the spread of the
+        // fitted map's error at a few screen points against the 1σ that
+        // the first fit's covariance predicts there. With 60 samples the
+        // ratio of an RMS to its sigma is within ±0.2 at 2σ.
+        let camera = truth();
+        let points = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(50.0, 40.0),
+            Vector2::new(-60.0, 10.0),
+        ];
+        let mut sum2 = [0.0f64; 3];
+        let mut predicted = [0.0f64; 3];
+        let n = 60;
+        for seed in 0..n {
+            let cal = calibrate_screen(
+                &grid(&camera, 0.05, 100 + seed),
+                2448,
+                2048,
+                &ScreenCalibrationOptions::default(),
+            )
+            .unwrap();
+            for (k, s) in points.iter().enumerate() {
+                let e = cal.image_from_screen.image_from_screen(*s).unwrap()
+                    - camera.image_from_screen(*s).unwrap();
+                sum2[k] += e.norm_squared() / 2.0;
+                if seed == 0 {
+                    let c = cal.image_covariance_px2(*s).unwrap();
+                    predicted[k] = ((c[(0, 0)] + c[(1, 1)]) / 2.0).sqrt();
+                }
+            }
+        }
+        for k in 0..3 {
+            let rms = (sum2[k] / n as f64).sqrt();
+            println!(
+                "map at {:?}: scatter {:.5} px, propagated {:.5} px",
+                points[k], rms, predicted[k]
+            );
+            assert!(
+                (rms / predicted[k] - 1.0).abs() < 0.25,
+                "{rms} vs {}",
+                predicted[k]
+            );
+        }
+    }
+
+    #[test]
     fn a_homography_alone_leaves_the_distortion_in_the_residuals() {
         let camera = truth();
         let dots = grid(&camera, 0.0, 0);

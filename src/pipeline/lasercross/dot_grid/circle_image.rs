@@ -28,7 +28,7 @@
 //! rig's |k1| ≤ 0.008 and a 20 px dot at the field edge (measured by
 //! `the_tangent_map_bounds_the_true_outline` below).
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2};
 
 use crate::pipeline::lasercross::image_from_screen::ImageFromScreen;
 use crate::pipeline::targets::conic::Conic;
@@ -73,17 +73,17 @@ pub fn centre_bias_px(
     Some(Vector2::new(ellipse.x, ellipse.y) - point)
 }
 
-/// The tangent homography applied to a screen point (px).
-fn apply(p: &Matrix3<f64>, s: Vector2<f64>) -> Vector2<f64> {
-    let x = p * Vector3::new(s.x, s.y, 1.0);
-    Vector2::new(x.x / x.z, x.y / x.z)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::pipeline::lasercross::image_from_screen::LensDistortion;
-    use crate::pipeline::targets::conic::Conic;
+    use nalgebra::Vector3;
+
+    /// A homography applied to a screen point (px).
+    fn apply(p: &Matrix3<f64>, s: Vector2<f64>) -> Vector2<f64> {
+        let x = p * Vector3::new(s.x, s.y, 1.0);
+        Vector2::new(x.x / x.z, x.y / x.z)
+    }
 
     fn oblique(k1: f64) -> ImageFromScreen {
         let mut m = ImageFromScreen::square_on(2448, 2048, 20.0);

@@ -336,6 +336,7 @@ fn a_rendered_oblique_grid_calibrates_within_the_propagated_uncertainty() {
         .count();
     assert!(c.dots >= whole, "{} of {whole} whole dots used", c.dots);
     let (mut worst_ratio, mut worst_px) = (0.0f64, 0.0f64);
+    let mut worst_excess_px = f64::NEG_INFINITY;
     for y in (0..H).step_by(40) {
         for x in (0..W).step_by(40) {
             let s = truth
@@ -347,12 +348,18 @@ fn a_rendered_oblique_grid_calibrates_within_the_propagated_uncertainty() {
             let sigma = ((cov[(0, 0)] + cov[(1, 1)]) / 2.0).sqrt();
             worst_ratio = worst_ratio.max(e.norm() / sigma);
             worst_px = worst_px.max(e.norm());
+            worst_excess_px = worst_excess_px.max(e.norm() - 4.0 * sigma - 0.002);
         }
     }
     println!("  worst map error {worst_px:.4} px, {worst_ratio:.2} propagated sigmas");
-    // A 2D error over ~800 correlated raster points: 4.5 σ is exceeded
-    // with a probability of ~1e-4 per independent point.
-    assert!(worst_ratio < 4.5, "{worst_ratio}");
+    // A 2D error over ~800 correlated raster points exceeds 4 σ with a
+    // probability of 3e-4 per independent point; the localiser's own
+    // noise-free error (0.002 px for point-line, whose dependence on the
+    // sub-pixel phase does not average like noise) comes on top.
+    assert!(
+        worst_excess_px <= 0.0,
+        "{worst_excess_px} px over the tolerance"
+    );
     assert!(worst_px < 0.02, "{worst_px}");
     // Per-dot residuals are reported for every dot.
     assert_eq!(cal.dots.len(), c.dots);
