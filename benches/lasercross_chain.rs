@@ -1,13 +1,25 @@
 //! Speed of the whole laser-cross chain (issue #7): three camera images of
 //! a pose → three crosses → screen crosses → 6-DoF deviation against an
-//! already measured reference. Goal: ≤ 10 ms on one core for 1280x960
-//! images. Measured at that size (a 64 x 48 mm field at 20 px/mm) and at
-//! the default rig's 2448x2048 camera. Rendering is outside the timing.
+//! already measured reference. Goal: ≤ 10 ms on one core. Measured at the
+//! default rig's 2448x2048 camera (what a new user gets) with the chain's
+//! default options, at 2448x2048 with every section and the stripe
+//! module's scan step (the settings before the chain chose its own, see
+//! `src/pipeline/lasercross/chain.rs`), and at 1280x960 (a 64 x 48 mm
+//! field at 20 px/mm). Rendering is outside the timing.
 //!
-//! Measured 2026-12-12 (wall clock, shared 2-core machine, medians):
-//! 1280x960: three images 4.0 ms, six images 7.7 ms; 2448x2048: three
-//! images 10.2 ms, six images 20.3 ms. The cross search dominates; the
-//! mapping and the inverse take ~0.1 ms.
+//! Measured in *thread CPU time* (`iter_custom` with
+//! CLOCK_THREAD_CPUTIME_ID): the goal is a single-core processing time, and
+//! on the shared 2-core machine wall time mostly measures the other
+//! processes.
+//!
+//! Measured 2026-12-13 (thread CPU time, medians, the shared 2-core machine
+//! under a load average of ~10 from other builds): three images to a
+//! deviation 9.2 ms at 2448x2048 with the chain's defaults (six images
+//! 19.7 ms), 16.5 ms with every section and the stripe module's scan step
+//! (27.6 ms), 2.95 ms at 1280x960 (6.1 ms). The same "every section" case
+//! measured 10.2 ms (wall clock) on the quieter machine of 2026-12-12, so
+//! the default rig's chain takes about 5.7 ms on an unshared core. The
+//! cross search dominates; the mapping and the inverse take ~0.3 ms.
 
 use std::hint::black_box;
 
@@ -20,8 +32,13 @@ use poselab::pipeline::lasercross::chain::{
 use poselab::pipeline::lasercross::image_from_screen::ImageFromScreen;
 use poselab::pipeline::lasercross::inverse::CrossNoise;
 use poselab::pipeline::lasercross::rig::{LaserCrossRig, DEFAULT_PX_PER_MM};
+use poselab::pipeline::stripe::CrossParams;
 use poselab::sim::lasercross_images::{render_rig_images, CrossLook};
 use poselab::sim::lasercross_rig::{RigErrors, VirtualLaserCrossRig};
+
+#[path = "lasercross_common/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::cpu_time_of;
 
 fn rig_with_camera(width: u32, height: u32) -> LaserCrossRig {
     let mut rig = LaserCrossRig::default_rig();
@@ -36,9 +53,24 @@ fn rig_with_camera(width: u32, height: u32) -> LaserCrossRig {
 }
 
 fn chain(c: &mut Criterion) {
-    let options = ChainOptions::default();
     let look = CrossLook::default();
-    for (w, h) in [(1280u32, 960u32), (2448, 2048)] {
+    let every_section = ChainOptions {
+        cross: CrossParams::default(),
+        // The stripe module's own scan step (capped at 32 px).
+        scan_lines: 0,
+        ..ChainOptions::default()
+    };
+    let cases = [
+        (
+            "2448x2048 (default rig)",
+            2448u32,
+            2048u32,
+            ChainOptions::default(),
+        ),
+        ("2448x2048 every section", 2448, 2048, every_section),
+        ("1280x960", 1280, 960, ChainOptions::default()),
+    ];
+    for (name, w, h, options) in cases {
         let sim = VirtualLaserCrossRig::new(
             rig_with_camera(w, h),
             &RigErrors::typical(),
@@ -61,26 +93,34 @@ fn chain(c: &mut Criterion) {
         )
         .expect("current images");
         let found_reference =
-            find_crosses(reference.images.each_ref(), &options.cross).expect("reference crosses");
-        let mut group = c.benchmark_group(format!("lasercross_chain_{w}x{h}"));
+            find_crosses(reference.images.each_ref(), &options).expect("reference crosses");
+        let mut group = c.benchmark_group(format!("lasercross_chain {name}"));
         group.sample_size(20);
         group.bench_function("three images to deviation (reference known)", |b| {
-            b.iter(|| {
-                let found = find_crosses(black_box(current.images.each_ref()), &options.cross)
-                    .expect("crosses");
-                deviation_from_found(&sim.nominal, &found_reference, &found, &options)
-                    .expect("deviation")
+            b.iter_custom(|iters| {
+                cpu_time_of(iters, || {
+                    let found = find_crosses(black_box(current.images.each_ref()), &options)
+                        .expect("crosses");
+                    black_box(
+                        deviation_from_found(&sim.nominal, &found_reference, &found, &options)
+                            .expect("deviation"),
+                    );
+                })
             })
         });
         group.bench_function("six images to deviation", |b| {
-            b.iter(|| {
-                deviation_from_images(
-                    &sim.nominal,
-                    black_box(reference.images.each_ref()),
-                    black_box(current.images.each_ref()),
-                    &options,
-                )
-                .expect("deviation")
+            b.iter_custom(|iters| {
+                cpu_time_of(iters, || {
+                    black_box(
+                        deviation_from_images(
+                            &sim.nominal,
+                            black_box(reference.images.each_ref()),
+                            black_box(current.images.each_ref()),
+                            &options,
+                        )
+                        .expect("deviation"),
+                    );
+                })
             })
         });
         group.finish();

@@ -146,7 +146,7 @@ fn capture_frame(
         SEED.wrapping_mul(1000).wrapping_add(index),
     )
     .map_err(|e| JobError::Failed(e.to_string()))?;
-    let found = find_crosses(images.images.each_ref(), &options.cross)
+    let found = find_crosses(images.images.each_ref(), options)
         .map_err(|e| JobError::Failed(e.to_string()))?;
     let images = images.images.map(Arc::new);
     let largest = images

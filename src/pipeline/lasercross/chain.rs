@@ -15,6 +15,27 @@
 //! ([`CrossNoiseModel::Fixed`]) gives the weights of
 //! [`super::inverse::measure_deviation`].
 //!
+//! # Cross search settings (speed)
+//!
+//! [`ChainOptions::default`] departs from the stripe module's defaults in
+//! two ways, so that the default rig's three 2448x2048 images fit the
+//! issue's 10 ms (`benches/lasercross_chain.rs`):
+//!
+//! - **Every second column/row is a section** (`section_step_px` = 2).
+//!   Laser speckle (grain ~4 px on the virtual rig, a few px on real
+//!   cameras) makes neighbouring section centres nearly equal in error, so
+//!   adjacent sections add little information: on 48 rendered 2448x2048
+//!   crosses the centre error was 0.0024/0.0022 px (x/y) and the angle
+//!   error 0.00018°/0.00020° with every section and 0.0025/0.0023 px and
+//!   0.00018°/0.00020° with every second one, at 55 % of the time. A step
+//!   finer than half the speckle grain only costs time.
+//! - **A fixed number of scan lines** ([`ChainOptions::scan_lines`] = 32
+//!   across the shorter side, at least 4 px apart): the stripe module caps
+//!   its scan step at 32 px, which on a 5 MP image makes the segmentation
+//!   gather every cache line of the image (64 scan rows, 77 columns) for a
+//!   coarse line that needs a few dozen candidates. 32 lines give a 64 px
+//!   step at 2048 rows (and 30 px at 960, about the module's own choice).
+//!
 //! # Timing
 //!
 //! Each step is timed with a monotonic clock: the cross search per image,
@@ -84,14 +105,48 @@ impl Default for CrossNoiseModel {
 }
 
 /// Options of the chain.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainOptions {
-    /// The cross search in each image.
+    /// The cross search in each image (its scan step is taken from
+    /// [`ChainOptions::scan_lines`] when `cross.segment.scan_step_px` is
+    /// `None`).
     pub cross: CrossParams,
+    /// Segmentation scan lines across the shorter image side (see the
+    /// module doc); the step is at least 4 px. 0 leaves the step to the
+    /// stripe module.
+    pub scan_lines: u32,
     /// The inverse.
     pub inverse: InverseOptions,
     /// Where the cross uncertainties come from.
     pub noise: CrossNoiseModel,
+}
+
+impl Default for ChainOptions {
+    /// Every second section, 32 scan lines (see the module doc), the
+    /// default inverse and noise model.
+    fn default() -> Self {
+        Self {
+            cross: CrossParams {
+                section_step_px: 2,
+                ..CrossParams::default()
+            },
+            scan_lines: 32,
+            inverse: InverseOptions::default(),
+            noise: CrossNoiseModel::default(),
+        }
+    }
+}
+
+impl ChainOptions {
+    /// The cross-search parameters for an image of `width` x `height`.
+    pub fn cross_params_for(&self, width: u32, height: u32) -> CrossParams {
+        let mut params = self.cross;
+        if params.segment.scan_step_px.is_none() && self.scan_lines > 0 {
+            let step = width.min(height) / self.scan_lines;
+            params.segment.scan_step_px = Some(step.max(4));
+        }
+        params
+    }
 }
 
 /// The crosses found in the three images of one pose (k, p, q).
@@ -129,14 +184,15 @@ pub fn image_cross_of(result: &CrossResult) -> ImageCross {
 /// Finds the cross in each of the three images (k, p, q).
 pub fn find_crosses(
     images: [&GrayImage; 3],
-    params: &CrossParams,
+    options: &ChainOptions,
 ) -> Result<FoundCrosses, ChainError> {
     let mut find_ms = [0.0; 3];
     let mut results = Vec::with_capacity(3);
     for id in ScreenId::ALL {
         let i = id.index();
         let start = Instant::now();
-        let found = find_cross(images[i], params)
+        let params = options.cross_params_for(images[i].width(), images[i].height());
+        let found = find_cross(images[i], &params)
             .map_err(|source| ChainError::NoCross { screen: id, source })?;
         find_ms[i] = start.elapsed().as_secs_f64() * 1e3;
         results.push(found);
@@ -282,7 +338,7 @@ pub fn deviation_from_images(
     current: [&GrayImage; 3],
     options: &ChainOptions,
 ) -> Result<ChainMeasurement, ChainError> {
-    let r = find_crosses(reference, &options.cross)?;
-    let c = find_crosses(current, &options.cross)?;
+    let r = find_crosses(reference, options)?;
+    let c = find_crosses(current, options)?;
     deviation_from_found(rig, &r, &c, options)
 }
