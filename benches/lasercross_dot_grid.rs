@@ -11,10 +11,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::Vector2;
-use poselab::pipeline::lasercross::dot_grid::ordering::DetectedDot;
 use poselab::pipeline::lasercross::dot_grid::{
-    calibrate_from_dots, calibrate_screen_from_image, DotGridOptions, DotGridSpec,
+    calibrate_from_dots, calibrate_screen_from_image, whole_dots, DotGridOptions, DotGridSpec,
 };
 use poselab::pipeline::lasercross::ScreenId;
 use poselab::pipeline::targets::locate_targets;
@@ -33,15 +31,7 @@ fn dot_grid(c: &mut Criterion) {
         .expect("dot-grid image");
     let image = &grid.image;
     let report = locate_targets(image, options.method, &options.targets).expect("targets");
-    let dots: Vec<DetectedDot> = report
-        .targets
-        .iter()
-        .filter(|t| t.partial.is_none())
-        .map(|t| DetectedDot {
-            center_px: Vector2::new(t.x, t.y),
-            area_px: t.area_px as f64,
-        })
-        .collect();
+    let (dots, _) = whole_dots(&report);
     let mut group = c.benchmark_group("lasercross_dot_grid 2448x2048, 525 dots");
     group.sample_size(10);
     group.bench_function("whole calibration", |b| {

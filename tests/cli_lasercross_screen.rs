@@ -13,12 +13,29 @@ use poselab::pipeline::lasercross::ScreenId;
 use poselab::sim::lasercross_rig::VirtualLaserCrossRig;
 use poselab::sim::screen_dot_grid::{default_look, render_screen_dot_grid};
 
-fn run(args: &[&str]) -> std::process::Output {
+/// `poselab lasercross-screen RIG --screen SCREEN IMAGE` with `extra`
+/// arguments (`--pitch-mm 5` unless `extra` gives a pitch).
+fn run(rig: &str, screen: &str, image: &str, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![rig, "--screen", screen, image];
+    if !extra.iter().any(|a| a.starts_with("--pitch-mm")) {
+        args.extend(["--pitch-mm", "5"]);
+    }
+    args.extend(extra);
     Command::new(env!("CARGO_BIN_EXE_poselab"))
         .arg("lasercross-screen")
         .args(args)
         .output()
         .unwrap()
+}
+
+/// The JSON output of a successful run.
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 fn write_rig(path: &Path, rig: &LaserCrossRig) {
@@ -36,21 +53,20 @@ fn a_dot_grid_image_calibrates_the_screen_and_is_written_to_the_rig() {
     let rig_path = dir.path().join("rig.ron");
     write_rig(&rig_path, &sim.nominal);
     let before = std::fs::read_to_string(&rig_path).unwrap();
-    let grid = render_screen_dot_grid(&sim, ScreenId::K, &DotGridSpec::default(), &default_look(), 4)
-        .unwrap();
+    let grid = render_screen_dot_grid(
+        &sim,
+        ScreenId::K,
+        &DotGridSpec::default(),
+        &default_look(),
+        4,
+    )
+    .unwrap();
     let image = dir.path().join("k_grid.png");
     grid.image.save_png(&image).unwrap();
     let rig = rig_path.to_str().unwrap();
     let img = image.to_str().unwrap();
-    let out = run(&[
-        rig, "--screen", "k", img, "--pitch-mm", "5", "--write", "--format", "json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = run(rig, "k", img, &["--write", "--format", "json"]);
+    let v = json_of(&out);
     assert_eq!(v["format"], 1);
     assert_eq!(v["screen"], "k");
     assert_eq!(v["written"], rig);
@@ -78,8 +94,8 @@ fn a_dot_grid_image_calibrates_the_screen_and_is_written_to_the_rig() {
     for i in -12..=12 {
         for j in -10..=10 {
             let s = Vector2::new(i as f64 * 5.0, j as f64 * 5.0);
-            let e = (fitted.image_from_screen(s).unwrap() - truth.image_from_screen(s).unwrap())
-                .norm();
+            let e =
+                (fitted.image_from_screen(s).unwrap() - truth.image_from_screen(s).unwrap()).norm();
             worst = worst.max(e);
         }
     }
@@ -89,7 +105,7 @@ fn a_dot_grid_image_calibrates_the_screen_and_is_written_to_the_rig() {
     assert_eq!(written.screens[1], sim.nominal.screens[1]);
 
     // CSV: the residual table.
-    let out = run(&[rig, "--screen", "k", img, "--pitch-mm", "5", "--format", "csv"]);
+    let out = run(rig, "k", img, &["--format", "csv"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     let mut lines = text.lines();
@@ -111,10 +127,13 @@ fn bad_input_exits_with_status_2_and_names_the_screen() {
         .unwrap()
         .save_png(&blank)
         .unwrap();
-    let out = run(&[rig, "--screen", "q", blank.to_str().unwrap(), "--pitch-mm", "5"]);
+    let out = run(rig, "q", blank.to_str().unwrap(), &[]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("q (Z beam)") && err.contains("no dots"), "{err}");
+    assert!(
+        err.contains("q (Z beam)") && err.contains("no dots"),
+        "{err}"
+    );
 
     // An image of another size is not written into the rig.
     let small = dir.path().join("small.png");
@@ -129,42 +148,27 @@ fn bad_input_exits_with_status_2_and_names_the_screen() {
     .unwrap();
     grid.image.save_png(&small).unwrap();
     let before = std::fs::read_to_string(&rig_path).unwrap();
-    let out = run(&[
-        rig,
-        "--screen",
-        "p",
-        small.to_str().unwrap(),
-        "--pitch-mm",
-        "5",
-        "--write",
-    ]);
+    let out = run(rig, "p", small.to_str().unwrap(), &["--write"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("640x480") && err.contains("not written"), "{err}");
+    assert!(
+        err.contains("640x480") && err.contains("not written"),
+        "{err}"
+    );
     assert_eq!(std::fs::read_to_string(&rig_path).unwrap(), before);
     // Without --write it calibrates and warns.
-    let out = run(&[rig, "--screen", "p", small.to_str().unwrap(), "--pitch-mm", "5"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = run(rig, "p", small.to_str().unwrap(), &[]);
+    let v = json_of(&out);
     assert!(v["warnings"][0].as_str().unwrap().contains("640x480"));
     assert!(v["written"].is_null());
 
     // A missing rig, a bad pitch, an unknown method.
-    let out = run(&["nope.ron", "--screen", "k", small.to_str().unwrap(), "--pitch-mm", "5"]);
+    let out = run("nope.ron", "k", small.to_str().unwrap(), &[]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.ron"));
-    let out = run(&[rig, "--screen", "k", small.to_str().unwrap(), "--pitch-mm=0"]);
+    let out = run(rig, "k", small.to_str().unwrap(), &["--pitch-mm=0"]);
     assert_eq!(out.status.code(), Some(2));
-    let out = run(&[
-        rig,
-        "--screen",
-        "k",
-        small.to_str().unwrap(),
-        "--pitch-mm",
-        "5",
-        "--method",
-        "magic",
-    ]);
+    let out = run(rig, "k", small.to_str().unwrap(), &["--method", "magic"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("magic"));
 }

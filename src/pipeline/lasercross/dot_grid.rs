@@ -53,7 +53,7 @@ use super::screen_calibration::{
 };
 use super::LaserCrossError;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::targets::{locate_targets, Method, Params, TargetError};
+use crate::pipeline::targets::{locate_targets, Method, Params, TargetError, TargetReport};
 use ordering::{index_dots, DetectedDot};
 
 /// Grid indices of the three marker dots: origin, +i, +j (twice).
@@ -256,20 +256,7 @@ pub fn calibrate_screen_from_image(
     let start = Instant::now();
     let report = locate_targets(image, options.method, &options.targets)?;
     let located = Instant::now();
-    let partial = report
-        .targets
-        .iter()
-        .filter(|t| t.partial.is_some())
-        .count();
-    let dots: Vec<DetectedDot> = report
-        .targets
-        .iter()
-        .filter(|t| t.partial.is_none())
-        .map(|t| DetectedDot {
-            center_px: Vector2::new(t.x, t.y),
-            area_px: t.area_px as f64,
-        })
-        .collect();
+    let (dots, partial) = whole_dots(&report);
     if report.targets.is_empty() {
         return Err(DotGridError::NoDots);
     }
@@ -285,6 +272,22 @@ pub fn calibrate_screen_from_image(
     result.partial = partial;
     result.warnings.extend(report.warnings);
     Ok(result)
+}
+
+/// The whole dots of a target report (partial ones, at the border or
+/// merged, are left out) and the number of partial ones.
+pub fn whole_dots(report: &TargetReport) -> (Vec<DetectedDot>, usize) {
+    let dots: Vec<DetectedDot> = report
+        .targets
+        .iter()
+        .filter(|t| t.partial.is_none())
+        .map(|t| DetectedDot {
+            center_px: Vector2::new(t.x, t.y),
+            area_px: t.area_px as f64,
+        })
+        .collect();
+    let partial = report.targets.len() - dots.len();
+    (dots, partial)
 }
 
 /// Steps 2–5 of the module doc on already located whole dots of an image
