@@ -1,0 +1,241 @@
+//! Capturing and streaming poses of the virtual rig: rendering and the
+//! cross search run in jobs, the inverse against the reference on the UI
+//! thread (well under a millisecond).
+
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::Arc;
+use std::time::Duration;
+
+use egui::Color32;
+
+use super::views::{binned, display_bin, push_cross_overlays, to_display};
+use super::{Frame, LaserCrossPanel, Sample, Stream, HISTORY_LEN, SEED};
+use crate::jobs::{Job, JobError, JobState};
+use crate::pipeline::lasercross::chain::{deviation_from_found, find_crosses, ChainOptions};
+use crate::pipeline::lasercross::ScreenId;
+use crate::sim::lasercross_images::{render_rig_images, true_deviation, CrossLook, PoseScatter};
+use crate::sim::lasercross_rig::VirtualLaserCrossRig;
+
+/// Renders and searches one visit of the trajectory.
+fn capture_frame(
+    rig: &VirtualLaserCrossRig,
+    look: &CrossLook,
+    options: &ChainOptions,
+    scatter: &PoseScatter,
+    index: u64,
+    max_side: usize,
+) -> Result<Frame, JobError> {
+    let pose = scatter.pose(index);
+    let images = render_rig_images(
+        rig,
+        &pose,
+        look,
+        SEED.wrapping_mul(1000).wrapping_add(index),
+    )
+    .map_err(|e| JobError::Failed(e.to_string()))?;
+    let found = find_crosses(images.images.each_ref(), options)
+        .map_err(|e| JobError::Failed(e.to_string()))?;
+    let images = images.images.map(Arc::new);
+    let largest = images
+        .iter()
+        .map(|i| i.width().max(i.height()))
+        .max()
+        .unwrap_or(1);
+    let bin = display_bin(largest, max_side);
+    let display = images.clone().map(|i| binned(&i, bin).map_or(i, Arc::new));
+    Ok(Frame {
+        index,
+        true_pose: pose,
+        images,
+        found,
+        display,
+        display_bin: bin,
+    })
+}
+
+impl LaserCrossPanel {
+    /// Starts the capture of a reference and a first pose.
+    pub fn start_capture(&mut self, notify: impl Fn() + Send + Sync + 'static) {
+        let Some(rig) = self.rig.clone() else {
+            return;
+        };
+        if self.is_busy() {
+            return;
+        }
+        self.started = true;
+        let (look, options, scatter) = (self.look, self.options, self.scatter);
+        let max_side = self.max_texture_side;
+        let first = self.next_index;
+        self.next_index += 2;
+        self.capture = Some(Job::spawn("laser-cross capture", notify, move |ctx| {
+            ctx.progress(0.0, "rendering and measuring the reference pose");
+            let reference = capture_frame(&rig, &look, &options, &scatter, first, max_side)?;
+            ctx.checkpoint()?;
+            ctx.progress(0.5, "rendering and measuring the current pose");
+            let current = capture_frame(&rig, &look, &options, &scatter, first + 1, max_side)?;
+            Ok((reference, current))
+        }));
+    }
+
+    /// Starts streaming visits of the trajectory until stopped.
+    pub fn start_stream(&mut self, notify: impl Fn() + Send + Sync + 'static) {
+        let Some(rig) = self.rig.clone() else {
+            return;
+        };
+        if self.is_busy() || self.reference.is_none() {
+            return;
+        }
+        let (look, options, scatter) = (self.look, self.options, self.scatter);
+        let max_side = self.max_texture_side;
+        let first = self.next_index;
+        let (tx, rx) = mpsc::channel();
+        let job = Job::spawn("laser-cross stream", notify, move |ctx| {
+            let mut index = first;
+            loop {
+                ctx.checkpoint()?;
+                let frame = capture_frame(&rig, &look, &options, &scatter, index, max_side)?;
+                if tx.send(frame).is_err() {
+                    // The panel is gone: nobody wants more frames.
+                    return Ok(());
+                }
+                index += 1;
+                ctx.progress(0.0, format!("pose {index}"));
+            }
+        });
+        self.stream = Some(Stream { job, frames: rx });
+    }
+
+    /// Stops the stream (the frame being rendered is dropped).
+    pub fn stop_stream(&mut self) {
+        if let Some(s) = self.stream.take() {
+            s.job.cancel();
+            // Frames that arrived are still measured.
+            while let Ok(frame) = s.frames.try_recv() {
+                self.apply_frame(frame);
+            }
+        }
+    }
+
+    /// Makes the latest frame the reference: later samples are deviations
+    /// from it, and the plot starts again.
+    pub fn set_reference(&mut self) {
+        if let Some(frame) = self.latest_frame.clone() {
+            self.reference = Some(frame.clone());
+            self.history.clear();
+            self.apply_frame(frame);
+        }
+    }
+
+    /// Waits for the capture job and applies its result (for tests).
+    pub fn finish_jobs_blocking(&mut self) {
+        if let Some(job) = self.capture.take() {
+            self.apply_capture(job.wait());
+        }
+    }
+
+    /// Streams `n` samples, waiting for each, then stops (for tests).
+    pub fn stream_blocking(&mut self, n: usize) {
+        self.finish_jobs_blocking();
+        self.start_stream(|| {});
+        for _ in 0..n {
+            let Some(stream) = &self.stream else {
+                return;
+            };
+            match stream.frames.recv_timeout(Duration::from_secs(600)) {
+                Ok(frame) => self.apply_frame(frame),
+                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        if let Some(s) = self.stream.take() {
+            s.job.cancel();
+            let _ = s.job.wait();
+        }
+    }
+
+    fn apply_capture(&mut self, result: Result<(Frame, Frame), JobError>) {
+        match result {
+            Ok((reference, current)) => {
+                self.reference = Some(reference);
+                self.history.clear();
+                self.apply_frame(current);
+            }
+            Err(JobError::Cancelled) => {}
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Measures a frame against the reference and shows it.
+    pub(super) fn apply_frame(&mut self, frame: Frame) {
+        self.next_index = self.next_index.max(frame.index + 1);
+        let (Some(rig), Some(reference)) = (&self.rig, &self.reference) else {
+            return;
+        };
+        match deviation_from_found(&rig.nominal, &reference.found, &frame.found, &self.options) {
+            Ok(measurement) => {
+                let (t, r) = true_deviation(&reference.true_pose, &frame.true_pose);
+                let sample = Sample {
+                    index: frame.index,
+                    measurement,
+                    true_translation_mm: t,
+                    true_rotation_deg: r,
+                };
+                self.history.push_back(sample.clone());
+                while self.history.len() > HISTORY_LEN {
+                    self.history.pop_front();
+                }
+                self.latest = Some(sample);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+        for id in ScreenId::ALL {
+            let i = id.index();
+            let view = &mut self.views[i];
+            let bin = frame.display_bin;
+            view.set_image(frame.display[i].clone());
+            view.overlays.items.clear();
+            let reference_center = reference.found.results[i].geometry;
+            view.overlays.point(
+                to_display(reference_center.center_x_px, bin),
+                to_display(reference_center.center_y_px, bin),
+                Color32::from_rgb(255, 150, 40),
+            );
+            push_cross_overlays(view, &frame.found.results[i], bin);
+        }
+        self.latest_frame = Some(frame);
+    }
+
+    pub(super) fn poll_jobs(&mut self) {
+        if let Some(job) = &mut self.capture {
+            match job.poll() {
+                JobState::Running(p) => self.capture_progress = (p.fraction, p.text),
+                JobState::Finished(result) => {
+                    self.capture = None;
+                    self.apply_capture(result);
+                }
+                JobState::Done => self.capture = None,
+            }
+        }
+        let mut frames = Vec::new();
+        let mut ended = None;
+        if let Some(stream) = &mut self.stream {
+            while let Ok(frame) = stream.frames.try_recv() {
+                frames.push(frame);
+            }
+            if let JobState::Finished(result) = stream.job.poll() {
+                ended = Some(result);
+            }
+        }
+        for frame in frames {
+            self.apply_frame(frame);
+        }
+        if let Some(result) = ended {
+            self.stream = None;
+            if let Err(e) = result {
+                if e != JobError::Cancelled {
+                    self.error = Some(e.to_string());
+                }
+            }
+        }
+    }
+}
