@@ -7,9 +7,11 @@
 //! keys are ignored), one per screen in the order k (X beam), p (Y beam),
 //! q (Z beam). A cross file without `center` (no cross found) is refused
 //! with the screen named. An input ending in `.png`, `.tif` or `.tiff` is
-//! a camera image instead: the cross is found in it with the stripe
-//! module's defaults (`poselab cross`), and an image without a cross is
-//! refused (exit 2) with the screen and the stripe module's reason named.
+//! a camera image instead: the cross is found in it as the image chain
+//! does ([`ChainOptions::cross_params_for`]: the `poselab cross` defaults
+//! with every second section and 32 scan lines), and an image without a
+//! cross is refused (exit 2) with the screen and the stripe module's
+//! reason named.
 //! The two kinds may be mixed.
 //!
 //! Output (`--format json`):
@@ -41,14 +43,14 @@ use serde::Deserialize;
 use super::{CliError, OutputFormat};
 use crate::formats::json::{check_format_version, parse};
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::chain::image_cross_of;
+use crate::pipeline::lasercross::chain::{image_cross_of, ChainOptions};
 use crate::pipeline::lasercross::image_from_screen::ImageCross;
 use crate::pipeline::lasercross::inverse::{
     measure_deviation, CrossNoise, InverseOptions, PoseDeviation,
 };
 use crate::pipeline::lasercross::rig::LaserCrossRig;
 use crate::pipeline::lasercross::ScreenId;
-use crate::pipeline::stripe::{find_cross, CrossParams};
+use crate::pipeline::stripe::find_cross;
 
 /// Arguments of `poselab lasercross`.
 #[derive(Debug, clap::Args)]
@@ -180,7 +182,8 @@ fn load_cross(path: &Path, screen: ScreenId) -> Result<(Option<ImageCross>, f64)
     }
     let image = GrayImage::load(path).map_err(|e| CliError::bad_input(format!("{name}: {e}")))?;
     let start = Instant::now();
-    let found = find_cross(&image, &CrossParams::default()).map_err(|e| {
+    let params = ChainOptions::default().cross_params_for(image.width(), image.height());
+    let found = find_cross(&image, &params).map_err(|e| {
         CliError::bad_input(format!("screen {screen}: no laser cross in {name}: {e}"))
     })?;
     Ok((
