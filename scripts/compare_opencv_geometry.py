@@ -63,8 +63,8 @@ def opencv_calibration(path, nominal_f):
     with open(path) as f:
         obs = json.load(f)
     size = (obs["width"], obs["height"])
-    objects = [np.array(v["object"], dtype=np.float32) for v in obs["views"]]
-    images = [np.array(v["image"], dtype=np.float32) for v in obs["views"]]
+    objects = [np.array(v["object"], dtype=np.float64) for v in obs["views"]]
+    images = [np.array(v["image"], dtype=np.float64) for v in obs["views"]]
     planar = all(np.ptp(o[:, 2]) == 0.0 for o in objects)
     k = np.array([[nominal_f, 0, (size[0] - 1) / 2], [0, nominal_f, (size[1] - 1) / 2], [0, 0, 1]])
     flags = 0 if planar else cv2.CALIB_USE_INTRINSIC_GUESS
@@ -83,22 +83,31 @@ def calibration_table(poselab, data, manifest, key, label):
         cam = manifest["cameras"][entry["camera"]]
         truth = np.array([cam[n] for n in NAMES])
         path = os.path.join(data, entry["file"])
-        for tool, (values, std) in (("poselab", poselab_calibration(poselab, path)),
-                                    ("OpenCV", opencv_calibration(path, 2800.0))):
+        ours, theirs = poselab_calibration(poselab, path), opencv_calibration(path, 2800.0)
+        for tool, (values, std) in (("poselab", ours), ("OpenCV", theirs)):
             r = rows.setdefault((entry["camera"], tool), {"err2": np.zeros(9), "std": np.zeros(9),
                                                           "n": 0})
             r["err2"] += (values - truth) ** 2
             r["std"] += std
             r["n"] += 1
+        # How far apart the two estimates are, in units of the reported 1σ.
+        d = rows.setdefault((entry["camera"], "|poselab − OpenCV| / σ"),
+                            {"err2": np.zeros(9), "std": np.zeros(9), "n": 0})
+        d["err2"] += ((ours[0] - theirs[0]) / ours[1]) ** 2
+        d["n"] += 1
     print(f"\n### Calibration: {label} ({manifest['trials']} trials, σ {manifest['sigma_px']} px)\n")
     print("| camera | tool | " + " | ".join(NAMES) + " |")
     print("|---|---|" + "---|" * 9)
-    for (camera, tool), r in sorted(rows.items()):
+    for (camera, tool), r in sorted(rows.items(), key=lambda kv: (kv[0][0], len(kv[0][1]))):
         rms = np.sqrt(r["err2"] / r["n"])
-        std = r["std"] / r["n"]
-        cells = [f"{e:.3g} / {s:.3g}" for e, s in zip(rms, std)]
+        if tool.startswith("|"):
+            cells = [f"{e:.1e}" for e in rms]
+        else:
+            std = r["std"] / r["n"]
+            cells = [f"{e:.4g} / {s:.4g}" for e, s in zip(rms, std)]
         print(f"| {camera} | {tool} | " + " | ".join(cells) + " |")
-    print("\n(each cell: RMS error against the truth / mean reported 1σ)")
+    print("\n(each cell: RMS error against the truth / mean reported 1σ; the last row of a"
+          " camera: RMS of the two estimates' difference in units of poselab's 1σ)")
     return rows
 
 
@@ -121,9 +130,8 @@ def undistortion_table(data, manifest):
             return f"{e.max():.1e} / {math.sqrt((e ** 2).mean()):.1e}"
 
         default = cv2.undistortPoints(raw, kmat, dist)
-        strict = cv2.undistortPointsIter(raw, kmat, dist, None, None,
-                                         (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100,
-                                          1e-14))
+        strict = cv2.undistortPoints(raw, kmat, dist, criteria=(
+            cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-14))
         print(f"| {k} | {err(cam['poselab'])} | {err(default)} | {err(strict)} |")
 
 
@@ -149,7 +157,7 @@ def triangulation_table(poselab, data, manifest):
     tri = manifest["triangulation"]
     rig_path = os.path.join(data, tri["rig"])
     rig = read_rig(rig_path)
-    sums = {"poselab": 0.0, "OpenCV": 0.0}
+    sums = {"poselab": 0.0, "OpenCV": 0.0, "difference": 0.0}
     n = 0
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-14)
     for entry in tri["trials"]:
@@ -163,19 +171,21 @@ def triangulation_table(poselab, data, manifest):
         normalized = []
         for k, (kmat, dist, _) in enumerate(rig):
             uv = np.array([p["uv"][k] for p in obs], dtype=np.float64).reshape(-1, 1, 2)
-            normalized.append(cv2.undistortPointsIter(uv, kmat, dist, None, None, criteria)
+            normalized.append(cv2.undistortPoints(uv, kmat, dist, criteria=criteria)
                               .reshape(-1, 2).T)
         h = cv2.triangulatePoints(rig[0][2], rig[1][2], normalized[0], normalized[1])
         theirs = (h[:3] / h[3]).T
         sums["poselab"] += float(((ours - truth) ** 2).sum())
         sums["OpenCV"] += float(((theirs - truth) ** 2).sum())
+        sums["difference"] += float(((ours - theirs) ** 2).sum())
         n += len(truth)
     print(f"\n### Triangulation ({len(tri['trials'])} trials x 200 points, σ {manifest['sigma_px']} px,"
           " true rig)\n")
     print("| tool | 3D RMS (mm) | propagated floor (mm) |")
     print("|---|---|---|")
     for tool in ("poselab", "OpenCV"):
-        print(f"| {tool} | {math.sqrt(sums[tool] / n):.5f} | {tri['noise_floor_mm']:.5f} |")
+        print(f"| {tool} | {math.sqrt(sums[tool] / n):.6f} | {tri['noise_floor_mm']:.6f} |")
+    print(f"\nRMS distance between the two tools' points: {math.sqrt(sums['difference'] / n):.2e} mm")
 
 
 def main():

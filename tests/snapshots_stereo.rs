@@ -66,9 +66,9 @@ fn images_and_triangulated_points() {
         let shown = &c.triangulated;
         for text in [
             format!("{:.3}", shown.point_mm.z),
-            format!("{:.4} px", shown.reproj_rms_px),
-            format!("{:.4} px", c.correction_px[1]),
-            format!("{:.1} µm", c.shift_um),
+            format!("{:.4}", shown.reproj_rms_px),
+            format!("{:.4}", c.correction_px[1]),
+            format!("{:.1}", c.shift_um),
         ] {
             assert!(h.query_all_by_label(&text).next().is_some(), "{text}");
         }
@@ -89,15 +89,16 @@ fn images_and_triangulated_points() {
     h.get_by_label(&format!(
         "Perspective bias removed from 12 of 12 points (radius 6 mm): ellipse centres moved up to {largest:.4} px, points up to {moved:.1} µm"
     ));
+    h.get_by_label("bias cam 0\n(px)");
     snapshot(&mut h, "stereo_points");
 
     // Off: the plain triangulation of the ellipse centres, no bias columns.
     h.get_by_label("Correct perspective bias").click();
     h.run();
     assert!(!h.state().correct_bias);
-    assert!(h.query_by_label("bias cam 0").is_none());
+    assert!(h.query_by_label("bias cam 0\n(px)").is_none());
     for p in &capture.points {
-        let plain = format!("{:.4} px", p.triangulated.reproj_rms_px);
+        let plain = format!("{:.3}", p.triangulated.point_mm.z);
         assert!(h.query_all_by_label(&plain).next().is_some(), "{plain}");
     }
 }

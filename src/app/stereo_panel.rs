@@ -469,19 +469,9 @@ impl StereoPanel {
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
-        let Some(capture) = &self.capture else {
+        if self.capture.is_none() {
             ui.label("No capture yet.");
             return;
-        };
-        if self.correct_bias {
-            match &capture.correction_error {
-                Some(e) => {
-                    ui.colored_label(ui.visuals().warn_fg_color, e);
-                }
-                None => {
-                    ui.label(bias_summary(capture));
-                }
-            }
         }
         match self.view {
             StereoView::Points => self.points_ui(ui),
@@ -548,6 +538,16 @@ impl StereoPanel {
             return;
         };
         let corrected = self.correct_bias;
+        if corrected {
+            match &capture.correction_error {
+                Some(e) => {
+                    ui.colored_label(ui.visuals().warn_fg_color, e);
+                }
+                None => {
+                    ui.label(bias_summary(capture));
+                }
+            }
+        }
         let avail = ui.available_size();
         let image_h = (avail.y * 0.5).max(150.0);
         let half_w = (avail.x - ui.spacing().item_spacing.x) / 2.0;
@@ -566,7 +566,7 @@ impl StereoPanel {
         });
         ui.separator();
         let rest_h = ui.available_height();
-        let plot_w = (ui.available_width() * 0.22).max(160.0);
+        let plot_w = (ui.available_width() * 0.18).max(160.0);
         ui.horizontal(|ui| {
             let xz: Vec<[f64; 2]> = capture
                 .points
@@ -622,7 +622,7 @@ impl StereoPanel {
             }
             ui.vertical(|ui| {
                 ui.strong("Triangulated targets (rig frame)");
-                egui::ScrollArea::vertical()
+                egui::ScrollArea::both()
                     .id_salt("stereo-points-table")
                     .max_height(rest_h - 24.0)
                     .show(ui, |ui| points_table(ui, capture, corrected));
@@ -721,19 +721,21 @@ fn bias_summary(capture: &StereoCapture) -> String {
 
 fn points_table(ui: &mut egui::Ui, capture: &StereoCapture, corrected: bool) {
     let with_bias = corrected && capture.correction_error.is_none();
+    // Two-line headers carry the units, so the columns stay as narrow as
+    // their numbers.
     let mut headers = vec![
         "id",
-        "X (mm)",
-        "Y (mm)",
-        "Z (mm)",
-        "σ 3D",
-        "|e| cam 0",
-        "|e| cam 1",
-        "RMS",
-        "Δ truth",
+        "X\n(mm)",
+        "Y\n(mm)",
+        "Z\n(mm)",
+        "σ 3D\n(µm)",
+        "|e| cam 0\n(px)",
+        "|e| cam 1\n(px)",
+        "RMS\n(px)",
+        "Δ truth\n(µm)",
     ];
     if with_bias {
-        headers.extend(["bias cam 0", "bias cam 1", "3D shift"]);
+        headers.extend(["bias cam 0\n(px)", "bias cam 1\n(px)", "3D shift\n(µm)"]);
     }
     egui::Grid::new("stereo-points")
         .striped(true)
@@ -750,20 +752,20 @@ fn points_table(ui: &mut egui::Ui, capture: &StereoCapture, corrected: bool) {
                 for v in [t.point_mm.x, t.point_mm.y, t.point_mm.z] {
                     ui.monospace(format!("{v:.3}"));
                 }
-                ui.monospace(p.sigma_um.map_or("–".into(), |s| format!("{s:.1} µm")));
+                ui.monospace(p.sigma_um.map_or("–".into(), |s| format!("{s:.1}")));
                 for e in &t.reprojection_errors_px {
-                    ui.monospace(format!("{:.4} px", e.norm()));
+                    ui.monospace(format!("{:.4}", e.norm()));
                 }
-                ui.monospace(format!("{:.4} px", t.reproj_rms_px));
+                ui.monospace(format!("{:.4}", t.reproj_rms_px));
                 let error = fix.map(|c| c.error_um).or(p.error_um);
-                ui.monospace(error.map_or("–".into(), |e| format!("{e:.1} µm")));
+                ui.monospace(error.map_or("–".into(), |e| format!("{e:.1}")));
                 if with_bias {
                     match fix {
                         Some(c) => {
                             for b in c.correction_px {
-                                ui.monospace(format!("{b:.4} px"));
+                                ui.monospace(format!("{b:.4}"));
                             }
-                            ui.monospace(format!("{:.1} µm", c.shift_um));
+                            ui.monospace(format!("{:.1}", c.shift_um));
                         }
                         None => {
                             for _ in 0..3 {

@@ -310,7 +310,7 @@ pub fn render_target_patches(
     seed: u64,
     margin_px: f64,
 ) -> Result<CameraPatches, StereoImageError> {
-    if !(margin_px.is_finite() && margin_px >= 1.0 && margin_px <= 1000.0) {
+    if !(margin_px.is_finite() && (1.0..=1000.0).contains(&margin_px)) {
         return Err(StereoImageError::BadMargin(margin_px));
     }
     let (imaged, hidden) = imaged_targets(camera, targets);

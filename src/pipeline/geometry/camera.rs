@@ -28,7 +28,9 @@
 //! Here Newton's method on F(x) = distort(x) − x_d with the analytic 2x2
 //! Jacobian converges quadratically; steps that do not lower ‖F‖ are
 //! halved. It stops when the round-trip error in pixels
-//! ‖diag(fx, fy) F(x)‖ ≤ [`UNDISTORT_TOLERANCE_PX`].
+//! ‖diag(fx, fy) F(x)‖ ≤ [`UNDISTORT_TOLERANCE_PX`], then takes one more
+//! Newton step, which lands on the floor of rounding error (~1e-13 px over
+//! the rig cameras' images; `scripts/compare_opencv_geometry.py`).
 //!
 //! Divergence detection: a radial polynomial with strong barrel distortion
 //! (k1 < 0) folds over — r (1 + k1 r² + …) reaches a maximum and then
@@ -316,6 +318,17 @@ impl CameraModel {
                         return self.check_branch(x, not_invertible);
                     }
                     return Err(not_invertible);
+                }
+            }
+        }
+        // One more Newton step from within the tolerance: convergence is
+        // quadratic, so it lands on the floor of rounding error (~1e-13 px),
+        // where OpenCV's 100-iteration fixed point ends too.
+        if err > 0.0 {
+            if let Some(j_inv) = j.try_inverse() {
+                let trial = x - j_inv * f;
+                if residual_px(&trial).2 < err {
+                    x = trial;
                 }
             }
         }

@@ -47,6 +47,8 @@
 //! convergence within [`RefinementOptions::max_iterations`] is
 //! [`RefinementError::NotConverged`].
 
+use std::cmp::Ordering;
+
 use nalgebra::{Point2, Point3, Unit, Vector3};
 use thiserror::Error;
 
@@ -462,8 +464,15 @@ fn progress(
     if step.change_px <= tolerance_px {
         return Ok(true);
     }
+    // A NaN change is no progress either.
+    let grew = |p: &RefinementStep| {
+        matches!(
+            step.change_px.partial_cmp(&p.change_px),
+            Some(Ordering::Greater) | None
+        )
+    };
     match previous {
-        Some(p) if !(step.change_px <= p.change_px) => Err(RefinementError::Diverged {
+        Some(p) if grew(p) => Err(RefinementError::Diverged {
             iteration,
             change_px: step.change_px,
             previous_px: p.change_px,
