@@ -1,13 +1,15 @@
 //! Snapshots of the hand-eye calibration wizard, one per step, with
-//! plain-state checks that what is shown is what the pipeline computed.
+//! plain-state checks that what is shown is what the pipeline and the
+//! virtual rig computed.
 
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
-use poselab::app::handeye_panel::{HandEyePanel, Source, Step};
+use poselab::app::handeye_panel::{HandEyePanel, Instrument, Source, Step};
 use poselab::app::recent::RecentProjects;
 use poselab::app::Workbench;
 use poselab::pipeline::handeye::{calibrate, calibrate_all, HandEyeOptions, Method, Station};
 use poselab::project::Project;
-use poselab::sim::handeye_stations::simulate_stations;
+use poselab::sim::handeye_capture::{check_planned, plan_stations, HandEyeCapture};
 
 mod common;
 use common::{snapshot, with_fonts};
@@ -27,17 +29,31 @@ fn harness(panel: HandEyePanel) -> Harness<'static, HandEyePanel> {
     h
 }
 
-/// A panel whose capture ran to completion on the virtual rig.
-fn captured_panel() -> HandEyePanel {
-    let mut p = HandEyePanel::default();
+fn quick(mut p: HandEyePanel) -> HandEyePanel {
     p.move_time_ms = 0;
-    p.start_capture(|| {});
-    p.finish_jobs_blocking();
     p
 }
 
-fn planned_stations(p: &HandEyePanel) -> Vec<Station> {
-    simulate_stations(&p.station_plan()).unwrap().stations
+/// A panel whose capture ran to completion on the virtual rig.
+fn captured(p: HandEyePanel) -> HandEyePanel {
+    let mut p = quick(p);
+    p.start_capture(|| {});
+    p.finish_jobs_blocking();
+    assert!(p.error.is_none(), "{:?}", p.error);
+    p
+}
+
+/// The same capture run directly on the virtual rig: (stations, skipped rows).
+fn direct_capture(p: &HandEyePanel) -> (Vec<Station>, Vec<u64>) {
+    let mut stations = Vec::new();
+    let mut skipped = Vec::new();
+    for o in HandEyeCapture::new(p.cell(), &p.capture_plan()).unwrap() {
+        match o.result {
+            Ok(c) => stations.push(c.station),
+            Err(_) => skipped.push(o.row),
+        }
+    }
+    (stations, skipped)
 }
 
 #[test]
@@ -51,12 +67,19 @@ fn step2_plan_shows_the_pipeline_diagnostics() {
     let mut p = HandEyePanel::default();
     p.step = Step::Plan;
     let mut h = harness(p);
-    let stations = planned_stations(h.state());
+    let cell = h.state().cell();
+    let planned = plan_stations(&cell, &h.state().capture_plan()).unwrap();
+    let usable: Vec<Station> = planned
+        .iter()
+        .filter(|s| check_planned(&cell, s).is_ok())
+        .map(|s| s.as_station())
+        .collect();
     let prepared =
-        poselab::pipeline::handeye::prepare(&stations, &HandEyeOptions::default()).unwrap();
-    let (d, w) = h.state().plan_check.clone().unwrap().unwrap();
-    assert_eq!(d, prepared.diagnostics);
-    assert_eq!(w, prepared.warnings);
+        poselab::pipeline::handeye::prepare(&usable, &HandEyeOptions::default()).unwrap();
+    let check = h.state().plan_check.clone().unwrap().unwrap();
+    assert_eq!(check.diagnostics, prepared.diagnostics);
+    assert_eq!(check.warnings, prepared.warnings);
+    assert_eq!(check.foreseen_skips.len(), planned.len() - usable.len());
     snapshot(&mut h, "handeye_step2_plan");
 }
 
@@ -72,11 +95,17 @@ fn step2_degenerate_plan_warns() {
 }
 
 #[test]
-fn step3_capture_shows_the_refined_solution() {
-    let mut p = captured_panel();
+fn step3_capture_shows_the_virtual_rig_and_the_refined_solution() {
+    let mut p = captured(HandEyePanel::default());
     p.step = Step::Capture;
-    let stations: Vec<Station> = p.captured.iter().map(|r| r.station).collect();
-    assert_eq!(stations, planned_stations(&p));
+    let (stations, skipped) = direct_capture(&p);
+    assert_eq!(p.stations(), stations);
+    assert_eq!(p.skipped.iter().map(|s| s.row).collect::<Vec<_>>(), skipped);
+    // The stereo system measured each station from its visible targets.
+    assert!(p
+        .captured
+        .iter()
+        .all(|r| r.visible_targets.is_some_and(|n| n >= 4)));
     let expected = calibrate(&stations, Method::Refined, &HandEyeOptions::default()).unwrap();
     let shown = p.solution.clone().unwrap();
     assert_eq!(shown.flange_from_target, expected.flange_from_target);
@@ -90,12 +119,58 @@ fn step3_capture_shows_the_refined_solution() {
 }
 
 #[test]
+fn step3_skipped_stations_are_reported_not_used() {
+    // The UR5e (0.85 m reach) with the tracker's 800 x 800 x 600 mm volume
+    // and ±30°: some planned flange poses are out of reach.
+    let mut p = HandEyePanel::default();
+    p.robot = 1;
+    p.measuring = Instrument::VirtualTracker;
+    p.spread_deg = 30.0;
+    p.count = 20;
+    let mut p = captured(p);
+    p.step = Step::Capture;
+    let (stations, skipped) = direct_capture(&p);
+    assert!(!skipped.is_empty(), "this set-up must skip stations");
+    assert_eq!(p.skipped.iter().map(|s| s.row).collect::<Vec<_>>(), skipped);
+    assert_eq!(p.stations(), stations);
+    let solution = p.solution.clone().unwrap();
+    for s in &p.skipped {
+        assert!(
+            solution.stations.iter().all(|r| r.row != s.row),
+            "row {} used",
+            s.row
+        );
+    }
+    let mut h = harness(p);
+    for s in &h.state().skipped.clone() {
+        h.get_by_label(&format!("• station {}: {}", s.row, s.reason));
+    }
+    snapshot(&mut h, "handeye_step3_skipped");
+}
+
+#[test]
+fn step3_capture_can_be_cancelled() {
+    let mut p = HandEyePanel::default();
+    p.step = Step::Capture;
+    p.move_time_ms = 500;
+    let mut h = harness(p);
+    h.get_by_label("Capture 40 stations").click();
+    h.run_steps(2);
+    assert!(h.state().is_busy());
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    h.state_mut().finish_jobs_blocking();
+    assert_eq!(h.state().error.as_deref(), Some("cancelled"));
+    assert!(h.state().captured.len() < 40);
+}
+
+#[test]
 fn step4_compare_methods() {
-    let mut p = captured_panel();
+    let mut p = captured(HandEyePanel::default());
     p.step = Step::Compare;
     p.start_compare(|| {});
     p.finish_jobs_blocking();
-    let stations: Vec<Station> = p.captured.iter().map(|r| r.station).collect();
+    let stations = p.stations();
     let expected = calibrate_all(&stations, &HandEyeOptions::default()).unwrap();
     let c = p.comparison.clone().unwrap();
     assert_eq!(c.methods.len(), expected.len());
@@ -106,17 +181,18 @@ fn step4_compare_methods() {
             er.as_ref().unwrap().flange_from_target
         );
     }
-    assert_eq!(c.convergence.len(), 8);
+    assert_eq!(c.convergence.len(), stations.len() / 5);
     let mut h = harness(p);
     snapshot(&mut h, "handeye_step4_compare");
 }
 
 #[test]
 fn step5_accept_adds_a_record() {
-    let mut p = captured_panel();
+    let mut p = captured(HandEyePanel::default());
     p.step = Step::Accept;
     let s = p.solution.clone().unwrap();
     assert!(s.uncertainty.is_some());
+    assert!(p.truth.is_some());
     let mut h = harness(p);
     snapshot(&mut h, "handeye_step5_accept");
     let record = h.state().record().unwrap();
@@ -125,7 +201,6 @@ fn step5_accept_adds_a_record() {
         .summary
         .iter()
         .any(|(k, _)| k.starts_with("X flange_from_target")));
-    use egui_kittest::kittest::Queryable;
     h.get_by_label("Accept into project").click();
     h.run();
     let taken = h.state_mut().take_accepted().unwrap();
@@ -138,16 +213,13 @@ fn step3_degenerate_set_is_solved_with_warnings_shown() {
     // Five stations rotating by at most ±2°: solvable, but the solver
     // warns (few stations, small rotations) and the panel must show it.
     let mut p = HandEyePanel::default();
-    p.move_time_ms = 0;
     p.count = 5;
     p.spread_deg = 2.0;
+    let mut p = captured(p);
     p.step = Step::Capture;
-    p.start_capture(|| {});
-    p.finish_jobs_blocking();
     let s = p.solution.clone().unwrap();
     assert!(s.warnings.len() >= 2, "{:?}", s.warnings);
     let mut h = harness(p);
-    use egui_kittest::kittest::Queryable;
     for w in &s.warnings {
         h.get_by_label(&format!("• {w}"));
     }
@@ -157,26 +229,34 @@ fn step3_degenerate_set_is_solved_with_warnings_shown() {
 #[test]
 fn csv_import_gives_the_same_stations() {
     let mut virt = HandEyePanel::default();
-    virt.move_time_ms = 0;
     virt.count = 12;
-    let stations = planned_stations(&virt);
+    let virt = captured(virt);
+    let stations = virt.stations();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("stations.csv");
     std::fs::write(&path, poselab::cli::handeye::write_stations(&stations)).unwrap();
     let mut p = HandEyePanel::default();
-    p.move_time_ms = 0;
     p.source = Source::Csv(path.display().to_string());
-    p.start_capture(|| {});
-    p.finish_jobs_blocking();
-    assert_eq!(p.captured.len(), 12);
-    assert!(p.error.is_none(), "{:?}", p.error);
-    assert!(p.solution.is_some());
+    let p = captured(p);
+    assert_eq!(p.captured.len(), stations.len());
+    assert!(p.truth.is_none());
+    // The CSV round trip keeps every pose to the printed precision.
+    for (a, b) in p.stations().iter().zip(&stations) {
+        let d =
+            (a.meas_from_target.translation.vector - b.meas_from_target.translation.vector).norm();
+        assert!(d < 1e-9, "{d}");
+    }
+    let expected = calibrate(&p.stations(), Method::Refined, &HandEyeOptions::default()).unwrap();
+    assert_eq!(
+        p.solution.unwrap().flange_from_target,
+        expected.flange_from_target
+    );
 }
 
 #[test]
 fn accepted_record_goes_into_the_project() {
     let mut wb = Workbench::new(Project::default(), None, RecentProjects::in_memory());
-    wb.panels.handeye = captured_panel();
+    wb.panels.handeye = captured(HandEyePanel::default());
     let expected = wb.panels.handeye.record().unwrap();
     wb.panels.handeye.accept();
     let mut h = Harness::builder()

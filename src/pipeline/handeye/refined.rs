@@ -165,14 +165,13 @@ impl LeastSquaresProblem for Problem<'_> {
     fn jacobian(&self, params: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), LmError> {
         let (x, y) = unpack(params);
         for (i, s) in self.stations.iter().enumerate() {
-            let jac = station_jacobian(s, &x, &y, self.frame);
+            let mut jac = station_jacobian(s, &x, &y, self.frame);
             let w = self.sqrt_weights[i];
             for r in 0..6 {
                 let scale = w / if r < 3 { self.sigma_mm } else { self.sigma_rad };
-                for c in 0..12 {
-                    out[(6 * i + r, c)] = scale * jac[(r, c)];
-                }
+                jac.row_mut(r).scale_mut(scale);
             }
+            out.fixed_view_mut::<6, 12>(6 * i, 0).copy_from(&jac);
         }
         Ok(())
     }
@@ -198,6 +197,19 @@ impl LeastSquaresProblem for Problem<'_> {
             }
         }
         p
+    }
+}
+
+/// LM settings for the whitened residuals: the cost is ½χ² ≈ 3n at the
+/// optimum, so a relative decrease of 1e-12 is a parameter change of about
+/// 1e-6 σ — far below the noise — and stopping there saves the many
+/// rejected trial steps the default 1e-16 makes at the floor of double
+/// precision (each one a pass over all stations).
+fn lm_options() -> LmOptions {
+    LmOptions {
+        cost_tolerance: 1e-12,
+        step_tolerance: 1e-12,
+        ..LmOptions::default()
     }
 }
 
@@ -285,8 +297,8 @@ fn refine_in(
             sigma_rad,
             frame,
         };
-        let report = minimize(&problem, &pack(&x, &y), &LmOptions::default())
-            .map_err(HandEyeError::Refinement)?;
+        let report =
+            minimize(&problem, &pack(&x, &y), &lm_options()).map_err(HandEyeError::Refinement)?;
         let (nx, ny) = unpack(&report.params);
         let moved = (nx.translation.vector - x.translation.vector).norm() / sigma_mm
             + nx.rotation.angle_to(&x.rotation) / sigma_rad

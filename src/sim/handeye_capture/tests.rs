@@ -1,20 +1,12 @@
-use nalgebra::{Matrix6, Translation3, Vector3};
+use nalgebra::{Matrix6, Vector3};
 
 use super::*;
-use crate::pipeline::geometry::pose::rotation_from_euler_deg;
 use crate::pipeline::handeye::{calibrate, HandEyeOptions, Method};
-use crate::sim::robot::virtual_robot::{ThermalDrift, TwinErrors};
+use crate::sim::robot::virtual_robot::{ThermalDrift, TwinErrors, VirtualRobotConfig};
+use crate::sim::stereo_rig::StereoRigConfig;
 
-/// A spindle target set 180 mm down the tool, 60 mm to its side, facing
-/// sideways (target z along flange y, tilted a few degrees).
 fn spindle_tool() -> ToolTargets {
-    ToolTargets {
-        flange_from_target: Isometry3::from_parts(
-            Translation3::new(12.0, 60.0, 180.0),
-            rotation_from_euler_deg(-88.0, 2.0, 25.0),
-        ),
-        layout: plate_layout(),
-    }
+    ToolTargets::spindle()
 }
 
 fn stereo(sigma_px: f64, model: CentreModel) -> MeasuringSystem {

@@ -1,0 +1,355 @@
+//! Step 3: the capture. A job runs the virtual rig station by station
+//! (`sim::handeye_capture`: the robot moves, the stereo system or tracker
+//! measures) or reads a CSV, streams every station — or why it was skipped
+//! — and re-solves `refined` as the stations come in.
+
+use std::sync::mpsc::{self, Sender};
+
+use super::{warn_color, warnings_ui, HandEyePanel, JobOutput, Source};
+use crate::jobs::{Job, JobContext, JobError, Progress};
+use crate::pipeline::handeye::{calibrate, HandEyeOptions, HandEyeSolution, Method, Station};
+use crate::sim::handeye_capture::{CapturePlan, HandEyeCapture, HandEyeCell};
+
+/// One captured station with its residual under the latest solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaptureRow {
+    /// The station.
+    pub station: Station,
+    /// Targets the stereo system used (`None` for a tracker or a CSV).
+    pub visible_targets: Option<usize>,
+    /// Translation residual (mm) under the latest solution.
+    pub distance_mm: Option<f64>,
+    /// Rotation residual (deg) under the latest solution.
+    pub angle_deg: Option<f64>,
+    /// Flagged as an outlier.
+    pub outlier: bool,
+}
+
+impl CaptureRow {
+    fn new(station: Station, visible_targets: Option<usize>) -> Self {
+        Self {
+            station,
+            visible_targets,
+            distance_mm: None,
+            angle_deg: None,
+            outlier: false,
+        }
+    }
+}
+
+/// A planned station that gave no measurement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedStation {
+    /// The planned station's row.
+    pub row: u64,
+    /// Why (unreachable, too few targets seen, …).
+    pub reason: String,
+}
+
+/// One station of the capture: measured or skipped.
+#[derive(Debug, Clone, PartialEq)]
+enum Outcome {
+    Captured(CaptureRow),
+    Skipped(SkippedStation),
+}
+
+/// What the capture job streams after each station.
+pub(super) struct CaptureUpdate {
+    outcome: Outcome,
+    total: usize,
+    solution: Option<Result<HandEyeSolution, String>>,
+}
+
+/// The whole capture: rows, skips and the last solve.
+pub(super) type Captured = (
+    Vec<CaptureRow>,
+    Vec<SkippedStation>,
+    Option<Result<HandEyeSolution, String>>,
+);
+
+impl HandEyePanel {
+    /// Starts the capture job (virtual rig or CSV import).
+    pub fn start_capture(&mut self, notify: impl Fn() + Send + Sync + 'static) {
+        self.captured.clear();
+        self.skipped.clear();
+        self.solution = None;
+        self.solve_error = None;
+        self.comparison = None;
+        self.error = None;
+        let cell = self.cell();
+        self.truth = matches!(self.source, Source::Virtual)
+            .then(|| (cell.tool.flange_from_target, cell.meas_from_base));
+        let plan = self.capture_plan();
+        let source = self.source.clone();
+        let every = self.resolve_every.max(1);
+        let pause_ms = self.move_time_ms;
+        let (tx, rx) = mpsc::channel();
+        let job = Job::spawn("Hand-eye capture", notify, move |job| {
+            capture(job, cell, &plan, &source, every, pause_ms, &tx)
+        });
+        self.progress = Progress::default();
+        self.job = Some((job, rx));
+    }
+
+    pub(super) fn apply_update(&mut self, u: CaptureUpdate) {
+        match u.outcome {
+            Outcome::Captured(row) => self.captured.push(row),
+            Outcome::Skipped(s) => self.skipped.push(s),
+        }
+        let done = self.captured.len() + self.skipped.len();
+        self.progress.fraction = done as f32 / u.total.max(1) as f32;
+        if let Some(solved) = u.solution {
+            self.apply_solution(solved);
+        }
+    }
+
+    fn apply_solution(&mut self, solved: Result<HandEyeSolution, String>) {
+        match solved {
+            Ok(s) => {
+                for row in &mut self.captured {
+                    let r = s.stations.iter().find(|r| r.row == row.station.row);
+                    row.distance_mm = r.map(|r| r.distance_mm);
+                    row.angle_deg = r.map(|r| r.angle_deg);
+                    row.outlier = r.is_some_and(|r| r.outlier);
+                }
+                self.solve_error = None;
+                self.solution = Some(s);
+            }
+            Err(e) => self.solve_error = Some(e),
+        }
+    }
+
+    pub(super) fn capture_finished(&mut self, captured: Captured) {
+        let (rows, skipped, solved) = captured;
+        // The streamed rows may lag behind; the final lists are whole.
+        if rows.len() != self.captured.len() || skipped.len() != self.skipped.len() {
+            self.captured = rows;
+            self.skipped = skipped;
+        }
+        if let Some(s) = solved {
+            self.apply_solution(s);
+        }
+    }
+
+    pub(super) fn capture_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        notify: impl Fn() + Send + Sync + 'static,
+    ) {
+        ui.heading("Capture");
+        ui.horizontal(|ui| {
+            let text = match &self.source {
+                Source::Virtual => format!("Capture {} stations", self.count),
+                Source::Csv(_) => "Import CSV".to_string(),
+            };
+            if ui
+                .add_enabled(!self.is_busy(), egui::Button::new(text))
+                .clicked()
+            {
+                self.start_capture(notify);
+            }
+            ui.label(match &self.source {
+                Source::Virtual => format!(
+                    "virtual {} → {}; refined re-solved every {} stations",
+                    self.robot_name(),
+                    self.measuring.name(),
+                    self.resolve_every
+                ),
+                Source::Csv(p) => format!("from {p}"),
+            });
+        });
+        if let Some(e) = &self.solve_error {
+            ui.colored_label(warn_color(ui), format!("Not solved yet: {e}"));
+        }
+        if let Some(s) = &self.solution {
+            ui.label(format!(
+                "Solution (refined, {} stations): e_m {:.4}, RMS {:.1} µm, {:.2}″",
+                s.stations.len(),
+                s.residual.e_m,
+                s.residual.rms_mm * 1000.0,
+                s.residual.rms_deg * 3600.0
+            ));
+            warnings_ui(ui, &s.warnings);
+        }
+        if !self.skipped.is_empty() {
+            let color = warn_color(ui);
+            ui.colored_label(
+                color,
+                format!("{} station(s) skipped, not used:", self.skipped.len()),
+            );
+            for s in &self.skipped {
+                ui.colored_label(color, format!("• station {}: {}", s.row, s.reason));
+            }
+        }
+        ui.add_space(4.0);
+        self.capture_table_ui(ui);
+    }
+
+    /// The capture log: every planned station in row order, measured (with
+    /// its residual) or skipped (with the reason).
+    fn capture_table_ui(&self, ui: &mut egui::Ui) {
+        let mut captured = self.captured.iter().peekable();
+        let mut skipped = self.skipped.iter().peekable();
+        egui::Grid::new("handeye-capture")
+            .num_columns(7)
+            .striped(true)
+            .show(ui, |ui| {
+                for h in [
+                    "row",
+                    "robot x, y, z (mm)",
+                    "measured x, y, z (mm)",
+                    "targets",
+                    "residual (µm)",
+                    "residual (″)",
+                    "",
+                ] {
+                    ui.strong(h);
+                }
+                ui.end_row();
+                loop {
+                    let next_captured = captured.peek().map(|r| r.station.row);
+                    let next_skipped = skipped.peek().map(|s| s.row);
+                    let skip_first = match (next_captured, next_skipped) {
+                        (None, None) => break,
+                        (Some(c), Some(s)) => s < c,
+                        (Some(_), None) => false,
+                        (None, Some(_)) => true,
+                    };
+                    if skip_first {
+                        if let Some(s) = skipped.next() {
+                            // The reason is listed above the table, where
+                            // its length does not push the columns apart.
+                            ui.label(s.row.to_string());
+                            for _ in 0..5 {
+                                ui.monospace("—");
+                            }
+                            ui.colored_label(warn_color(ui), "skipped");
+                        }
+                    } else if let Some(r) = captured.next() {
+                        captured_row_ui(ui, r);
+                    }
+                    ui.end_row();
+                }
+            });
+    }
+}
+
+fn captured_row_ui(ui: &mut egui::Ui, r: &CaptureRow) {
+    let t = r.station.base_from_flange.translation.vector;
+    let m = r.station.meas_from_target.translation.vector;
+    ui.label(r.station.row.to_string());
+    ui.monospace(format!("{:9.3} {:9.3} {:9.3}", t.x, t.y, t.z));
+    ui.monospace(format!("{:9.3} {:9.3} {:9.3}", m.x, m.y, m.z));
+    ui.monospace(format!(
+        "{:>4}",
+        r.visible_targets.map_or("—".into(), |n| n.to_string())
+    ));
+    ui.monospace(
+        r.distance_mm
+            .map_or("—".into(), |d| format!("{:7.1}", d * 1000.0)),
+    );
+    ui.monospace(
+        r.angle_deg
+            .map_or("—".into(), |a| format!("{:7.2}", a * 3600.0)),
+    );
+    if r.outlier {
+        ui.colored_label(warn_color(ui), "outlier");
+    } else {
+        ui.label("");
+    }
+}
+
+/// The planned station count and the stations of a capture as they
+/// arrive: from the virtual rig (each `next` moves the robot and measures)
+/// or read from the CSV file at once.
+type Outcomes = (usize, Box<dyn Iterator<Item = Outcome>>);
+
+fn outcomes(cell: HandEyeCell, plan: &CapturePlan, source: &Source) -> Result<Outcomes, JobError> {
+    match source {
+        Source::Virtual => {
+            let capture =
+                HandEyeCapture::new(cell, plan).map_err(|e| JobError::Failed(e.to_string()))?;
+            let total = capture.planned().len();
+            let stream = capture.map(|o| match o.result {
+                Ok(c) => Outcome::Captured(CaptureRow::new(c.station, c.visible_targets)),
+                Err(e) => Outcome::Skipped(SkippedStation {
+                    row: o.row,
+                    reason: e.to_string(),
+                }),
+            });
+            Ok((total, Box::new(stream)))
+        }
+        Source::Csv(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| JobError::Failed(format!("cannot read {path}: {e}")))?;
+            let stations = crate::cli::handeye::read_stations(&text, path)
+                .map_err(|e| JobError::Failed(e.to_string()))?;
+            let total = stations.len();
+            let stream = stations
+                .into_iter()
+                .map(|s| Outcome::Captured(CaptureRow::new(s, None)));
+            Ok((total, Box::new(stream)))
+        }
+    }
+}
+
+/// The capture job: station by station, streaming each with a re-solve
+/// every `every` measured stations; the final result is solved on all.
+fn capture(
+    job: &JobContext,
+    cell: HandEyeCell,
+    plan: &CapturePlan,
+    source: &Source,
+    every: usize,
+    pause_ms: u64,
+    tx: &Sender<CaptureUpdate>,
+) -> Result<JobOutput, JobError> {
+    job.progress(0.0, "preparing");
+    let (total, stream) = outcomes(cell, plan, source)?;
+    let options = HandEyeOptions::default();
+    let solve = |rows: &[CaptureRow]| {
+        let stations: Vec<Station> = rows.iter().map(|r| r.station).collect();
+        calibrate(&stations, Method::Refined, &options).map_err(|e| e.to_string())
+    };
+    let mut rows: Vec<CaptureRow> = Vec::with_capacity(total);
+    let mut skipped = Vec::new();
+    let mut last: Option<Result<HandEyeSolution, String>> = None;
+    let mut solved_on = 0;
+    for (i, outcome) in stream.enumerate() {
+        job.checkpoint()?;
+        job.progress(
+            i as f32 / total.max(1) as f32,
+            format!("station {}/{total}: robot moving, measuring", i + 1),
+        );
+        if pause_ms > 0 {
+            std::thread::sleep(std::time::Duration::from_millis(pause_ms));
+        }
+        let solution = match &outcome {
+            Outcome::Captured(row) => {
+                rows.push(row.clone());
+                let n = rows.len();
+                (n >= 3 && n % every == 0).then(|| solve(&rows))
+            }
+            Outcome::Skipped(s) => {
+                skipped.push(s.clone());
+                None
+            }
+        };
+        if solution.is_some() {
+            solved_on = rows.len();
+            last.clone_from(&solution);
+        }
+        // The owner may be gone (panel dropped); then nobody needs updates.
+        let _ = tx.send(CaptureUpdate {
+            outcome,
+            total,
+            solution,
+        });
+    }
+    if solved_on != rows.len() || last.is_none() {
+        job.progress(1.0, "solving on all stations");
+        last = Some(solve(&rows));
+    }
+    job.progress(1.0, "done");
+    Ok(JobOutput::Captured(Box::new((rows, skipped, last))))
+}
