@@ -18,15 +18,18 @@
 //! errors and thermal drift (pose accuracy 0.1–3 mm), which no hand-eye
 //! method can remove.
 //!
-//! Output: `OUT_DIR/set_NNN.csv` in the FORMATS.md `handeye` layout and
-//! `OUT_DIR/truth.json`, `{"robot": .., "sets": [{"file", "stations",
-//! "skipped", "x": pose, "y": pose}]}` with X = flange_from_target and
-//! Y = meas_from_base as FORMATS.md poses (mm, quaternion w x y z).
+//! Output: `OUT_DIR/set_NNN.csv` in the FORMATS.md `handeye` layout, an
+//! independent capture of 40 more stations in the same cell for checking
+//! predictions, `OUT_DIR/set_NNN_check.csv`, and `OUT_DIR/truth.json`,
+//! `{"robot": .., "sets": [{"file", "check_file", "stations", "skipped",
+//! "x": pose, "y": pose}]}` with X = flange_from_target and Y =
+//! meas_from_base as FORMATS.md poses (mm, quaternion w x y z).
 
 use std::path::PathBuf;
 
 use poselab::cli::handeye::write_stations;
 use poselab::pipeline::geometry::pose::PoseRecord;
+use poselab::pipeline::handeye::Station;
 use poselab::sim::handeye_capture::{
     CapturePlan, HandEyeCapture, HandEyeCell, MeasuringSystem, ToolTargets,
 };
@@ -37,6 +40,7 @@ use serde::Serialize;
 #[derive(Serialize)]
 struct SetTruth {
     file: String,
+    check_file: String,
     stations: usize,
     skipped: usize,
     x: PoseRecord,
@@ -126,6 +130,19 @@ fn cell(args: &Args, k: usize) -> HandEyeCell {
     )
 }
 
+/// The captured stations of one capture and the number skipped.
+fn capture(cell: HandEyeCell, plan: &CapturePlan) -> Result<(Vec<Station>, usize), String> {
+    let mut stations = Vec::new();
+    let mut skipped = 0;
+    for outcome in HandEyeCapture::new(cell, plan).map_err(|e| e.to_string())? {
+        match outcome.result {
+            Ok(c) => stations.push(c.station),
+            Err(_) => skipped += 1,
+        }
+    }
+    Ok((stations, skipped))
+}
+
 fn main() -> Result<(), String> {
     let args = parse_args()?;
     std::fs::create_dir_all(&args.out)
@@ -141,27 +158,29 @@ fn main() -> Result<(), String> {
     };
     for k in 0..args.sets {
         let cell = cell(&args, k);
-        let plan = CapturePlan {
+        let plan = |seed: u64| CapturePlan {
             count: args.stations,
             orientation_spread_deg: 15.0,
             volume_half_extent_mm: nalgebra::Vector3::new(200.0, 200.0, 150.0),
-            seed: args.seed.wrapping_mul(7919).wrapping_add(k as u64),
+            seed,
         };
+        let plan_seed = args.seed.wrapping_mul(7919).wrapping_add(k as u64);
         let (x, y) = (cell.tool.flange_from_target, cell.meas_from_base);
-        let capture = HandEyeCapture::new(cell, &plan).map_err(|e| e.to_string())?;
-        let (mut stations, mut skipped) = (Vec::new(), 0);
-        for outcome in capture {
-            match outcome.result {
-                Ok(c) => stations.push(c.station),
-                Err(_) => skipped += 1,
-            }
-        }
+        let (stations, skipped) = capture(cell.clone(), &plan(plan_seed))?;
+        // An independent capture in the same cell (same robot, new poses):
+        // what a calibration is for, predicting the measured pose from the
+        // robot's, is checked on stations it has not seen.
+        let (check, _) = capture(cell, &plan(plan_seed ^ 0x00c4_ec4b))?;
         let file = format!("set_{k:03}.csv");
-        let path = args.out.join(&file);
-        std::fs::write(&path, write_stations(&stations))
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let check_file = format!("set_{k:03}_check.csv");
+        for (name, set) in [(&file, &stations), (&check_file, &check)] {
+            let path = args.out.join(name);
+            std::fs::write(&path, write_stations(set))
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        }
         truth.sets.push(SetTruth {
             file,
+            check_file,
             stations: stations.len(),
             skipped,
             x: PoseRecord::from_isometry(&x),

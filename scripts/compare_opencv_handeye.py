@@ -17,7 +17,9 @@ triangulates the tool's targets and fits their pose. Each set is a FORMATS.md
   - `poselab handeye FILE --all-methods --format json`,
 
 and prints, per method, the mean over the sets of the X and Y rotation error
-(deg, the angle of R_est R_true^T) and translation error (mm, |t_est - t_true|).
+(deg, the angle of R_est R_true^T) and translation error (mm, |t_est - t_true|),
+and how well the calibration predicts the measured pose from the robot's on
+the set's independent check stations (RMS of |t_meas - t(Y robot X)| in mm).
 It is optional tooling, not part of CI.
 
 Conventions (FORMATS.md): robot_i = T_base<-flange (what the controller
@@ -43,12 +45,13 @@ target and OpenCV's calibration target is our measuring frame:
     gripper2cam = X^-1. Check: meas_i^-1 Y = X^-1 robot_i^-1.
 
 Units: OpenCV's linear solvers that put rotation and translation into one
-system (ANDREFF, SHAH, LI) weight them by the length unit. OpenCV's own tests
-use metres, so OpenCV gets metres and its translations are converted back to
-mm; `--opencv-unit mm` feeds it millimetres instead. calibrateHandEye builds
-its motions from all pairs of stations; poselab runs with its CLI defaults
-(consecutive pairs for its AX=XB methods; li, shah and refined use the
-absolute stations, so pairs do not matter to them).
+system (ANDREFF, SHAH, LI) weight them by the length unit: given millimetres
+(the default, the unit of the CSV) ANDREFF and DANIILIDIS do better here than
+given metres (the scale of OpenCV's own tests), LI worse; `--opencv-unit m`
+converts to metres and back. calibrateHandEye builds
+its motions from all pairs of stations, and so do poselab's AX=XB methods
+here (`--pairs all`; `--pairs consecutive` is poselab's CLI default); li, shah
+and refined use the absolute stations, so pairs do not matter to them.
 """
 
 import argparse
@@ -147,6 +150,12 @@ def errors(est, truth):
     return angle, float(np.linalg.norm(est[:3, 3] - truth[:3, 3]))
 
 
+def prediction_rms(x, y, robot, meas):
+    """RMS (mm) of the measured minus the predicted target position."""
+    d = [np.linalg.norm(m[:3, 3] - (y @ a @ x)[:3, 3]) for a, m in zip(robot, meas)]
+    return float(np.sqrt(np.mean(np.square(d))))
+
+
 def opencv_methods(robot, meas, scale):
     """X and Y of every OpenCV method; `scale` converts mm to OpenCV's unit."""
     out = {}
@@ -172,9 +181,9 @@ def opencv_methods(robot, meas, scale):
     return out
 
 
-def poselab_methods(binary, csv_path):
-    run = subprocess.run([binary, "handeye", str(csv_path), "--all-methods", "--format", "json"],
-                         capture_output=True, text=True, check=True)
+def poselab_methods(binary, csv_path, pairs):
+    run = subprocess.run([binary, "handeye", str(csv_path), "--all-methods", "--format", "json",
+                          "--pairs", pairs], capture_output=True, text=True, check=True)
     out = {}
     for m in json.loads(run.stdout)["methods"]:
         if "x" in m:
@@ -186,42 +195,54 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("sets", type=Path, help="directory written by examples/handeye_station_sets")
     ap.add_argument("--poselab", default="target/release/poselab", help="the poselab binary")
-    ap.add_argument("--opencv-unit", choices=["m", "mm"], default="m")
+    ap.add_argument("--opencv-unit", choices=["m", "mm"], default="mm")
+    ap.add_argument("--pairs", choices=["all", "consecutive"], default="all",
+                    help="poselab's motions for its AX=XB methods (OpenCV uses all pairs)")
     args = ap.parse_args()
     truth = json.loads((args.sets / "truth.json").read_text())
     scale = 1e-3 if args.opencv_unit == "m" else 1.0
-    sums = {}
-    counts = {}
+    per_set = {}
     n_sets = 0
     for s in truth["sets"]:
         x_true, y_true = record_pose(s["x"]), record_pose(s["y"])
         robot, meas = read_stations(args.sets / s["file"])
         results = opencv_methods(robot, meas, scale)
-        results.update(poselab_methods(args.poselab, args.sets / s["file"]))
+        results.update(poselab_methods(args.poselab, args.sets / s["file"], args.pairs))
+        check_robot, check_meas = read_stations(args.sets / s["check_file"])
         for name, (x, y) in results.items():
-            acc = sums.setdefault(name, np.zeros(4))
-            acc += [*errors(x, x_true), *errors(y, y_true)]
-            counts[name] = counts.get(name, 0) + 1
+            per_set.setdefault(name, []).append(
+                [*errors(x, x_true), *errors(y, y_true), prediction_rms(x, y, check_robot, check_meas)])
         n_sets += 1
-    incomplete = {k: n for k, n in counts.items() if n != n_sets}
+    incomplete = {k: len(v) for k, v in per_set.items() if len(v) != n_sets}
     if incomplete:
         # A poselab method that refuses a set reports it instead of a
         # result; a mean over fewer sets would not compare.
         print(f"methods without a result on every set: {incomplete}", file=sys.stderr)
         return 2
     stations = np.mean([s["stations"] for s in truth["sets"]])
-    print(f"{n_sets} sets, robot {truth['robot']}, {stations:.1f} stations per set; "
-          f"OpenCV in {args.opencv_unit}; mean error against the truth")
-    print(f"| method | X rotation (deg) | X translation (mm) | Y rotation (deg) | Y translation (mm) |")
-    print("|---|---|---|---|---|")
-    order = sorted(sums, key=lambda k: sums[k][1] + sums[k][3])
-    for name in order:
-        e = sums[name] / n_sets
-        print(f"| {name} | {e[0]:.5f} | {e[1]:.4f} | {e[2]:.5f} | {e[3]:.4f} |")
-    best = {k: min(sums, key=lambda n: sums[n][i]) for i, k in enumerate(
-        ["X rotation", "X translation", "Y rotation", "Y translation"])}
-    print("smallest: " + ", ".join(f"{k} {v}" for k, v in best.items()))
-    return 0 if all(v == "poselab refined" for v in best.values()) else 1
+    print(f"{n_sets} sets, robot {truth['robot']}, {stations:.1f} stations per set; OpenCV in "
+          f"{args.opencv_unit}, poselab AX=XB on {args.pairs} pairs; mean error against the truth "
+          f"(± standard error of the mean)")
+    columns = ["X rotation (deg)", "X translation (mm)", "Y rotation (deg)", "Y translation (mm)",
+               "check RMS (mm)"]
+    print("| method | " + " | ".join(columns) + " |")
+    print("|---|---|---|---|---|---|")
+    mean = {k: np.mean(v, axis=0) for k, v in per_set.items()}
+    sem = {k: np.std(v, axis=0, ddof=1) / np.sqrt(len(v)) for k, v in per_set.items()}
+    for name in sorted(mean, key=lambda k: mean[k][1] + mean[k][3]):
+        cells = [f"{mean[name][i]:.4f} ± {sem[name][i]:.4f}" for i in range(len(columns))]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    best = [min(mean, key=lambda n: mean[n][i]) for i in range(len(columns))]
+    print("smallest: " + ", ".join(f"{c} {b}" for c, b in zip(columns, best)))
+    # The paired difference of refined against the runner-up, per column:
+    # the errors of two methods on the same set are correlated, so this is
+    # the test of "smaller", not the two standard errors above.
+    for i, c in enumerate(columns):
+        others = [n for n in mean if n != "poselab refined"]
+        runner = min(others, key=lambda n: mean[n][i])
+        d = np.array(per_set["poselab refined"])[:, i] - np.array(per_set[runner])[:, i]
+        print(f"{c}: refined − {runner} = {d.mean():+.5f} ± {d.std(ddof=1) / np.sqrt(len(d)):.5f}")
+    return 0 if all(b == "poselab refined" for b in best) else 1
 
 
 if __name__ == "__main__":
