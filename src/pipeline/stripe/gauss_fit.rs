@@ -207,22 +207,28 @@ fn det3(m: &[[f64; 3]; 3]) -> f64 {
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
-/// Solves `m x = b` by Cramer's rule; `None` if `m` is (nearly) singular.
-fn solve3(m: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
-    let det = det3(m);
-    let scale = m.iter().flatten().fold(0.0f64, |acc, v| acc.max(v.abs()));
+/// Solves the symmetric system `m x = b` (normal equations) by its
+/// adjugate; `None` if `m` is (nearly) singular.
+pub fn solve3(m: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
+    let c00 = m[1][1] * m[2][2] - m[1][2] * m[1][2];
+    let c01 = m[0][2] * m[1][2] - m[0][1] * m[2][2];
+    let c02 = m[0][1] * m[1][2] - m[0][2] * m[1][1];
+    let c11 = m[0][0] * m[2][2] - m[0][2] * m[0][2];
+    let c12 = m[0][1] * m[0][2] - m[0][0] * m[1][2];
+    let c22 = m[0][0] * m[1][1] - m[0][1] * m[0][1];
+    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
+    // Normal matrices are positive semi-definite: the largest element is
+    // on the diagonal.
+    let scale = m[0][0].abs().max(m[1][1].abs()).max(m[2][2].abs());
     if !det.is_finite() || det.abs() <= 1e-300 || det.abs() < 1e-14 * scale * scale * scale {
         return None;
     }
-    let mut out = [0.0; 3];
-    for (col, o) in out.iter_mut().enumerate() {
-        let mut mc = *m;
-        for r in 0..3 {
-            mc[r][col] = b[r];
-        }
-        *o = det3(&mc) / det;
-    }
-    Some(out)
+    let inv = 1.0 / det;
+    Some([
+        (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv,
+        (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv,
+        (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv,
+    ])
 }
 
 /// Element (1, 1) of the inverse of a symmetric 3x3 matrix.

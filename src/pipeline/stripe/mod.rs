@@ -14,7 +14,7 @@
 //! ```
 //!
 //! Each step is one file: [`segment`], [`sections`], [`igcf`] (with
-//! [`gauss_fit`] and [`profile`]), [`igcf_wide`], [`speckle_log`],
+//! [`gauss_fit`], [`grid_lm`] and [`profile`]), [`igcf_wide`], [`speckle_log`],
 //! [`igcf_fused`], [`section_baselines`], [`log_parabola`], [`steger`],
 //! [`bisquare_line`], [`cross_geometry`]. [`find_cross`] runs them all.
 //!
@@ -39,6 +39,7 @@
 pub mod bisquare_line;
 pub mod cross_geometry;
 pub mod gauss_fit;
+pub mod grid_lm;
 pub mod igcf;
 pub mod igcf_fused;
 pub mod igcf_wide;

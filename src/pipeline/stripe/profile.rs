@@ -68,9 +68,18 @@ pub fn estimate_background(values: &[u16]) -> Option<Background> {
     })
 }
 
-/// Longest samples kept on the stack by [`with_signal`]; longer profiles
-/// (stripes wider than σ ≈ 10 px) use the heap.
-pub const STACK_SAMPLES: usize = 160;
+/// `x` rounded to the nearest index (halves up); 0 for negative `x`. A
+/// cast instead of `f64::round`, which is a library call on baseline
+/// x86-64 and shows in the per-section budget.
+#[inline]
+pub fn round_index(x: f64) -> usize {
+    (x + 0.5) as usize
+}
+
+/// Longest profile kept on the stack by [`with_signal`] (longer ones use
+/// the heap; the pipeline reuses one buffer per stripe instead), and the
+/// longest fit window IGCF-W keeps its mask on the stack for.
+pub const STACK_SAMPLES: usize = 64;
 
 /// What every section method needs first, computed once per section (the
 /// fused default runs three estimators on it): the background, the
@@ -99,12 +108,7 @@ pub fn prepare(profile: &Profile, z: &mut [f64]) -> Result<Prepared, SectionReje
         return Err(SectionReject::TooShort);
     }
     let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
-    let mut b = bg.offset_gray;
-    for (zi, &vi) in z.iter_mut().zip(v) {
-        *zi = vi as f64 - b;
-        b += bg.slope_gray_per_px;
-    }
-    let (center, excluded, zmax) = coarse_center(v, &z[..v.len()], profile.saturation);
+    let (center, excluded, zmax) = fill_and_center(v, &mut z[..v.len()], &bg, profile.saturation);
     if zmax <= 0.0 {
         return Err(SectionReject::NoSignal);
     }
@@ -114,6 +118,42 @@ pub fn prepare(profile: &Profile, z: &mut [f64]) -> Result<Prepared, SectionReje
         excluded,
         zmax,
     })
+}
+
+/// One pass: `z_i = v_i − b(i)` and the coarse centre (equal to
+/// [`coarse_center`]). The background runs as a sum (an integer-to-float
+/// conversion per sample would cost more than the add).
+fn fill_and_center(v: &[u16], z: &mut [f64], bg: &Background, saturation: u16) -> (f64, u32, f64) {
+    let mut best_run = (0usize, 0usize);
+    let mut excluded = 0u32;
+    let (mut arg, mut zmax) = (0usize, f64::NEG_INFINITY);
+    let mut run_start = None;
+    let mut b = bg.offset_gray;
+    for (i, (zi, &vi)) in z.iter_mut().zip(v).enumerate() {
+        *zi = vi as f64 - b;
+        b += bg.slope_gray_per_px;
+        if *zi > zmax {
+            zmax = *zi;
+            arg = i;
+        }
+        if vi == saturation {
+            run_start.get_or_insert(i);
+        } else if let Some(start) = run_start.take() {
+            note_run(start, i, &mut excluded, &mut best_run);
+        }
+    }
+    if let Some(start) = run_start {
+        note_run(start, v.len(), &mut excluded, &mut best_run);
+    }
+    (run_middle(best_run, arg), excluded, zmax)
+}
+
+fn run_middle(best_run: (usize, usize), arg: usize) -> f64 {
+    if best_run.1 >= 2 {
+        best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0)
+    } else {
+        arg as f64
+    }
 }
 
 /// Runs `f` on the prepared profile with its background-free samples in a
@@ -157,12 +197,7 @@ pub fn coarse_center(values: &[u16], z: &[f64], saturation: u16) -> (f64, u32, f
     if let Some(start) = run_start {
         note_run(start, values.len(), &mut excluded, &mut best_run);
     }
-    let c = if best_run.1 >= 2 {
-        best_run.0 as f64 + 0.5 * (best_run.1 as f64 - 1.0)
-    } else {
-        arg as f64
-    };
-    (c, excluded, zmax)
+    (run_middle(best_run, arg), excluded, zmax)
 }
 
 fn note_run(start: usize, end: usize, excluded: &mut u32, best: &mut (usize, usize)) {
@@ -236,6 +271,22 @@ mod tests {
         assert_eq!(r, (200.0, 20));
         let mut short = vec![0.0; 3];
         assert_eq!(prepare(&p, &mut short), Err(SectionReject::TooShort));
+        // The fast path agrees with the reference on saturated profiles.
+        let sat: Vec<u16> = (0..30)
+            .map(|i| (20 + i + if (11..16).contains(&i) { 300 } else { 0 }).min(255) as u16)
+            .collect();
+        let p = Profile {
+            values: &sat,
+            start_px: 0,
+            saturation: 255,
+        };
+        let mut z = vec![0.0; sat.len()];
+        let prep = prepare(&p, &mut z).unwrap();
+        assert_eq!(
+            (prep.center, prep.excluded, prep.zmax),
+            coarse_center(&sat, &z, 255)
+        );
+        assert_eq!((prep.center, prep.excluded), (13.0, 5));
     }
 
     #[test]

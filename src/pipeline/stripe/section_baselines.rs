@@ -29,7 +29,7 @@
 //! and uses more samples than IGCF's 5–9.
 
 use super::gauss_fit::{log_parabola, refine_lm, GaussFit};
-use super::profile::{with_signal, Prepared, Profile, SectionCenter, SectionReject};
+use super::profile::{round_index, with_signal, Prepared, Profile, SectionCenter, SectionReject};
 
 /// Fraction of the peak below which samples are left out (gray gravity, the
 /// Gaussian fit's start).
@@ -61,52 +61,77 @@ pub fn gray_gravity_prepared(
     prep: &Prepared,
     z: &[f64],
 ) -> Result<SectionCenter, SectionReject> {
-    let p = prep.center.round() as usize;
+    let p = round_index(prep.center);
     let zmax = z[p];
     if zmax <= 0.0 {
         return Err(SectionReject::NoSignal);
     }
     // The stripe must not run into the window edge: the centroid would be cut.
     let (lo, hi) = contiguous_above(z, p, CUT_FRACTION * zmax).ok_or(SectionReject::BadFit)?;
-    // First pass: the plain centroid of the samples above the cut (indices
-    // relative to `lo`, so that the sums stay well conditioned).
-    let zs = &z[lo - 1..=hi + 1];
-    let m = zs.len();
     let (mut s0, mut s1) = (0.0, 0.0);
-    for (k, &zk) in zs[1..m - 1].iter().enumerate() {
+    for (k, &zk) in z[lo..=hi].iter().enumerate() {
         s0 += zk;
         s1 += zk * (k + 1) as f64;
     }
+    gray_gravity_in(profile, z, (lo, hi), (s0, s1), zmax)
+}
+
+/// Gray gravity from the region `lo..=hi` above 5 % of the peak `zmax`
+/// (the caller found it) and its first-pass sums `Σ z_i` and
+/// `Σ z_i (i − lo + 1)`.
+pub fn gray_gravity_in(
+    profile: &Profile,
+    z: &[f64],
+    (lo, hi): (usize, usize),
+    (s0, s1): (f64, f64),
+    zmax: f64,
+) -> Result<SectionCenter, SectionReject> {
+    if lo == 0 || hi + 1 >= z.len() || !(s0 > 0.0) {
+        return Err(SectionReject::BadFit);
+    }
+    // Indices relative to lo − 1 (the sums stay well conditioned); the
+    // samples above the cut are zs[1..m−1].
+    let zs = &z[lo - 1..=hi + 1];
+    let m = zs.len();
+    let (mut s0, mut s1) = (s0, s1);
     let mut mean = s1 / s0;
     // Re-centred passes over a window of the same width symmetric about the
     // current centre, the two boundary pixels weighted by their overlap:
     // removes the pixel-phase bias of a hard cut (up to 0.04 px at 0° tilt
-    // otherwise). The window never leaves lo-1..=hi+1.
+    // otherwise). The window never leaves lo−1..=hi+1.
     let half = 0.5 * (m - 2) as f64;
+    let top = (m - 1) as f64;
     let mut s2 = 0.0;
     for pass in 0..2 {
         let (a, b) = (mean - half, mean + half);
-        let first = a.round().clamp(0.0, (m - 1) as f64) as usize;
-        let last = b.round().clamp(0.0, (m - 1) as f64) as usize;
-        let edge = |k: usize| {
+        let first = round_index(a.clamp(0.0, top));
+        let last = round_index(b.clamp(0.0, top));
+        let overlap = |k: usize| {
             let x = k as f64;
             ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0) * zs[k]
         };
-        let (w_first, w_last) = (edge(first), if last > first { edge(last) } else { 0.0 });
-        (s0, s1, s2) = (
-            w_first + w_last,
-            w_first * first as f64 + w_last * last as f64,
-            0.0,
-        );
-        if pass == 1 {
-            s2 = w_first * (first * first) as f64 + w_last * (last * last) as f64;
-        }
-        for (k, &zk) in zs.iter().enumerate().take(last).skip(first + 1) {
-            let x = k as f64;
-            s0 += zk;
-            s1 += zk * x;
-            if pass == 1 {
-                s2 += zk * x * x;
+        let w_first = overlap(first);
+        let w_last = if last > first { overlap(last) } else { 0.0 };
+        let (f, l) = (first as f64, last as f64);
+        s0 = w_first + w_last;
+        s1 = w_first * f + w_last * l;
+        let inner = zs.get(first + 1..last).unwrap_or(&[]);
+        let mut x = f;
+        if pass == 0 {
+            for &zk in inner {
+                x += 1.0;
+                s0 += zk;
+                s1 += zk * x;
+            }
+        } else {
+            // The last pass also gives the second moment (the width).
+            s2 = w_first * f * f + w_last * l * l;
+            for &zk in inner {
+                x += 1.0;
+                let zx = zk * x;
+                s0 += zk;
+                s1 += zx;
+                s2 += zx * x;
             }
         }
         if s0 <= 0.0 {
@@ -126,8 +151,18 @@ pub fn gray_gravity_prepared(
 
 /// Plain Gaussian fit (no saturation rule) of one section.
 pub fn plain_gaussian_center(profile: &Profile) -> Result<SectionCenter, SectionReject> {
-    with_signal(profile, |prep, z| {
-        let p = prep.center.round() as usize;
+    with_signal(profile, |prep, z| plain_gaussian_prepared(profile, prep, z))
+}
+
+/// The plain Gaussian fit of a section already prepared (`z` its
+/// background-free samples).
+pub fn plain_gaussian_prepared(
+    profile: &Profile,
+    prep: &Prepared,
+    z: &[f64],
+) -> Result<SectionCenter, SectionReject> {
+    {
+        let p = round_index(prep.center);
         let zmax = z[p];
         if zmax <= 0.0 {
             return Err(SectionReject::NoSignal);
@@ -160,7 +195,7 @@ pub fn plain_gaussian_center(profile: &Profile) -> Result<SectionCenter, Section
             used: z.len() as u32,
             saturated_excluded: 0,
         })
-    })
+    }
 }
 
 #[cfg(test)]

@@ -22,13 +22,14 @@
 //! Sections whose window leaves the image are skipped too (a cut profile
 //! has a wrong background and a one-sided stripe).
 
-use super::igcf::igcf_center;
+use super::gauss_fit::GaussFit;
+use super::igcf::igcf_center_prepared;
 use super::igcf_wide::igcf_wide_prepared;
-use super::log_parabola::log_parabola_center;
+use super::log_parabola::log_parabola_prepared;
 use super::profile::{prepare, Profile, SectionReject};
-use super::section_baselines::{gray_gravity_center, gray_gravity_prepared, plain_gaussian_center};
+use super::section_baselines::{gray_gravity_in, gray_gravity_prepared, plain_gaussian_prepared};
 use super::segment::CoarseStripe;
-use super::speckle_log::speckle_log_prepared;
+use super::speckle_log::speckle_fit;
 use super::steger::{steger_center, StegerKernels};
 use super::CenterMethod;
 use crate::pipeline::image::GrayImage;
@@ -131,6 +132,9 @@ pub fn section_points(
     let mut stats = SectionStats::default();
     let mut buf: Vec<u16> = Vec::with_capacity(2 * hw as usize + 1);
     let mut z = vec![0.0f64; 2 * hw as usize + 1];
+    // The previous section's IGCF-W fit (along, centre px, width, amplitude):
+    // the start of the next one's (see `fused_start`).
+    let mut previous: Option<(i64, f64, f64, f64)> = None;
     let kernels = (method == CenterMethod::Steger)
         .then(|| StegerKernels::new(steger_sigma(stripe.run_width_px)));
     for a in (a0..=a1).step_by(step) {
@@ -141,7 +145,7 @@ pub fn section_points(
             stats.crossing += 1;
             continue;
         }
-        let c_mid = c_pred.round() as i64;
+        let c_mid = (c_pred + 0.5).floor() as i64;
         let (lo, hi) = (c_mid - hw, c_mid + hw);
         if lo < 0 || hi >= across_len {
             stats.outside += 1;
@@ -154,8 +158,8 @@ pub fn section_points(
                 SectionAxis::Row => &image.row(a as u32)[lo as usize..=hi as usize],
                 SectionAxis::Column => {
                     buf.clear();
-                    let data = image.data();
                     let stride = w as usize;
+                    let data = image.data();
                     buf.extend((lo..=hi).map(|y| data[y as usize * stride + a as usize]));
                     &buf
                 }
@@ -175,19 +179,33 @@ pub fn section_points(
                 // the section counts if IGCF-W succeeds, the other two are
                 // optional inputs of the fusion.
                 let z = &mut z[..values.len()];
-                prepare(&profile, z).and_then(|prep| {
-                    let s = igcf_wide_prepared(&profile, &prep, z)?;
-                    let gg = gray_gravity_prepared(&profile, &prep, z).ok();
-                    let lps = speckle_log_prepared(&profile, &prep, z).ok();
+                let fused = prepare(&profile, z).and_then(|prep| {
+                    let lp = speckle_fit(&profile, &prep, z);
+                    let shift = slope * step as f64;
+                    let start =
+                        fused_start(previous, a - step as i64, shift, &profile, &prep, lp.fit);
+                    let s = igcf_wide_prepared(&profile, &prep, z, start)?;
+                    let lps = lp.speckle.ok();
+                    let gg = lp.centroid.and_then(|(region, sums, peak)| {
+                        gray_gravity_in(&profile, z, region, sums, peak).ok()
+                    });
                     Ok((
                         a as f64,
                         s,
                         gg.map(|g| g.center_px),
                         lps.map(|l| l.center_px),
                     ))
-                })
+                });
+                previous = fused
+                    .as_ref()
+                    .ok()
+                    .map(|r| (a, r.1.center_px, r.1.width_px, r.1.amplitude_gray));
+                fused
             } else {
-                profile_center(&profile, method).map(|s| (a as f64, s, None, None))
+                let z = &mut z[..values.len()];
+                prepare(&profile, z)
+                    .and_then(|prep| profile_center(&profile, &prep, z, method))
+                    .map(|s| (a as f64, s, None, None))
             }
         };
         match result {
@@ -214,6 +232,39 @@ pub fn section_points(
     (points, stats)
 }
 
+/// The start of a section's IGCF-W fit in the fused default: the previous
+/// section's fit moved along the coarse line by `shift` px, if that section
+/// is the adjacent one (`along == expected`) and agrees with this section's
+/// LP-S parabola to half a width; else that parabola. Neighbouring sections
+/// differ by their noise only, so the start is as close as a fresh
+/// log-parabola would be, for nothing; the fit converges to the same
+/// minimum from either.
+fn fused_start(
+    previous: Option<(i64, f64, f64, f64)>,
+    expected: i64,
+    shift: f64,
+    profile: &Profile,
+    prep: &super::profile::Prepared,
+    lps: Option<GaussFit>,
+) -> Option<GaussFit> {
+    let from_previous =
+        previous
+            .filter(|p| p.0 == expected)
+            .map(|(_, center_px, width, amplitude)| GaussFit {
+                amplitude,
+                center: center_px + shift - profile.start_px as f64 - prep.center,
+                sigma: width,
+                sigma_center: f64::INFINITY,
+                rms: f64::INFINITY,
+                converged: false,
+            });
+    match (from_previous, lps) {
+        (Some(p), Some(l)) if (p.center - l.center).abs() <= 0.5 * l.sigma => Some(p),
+        (Some(p), None) => Some(p),
+        (_, l) => l,
+    }
+}
+
 /// Steger's smoothing scale for a stripe of the given above-threshold
 /// width: σ ≥ w/√3 for a bar of half-width w (Steger 1998, eq. 13), at
 /// least 1 px.
@@ -221,16 +272,19 @@ pub fn steger_sigma(run_width_px: f64) -> f64 {
     (0.5 * run_width_px / 3f64.sqrt()).max(1.0)
 }
 
+/// The centre of a prepared section by a single-estimator method.
 fn profile_center(
     profile: &Profile,
+    prep: &super::profile::Prepared,
+    z: &[f64],
     method: CenterMethod,
 ) -> Result<super::profile::SectionCenter, SectionReject> {
     match method {
-        CenterMethod::Igcf => igcf_center(profile),
-        CenterMethod::IgcfFused => super::igcf_wide::igcf_wide_center(profile),
-        CenterMethod::GrayGravity => gray_gravity_center(profile),
-        CenterMethod::LogParabola => log_parabola_center(profile),
-        CenterMethod::Gaussian => plain_gaussian_center(profile),
+        CenterMethod::Igcf => igcf_center_prepared(profile, prep, z),
+        CenterMethod::IgcfFused => igcf_wide_prepared(profile, prep, z, None),
+        CenterMethod::GrayGravity => gray_gravity_prepared(profile, prep, z),
+        CenterMethod::LogParabola => log_parabola_prepared(profile, prep, z),
+        CenterMethod::Gaussian => plain_gaussian_prepared(profile, prep, z),
         CenterMethod::Steger => Err(SectionReject::BadFit),
     }
 }
