@@ -310,6 +310,12 @@ pub fn find_cross(image: &GrayImage, params: &CrossParams) -> Result<CrossResult
         if !l.fit.converged {
             warnings.push(format!("{name} stripe: bisquare fit did not converge"));
         }
+        if l.stats.clipped * 10 > l.points.len() {
+            warnings.push(format!(
+                "{name} stripe: {} sections near the image border measured with a one-sided background",
+                l.stats.clipped
+            ));
+        }
     }
     let (w, h) = (image.width() as f64, image.height() as f64);
     if geometry.center_x_px < -0.5

@@ -99,15 +99,61 @@ pub struct Prepared {
     pub zmax: f64,
 }
 
+/// Which end of a section window the image border cut short.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Clip {
+    /// Neither: the full window, linear background from both ends.
+    #[default]
+    None,
+    /// The start (a stripe near the top or left border).
+    Start,
+    /// The end (near the bottom or right border).
+    End,
+}
+
+/// The background of a window cut short at one end by the image border:
+/// the short end's samples may hold the stripe's tail, so the background
+/// is the constant level of the intact end's outer `max(2, n/6)` samples.
+/// A real background gradient along the section then shifts the centre
+/// by about `b₁σ²/A` (0.0004 px for 0.01 gray/px at σ = 3 px and a
+/// 235-gray peak); the caller reports such sections.
+pub fn estimate_background_clipped(values: &[u16], clip: Clip) -> Option<Background> {
+    let n = values.len();
+    if n < 6 {
+        return None;
+    }
+    let k = (n / 6).max(2);
+    let mean = |s: &[u16]| s.iter().map(|&v| v as u64).sum::<u64>() as f64 / k as f64;
+    let level = match clip {
+        Clip::None => return estimate_background(values),
+        Clip::Start => mean(&values[n - k..]),
+        Clip::End => mean(&values[..k]),
+    };
+    Some(Background {
+        offset_gray: level,
+        slope_gray_per_px: 0.0,
+    })
+}
+
 /// Background, background-free samples (written to `z`, which must be as
 /// long as the profile) and coarse centre of a profile; rejects profiles
 /// shorter than 7 samples and profiles with nothing above the background.
 pub fn prepare(profile: &Profile, z: &mut [f64]) -> Result<Prepared, SectionReject> {
+    prepare_clipped(profile, z, Clip::None)
+}
+
+/// [`prepare`] for a window the image border cut short at `clip` (see
+/// [`estimate_background_clipped`]).
+pub fn prepare_clipped(
+    profile: &Profile,
+    z: &mut [f64],
+    clip: Clip,
+) -> Result<Prepared, SectionReject> {
     let v = profile.values;
     if v.len() < 7 || z.len() < v.len() {
         return Err(SectionReject::TooShort);
     }
-    let bg = estimate_background(v).ok_or(SectionReject::TooShort)?;
+    let bg = estimate_background_clipped(v, clip).ok_or(SectionReject::TooShort)?;
     let (center, excluded, zmax) = fill_and_center(v, &mut z[..v.len()], &bg, profile.saturation);
     if zmax <= 0.0 {
         return Err(SectionReject::NoSignal);
@@ -287,6 +333,19 @@ mod tests {
             coarse_center(&sat, &z, 255)
         );
         assert_eq!((prep.center, prep.excluded), (13.0, 5));
+    }
+
+    #[test]
+    fn clipped_windows_take_the_intact_end() {
+        let v: Vec<u16> = (0..24).map(|i| if i < 4 { 90 } else { 30 }).collect();
+        let b = estimate_background_clipped(&v, Clip::Start).unwrap();
+        assert_eq!((b.offset_gray, b.slope_gray_per_px), (30.0, 0.0));
+        let b = estimate_background_clipped(&v, Clip::End).unwrap();
+        assert_eq!((b.offset_gray, b.slope_gray_per_px), (90.0, 0.0));
+        assert_eq!(
+            estimate_background_clipped(&v, Clip::None),
+            estimate_background(&v)
+        );
     }
 
     #[test]

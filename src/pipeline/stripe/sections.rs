@@ -19,14 +19,17 @@
 //! vertical stripe's rows. So the crossing region is excluded from both
 //! line fits, as the issue demands.
 //!
-//! Sections whose window leaves the image are skipped too (a cut profile
-//! has a wrong background and a one-sided stripe).
+//! Near the image border the window is cut short, as long as the stripe's
+//! above-threshold core plus 3 px stays inside on both sides; the
+//! background then comes from the intact end alone
+//! ([`super::profile::Clip`]) and the section is counted as clipped.
+//! Closer to the border the section is skipped.
 
 use super::gauss_fit::GaussFit;
 use super::igcf::igcf_center_prepared;
 use super::igcf_wide::igcf_wide_prepared;
 use super::log_parabola::log_parabola_prepared;
-use super::profile::{prepare, Profile, SectionReject};
+use super::profile::{prepare_clipped, Clip, Profile, SectionReject};
 use super::section_baselines::{gray_gravity_in, gray_gravity_prepared, plain_gaussian_prepared};
 use super::segment::CoarseStripe;
 use super::speckle_log::speckle_fit;
@@ -74,8 +77,12 @@ pub struct SectionStats {
     pub attempted: usize,
     /// Skipped in the crossing region.
     pub crossing: usize,
-    /// Skipped because the window left the image.
+    /// Skipped because the stripe is too close to the image border for a
+    /// window (less than half its width plus 3 px on one side).
     pub outside: usize,
+    /// Measured in a window cut short by the image border (background from
+    /// the intact end only, see [`super::profile::Clip`]).
+    pub clipped: usize,
     /// Rejected by the section method (no signal, too few usable samples, bad fit).
     pub rejected: usize,
 }
@@ -106,6 +113,7 @@ pub fn section_points(
 ) -> (Vec<SectionPoint>, SectionStats) {
     let (w, h) = (image.width() as i64, image.height() as i64);
     let hw = window_half_width(stripe.run_width_px);
+    let min_side = (0.5 * stripe.run_width_px).ceil() as i64 + 3;
     let hw_other = window_half_width(other.run_width_px);
     let (along_len, across_len) = match axis {
         SectionAxis::Column => (w, h),
@@ -146,11 +154,19 @@ pub fn section_points(
             continue;
         }
         let c_mid = (c_pred + 0.5).floor() as i64;
-        let (lo, hi) = (c_mid - hw, c_mid + hw);
-        if lo < 0 || hi >= across_len {
+        // Near the border the window is cut, as long as the stripe's
+        // above-threshold core and 3 px stay inside on both sides.
+        let (lo, hi) = ((c_mid - hw).max(0), (c_mid + hw).min(across_len - 1));
+        if c_mid - lo < min_side || hi - c_mid < min_side {
             stats.outside += 1;
             continue;
         }
+        let clip = match (c_mid - hw < 0, c_mid + hw >= across_len) {
+            (true, false) => Clip::Start,
+            (false, true) => Clip::End,
+            _ => Clip::None,
+        };
+        stats.clipped += (clip != Clip::None) as usize;
         let result = if let Some(k) = &kernels {
             steger_center(image, axis, a as u32, lo, hi, k).map(|(al, s)| (al, s, None, None))
         } else {
@@ -179,7 +195,7 @@ pub fn section_points(
                 // the section counts if IGCF-W succeeds, the other two are
                 // optional inputs of the fusion.
                 let z = &mut z[..values.len()];
-                let fused = prepare(&profile, z).and_then(|prep| {
+                let fused = prepare_clipped(&profile, z, clip).and_then(|prep| {
                     let lp = speckle_fit(&profile, &prep, z);
                     let shift = slope * step as f64;
                     let start =
@@ -203,7 +219,7 @@ pub fn section_points(
                 fused
             } else {
                 let z = &mut z[..values.len()];
-                prepare(&profile, z)
+                prepare_clipped(&profile, z, clip)
                     .and_then(|prep| profile_center(&profile, &prep, z, method))
                     .map(|s| (a as f64, s, None, None))
             }

@@ -26,10 +26,16 @@
 //!    are dropped. This is an opening with a line element of length
 //!    `max_width_px` used as a classifier, valid for tilts up to
 //!    `atan(max_width / stripe width)` (≥ 60° for the defaults).
-//! 5. **Coarse centrelines**: a Theil–Sen line (median of pairwise slopes,
-//!    robust to 29 % outliers) through each candidate set, then the bisquare
-//!    fit of [`super::bisquare_line`] through the candidates within 3 px of
-//!    it. The run widths give the stripe's above-threshold width, which sizes
+//! 5. **Coarse centrelines**: a Theil–Sen slope (median of pairwise
+//!    slopes, robust to 29 % outliers) through each candidate set, the
+//!    intercept of the densest cluster along it, then the bisquare fit of
+//!    [`super::bisquare_line`] through the candidates within 3 px of it.
+//!    Candidates of one stripe that lie on the other's line (a stripe
+//!    tilted by 10° cut along its length by a scan line gives a short run)
+//!    are removed first, and what is left off a line is tested for a
+//!    second, parallel stripe (see `separate`). A direction with too few
+//!    candidates for a line (a short arm near a corner) is rescanned four
+//!    times as densely. The run widths give the stripe's above-threshold width, which sizes
 //!    the section windows; the candidates' extent bounds the sections.
 //!
 //! What the caller gets is each stripe's coarse line (±0.5 px), width and
@@ -118,54 +124,28 @@ pub fn segment_cross(
         .max(1);
     let scan_rows: Vec<u32> = (step / 2..h).step_by(step as usize).collect();
     let scan_cols: Vec<u32> = (step / 2..w).step_by(step as usize).collect();
-    // Gathered row by row (sequential memory), stored column-major.
-    let mut columns: Vec<u16> = vec![0; scan_cols.len() * h as usize];
-    for y in 0..h {
-        let row = image.row(y);
-        for (k, &x) in scan_cols.iter().enumerate() {
-            columns[k * h as usize + y as usize] = row[x as usize];
-        }
-    }
+    let columns = gather_columns(image, &scan_cols);
     let threshold = match params.threshold_gray {
         Some(t) => t,
         None => otsu_threshold(image, &scan_rows, &columns)?,
     };
-    let mut runs = Vec::new();
-    // Vertical-stripe candidates from rows: (x, y, run length).
-    let mut v_cand = Vec::new();
-    let mut v_multi = (0usize, 0usize);
-    for &y in &scan_rows {
-        scan_line(image.row(y), threshold, params, &mut runs);
-        count_multi(&runs, &mut v_multi);
-        v_cand.extend(
-            runs.iter()
-                .map(|r| (0.5 * (r.start + r.end) as f64, y as f64, len(r))),
-        );
+    // Vertical-stripe candidates from rows, horizontal ones from columns:
+    // (x, y, run length).
+    let mut v_cand = row_candidates(image, &scan_rows, threshold, params);
+    let mut h_cand = column_candidates(image, &scan_cols, &columns, threshold, params);
+    // A short arm (a cross near a corner) crosses few scan lines: rescan
+    // that direction four times as densely before giving up on it.
+    let fine = (step / 4).max(2);
+    if fine < step && coarse_line(&h_cand, true).is_none() {
+        let cols: Vec<u32> = (fine / 2..w).step_by(fine as usize).collect();
+        h_cand = column_candidates(image, &cols, &gather_columns(image, &cols), threshold, params);
     }
-    let mut h_cand = Vec::new();
-    let mut h_multi = (0usize, 0usize);
-    for (k, &x) in scan_cols.iter().enumerate() {
-        let col = &columns[k * h as usize..(k + 1) * h as usize];
-        scan_line(col, threshold, params, &mut runs);
-        count_multi(&runs, &mut h_multi);
-        h_cand.extend(
-            runs.iter()
-                .map(|r| (x as f64, 0.5 * (r.start + r.end) as f64, len(r))),
-        );
+    if fine < step && coarse_line(&v_cand, false).is_none() {
+        let rows: Vec<u32> = (fine / 2..h).step_by(fine as usize).collect();
+        v_cand = row_candidates(image, &rows, threshold, params);
     }
-    let h_line = coarse_line(&h_cand, true);
-    let v_line = coarse_line(&v_cand, false);
-    if h_multi.1 > h_multi.0 && h_multi.1 >= 4 {
-        return Err(StripeError::ParallelStripes {
-            direction: "horizontal",
-        });
-    }
-    if v_multi.1 > v_multi.0 && v_multi.1 >= 4 {
-        return Err(StripeError::ParallelStripes {
-            direction: "vertical",
-        });
-    }
-    let (h, v) = match (h_line, v_line) {
+    let (h, v) = separate(&h_cand, &v_cand);
+    let (h, v) = match (h, v) {
         (None, None) => {
             return Err(StripeError::NoStripe {
                 threshold_gray: threshold,
@@ -179,9 +159,14 @@ pub fn segment_cross(
         (None, Some(_)) => return Err(StripeError::OneStripe { found: "vertical" }),
         (Some(h), Some(v)) => (h, v),
     };
-    // A tilted single stripe also cuts some rows in short runs; those
-    // candidates then line up along it. Two directions within 30° of each
-    // other are one stripe (or two parallel ones), not a cross.
+    for (line, direction) in [(&h, "horizontal"), (&v, "vertical")] {
+        if line.parallel {
+            return Err(StripeError::ParallelStripes { direction });
+        }
+    }
+    let (h, v) = (h.stripe, v.stripe);
+    // Two directions within 45° of the same axis are one stripe (or two
+    // parallel ones), not a cross.
     let h_angle = h.dir_y.atan2(h.dir_x).to_degrees();
     let v_angle = (-v.dir_x).atan2(v.dir_y).to_degrees();
     if h_angle.abs() > 45.0 || v_angle.abs() > 45.0 {
@@ -198,17 +183,127 @@ pub fn segment_cross(
     })
 }
 
-fn len(r: &Run) -> f64 {
-    (r.end - r.start + 1) as f64
+/// The scan columns `xs`, gathered row by row (sequential memory) and
+/// stored column-major.
+fn gather_columns(image: &GrayImage, xs: &[u32]) -> Vec<u16> {
+    let h = image.height() as usize;
+    let mut columns = vec![0u16; xs.len() * h];
+    for y in 0..h {
+        let row = image.row(y as u32);
+        for (k, &x) in xs.iter().enumerate() {
+            columns[k * h + y] = row[x as usize];
+        }
+    }
+    columns
 }
 
-/// Counts scan lines with exactly one and with two or more runs.
-fn count_multi(runs: &[Run], counts: &mut (usize, usize)) {
-    match runs.len() {
-        0 => {}
-        1 => counts.0 += 1,
-        _ => counts.1 += 1,
+/// Short runs of the rows `ys`: candidates of the vertical stripe.
+fn row_candidates(
+    image: &GrayImage,
+    ys: &[u32],
+    threshold: u16,
+    params: &SegmentParams,
+) -> Vec<(f64, f64, f64)> {
+    let mut runs = Vec::new();
+    let mut cand = Vec::new();
+    for &y in ys {
+        scan_line(image.row(y), threshold, params, &mut runs);
+        cand.extend(
+            runs.iter()
+                .map(|r| (0.5 * (r.start + r.end) as f64, y as f64, len(r))),
+        );
     }
+    cand
+}
+
+/// Short runs of the gathered columns `xs`: candidates of the horizontal
+/// stripe.
+fn column_candidates(
+    image: &GrayImage,
+    xs: &[u32],
+    columns: &[u16],
+    threshold: u16,
+    params: &SegmentParams,
+) -> Vec<(f64, f64, f64)> {
+    let h = image.height() as usize;
+    let mut runs = Vec::new();
+    let mut cand = Vec::new();
+    for (k, &x) in xs.iter().enumerate() {
+        scan_line(&columns[k * h..(k + 1) * h], threshold, params, &mut runs);
+        cand.extend(
+            runs.iter()
+                .map(|r| (x as f64, 0.5 * (r.start + r.end) as f64, len(r))),
+        );
+    }
+    cand
+}
+
+/// A coarse line with the verdict on a second, parallel one.
+struct Found {
+    stripe: CoarseStripe,
+    /// The candidates off this line form another line within 20° of it.
+    parallel: bool,
+}
+
+/// The two coarse lines from the row and column candidates.
+///
+/// A stripe cut lengthwise by a scan line gives a long run, which the
+/// width test drops; but a stripe tilted by θ crosses a scan line along it
+/// over `width / sin θ`, which at 10° is below the width limit for a bright
+/// stripe, and near the image border the cut is shortened further. Such
+/// pieces of the *other* stripe lie on the other stripe's centreline. So:
+/// both lines are fitted, and each candidate set is cleared of the
+/// candidates on the other line and fitted again, using only a line whose
+/// direction is plausible (within 45° of its axis) as the filter. What is
+/// left off a line is tested for a second, parallel stripe: at least four
+/// candidates and a quarter of the first line's on one line within 20°
+/// of it.
+fn separate(
+    h_cand: &[(f64, f64, f64)],
+    v_cand: &[(f64, f64, f64)],
+) -> (Option<Found>, Option<Found>) {
+    let h0 = coarse_line(h_cand, true);
+    let v0 = coarse_line(v_cand, false);
+    let plausible_h = h0.filter(|l| l.dir_x.abs() >= l.dir_y.abs());
+    let plausible_v = v0.filter(|l| l.dir_y.abs() >= l.dir_x.abs());
+    let off = |cand: &[(f64, f64, f64)], other: Option<CoarseStripe>| -> Vec<(f64, f64, f64)> {
+        match other {
+            Some(o) => cand
+                .iter()
+                .filter(|c| distance_to(&o, c.0, c.1) > 0.5 * o.run_width_px + 3.0)
+                .copied()
+                .collect(),
+            None => cand.to_vec(),
+        }
+    };
+    let h_clean = off(h_cand, plausible_v);
+    let v_clean = off(v_cand, plausible_h);
+    let found = |cand: &[(f64, f64, f64)], horizontal: bool| {
+        coarse_line(cand, horizontal).map(|stripe| {
+            let rest: Vec<(f64, f64, f64)> = cand
+                .iter()
+                .filter(|c| distance_to(&stripe, c.0, c.1) > 3.0 + 0.5 * c.2)
+                .copied()
+                .collect();
+            let parallel = coarse_line(&rest, horizontal).is_some_and(|second| {
+                let cos = (second.dir_x * stripe.dir_x + second.dir_y * stripe.dir_y).abs();
+                second.candidates >= 4
+                    && 4 * second.candidates >= stripe.candidates
+                    && cos >= 20f64.to_radians().cos()
+            });
+            Found { stripe, parallel }
+        })
+    };
+    (found(&h_clean, true), found(&v_clean, false))
+}
+
+/// Perpendicular distance of (x, y) from a coarse line.
+fn distance_to(l: &CoarseStripe, x: f64, y: f64) -> f64 {
+    ((x - l.point_x_px) * -l.dir_y + (y - l.point_y_px) * l.dir_x).abs()
+}
+
+fn len(r: &Run) -> f64 {
+    (r.end - r.start + 1) as f64
 }
 
 /// Above-threshold runs of one scan line after closing and opening, kept
@@ -365,8 +460,23 @@ fn coarse_line(cand: &[(f64, f64, f64)], horizontal: bool) -> Option<CoarseStrip
         return None;
     }
     let slope = median_in_place(&mut slopes);
+    // The intercept of the densest cluster (not the median: with two
+    // parallel stripes of equal support the median falls between them):
+    // the most intercepts within one stripe width, then their median.
     let mut icpt: Vec<f64> = ac.iter().map(|p| p.1 - slope * p.0).collect();
-    let intercept = median_in_place(&mut icpt);
+    icpt.sort_by(f64::total_cmp);
+    let mut widths: Vec<f64> = cand.iter().map(|c| c.2).collect();
+    let band = 6.0 + median_in_place(&mut widths);
+    let (mut best, mut j) = ((0usize, 0usize), 0usize);
+    for i in 0..icpt.len() {
+        while icpt[i] - icpt[j] > band {
+            j += 1;
+        }
+        if i + 1 - j > best.1 - best.0 {
+            best = (j, i + 1);
+        }
+    }
+    let intercept = median_in_place(&mut icpt[best.0..best.1]);
     let near: Vec<usize> = (0..ac.len())
         .filter(|&i| (ac[i].1 - (intercept + slope * ac[i].0)).abs() <= 3.0 + 0.5 * cand[i].2)
         .collect();
