@@ -14,7 +14,7 @@
 //! ```
 //!
 //! Each step is one file: [`segment`], [`sections`], [`igcf`] (with
-//! [`gauss_fit`] and [`profile`]), [`igcf_wide`], [`speckle_log`],
+//! [`gauss_fit`], [`grid_lm`] and [`profile`]), [`igcf_wide`], [`speckle_log`],
 //! [`igcf_fused`], [`section_baselines`], [`log_parabola`], [`steger`],
 //! [`bisquare_line`], [`cross_geometry`]. [`find_cross`] runs them all.
 //!
@@ -39,6 +39,7 @@
 pub mod bisquare_line;
 pub mod cross_geometry;
 pub mod gauss_fit;
+pub mod grid_lm;
 pub mod igcf;
 pub mod igcf_fused;
 pub mod igcf_wide;
@@ -308,6 +309,12 @@ pub fn find_cross(image: &GrayImage, params: &CrossParams) -> Result<CrossResult
         }
         if !l.fit.converged {
             warnings.push(format!("{name} stripe: bisquare fit did not converge"));
+        }
+        if l.stats.clipped * 10 > l.points.len() {
+            warnings.push(format!(
+                "{name} stripe: {} sections near the image border measured with a one-sided background",
+                l.stats.clipped
+            ));
         }
     }
     let (w, h) = (image.width() as f64, image.height() as f64);
