@@ -212,7 +212,7 @@ impl LaserCrossPoseMeter {
         let images = render_rig_images(&self.rig, meas_from_fixture, &self.look, frame_seed)
             .map_err(|source| LaserCrossMeterError::Render { point, source })?;
         let [k, p, q] = &images.images;
-        find_crosses([k, p, q], &self.options.cross)
+        find_crosses([k, p, q], &self.options)
             .map_err(|source| LaserCrossMeterError::Chain { point, source })
     }
 }

@@ -86,7 +86,7 @@ pub fn gray_gravity_in(
     (s0, s1): (f64, f64),
     zmax: f64,
 ) -> Result<SectionCenter, SectionReject> {
-    if lo == 0 || hi + 1 >= z.len() || !(s0 > 0.0) {
+    if lo == 0 || hi + 1 >= z.len() || s0.is_nan() || s0 <= 0.0 {
         return Err(SectionReject::BadFit);
     }
     // Indices relative to lo − 1 (the sums stay well conditioned); the

@@ -138,7 +138,13 @@ pub fn segment_cross(
     let fine = (step / 4).max(2);
     if fine < step && coarse_line(&h_cand, true).is_none() {
         let cols: Vec<u32> = (fine / 2..w).step_by(fine as usize).collect();
-        h_cand = column_candidates(image, &cols, &gather_columns(image, &cols), threshold, params);
+        h_cand = column_candidates(
+            image,
+            &cols,
+            &gather_columns(image, &cols),
+            threshold,
+            params,
+        );
     }
     if fine < step && coarse_line(&v_cand, false).is_none() {
         let rows: Vec<u32> = (fine / 2..h).step_by(fine as usize).collect();

@@ -79,7 +79,7 @@ impl ParabolaSums {
         let [s0, s1, s2, s3, s4] = self.s;
         let [t0, t1, t2] = self.t;
         let det = s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2);
-        if !(det.abs() > 1e-12 * s0 * s2 * s4) {
+        if det.is_nan() || det.abs() <= 1e-12 * s0 * s2 * s4 {
             return None;
         }
         let a =
@@ -88,7 +88,7 @@ impl ParabolaSums {
             (s0 * (t1 * s4 - s3 * t2) - t0 * (s1 * s4 - s3 * s2) + s2 * (s1 * t2 - t1 * s2)) / det;
         let c2 =
             (s0 * (s2 * t2 - t1 * s3) - s1 * (s1 * t2 - t1 * s2) + t0 * (s1 * s3 - s2 * s2)) / det;
-        if !(c2 < 0.0) {
+        if c2.is_nan() || c2 >= 0.0 {
             return None;
         }
         let fit = GaussFit {
@@ -115,8 +115,12 @@ pub struct SpeckleFit {
     /// `(Σ z_i, Σ z_i (i − lo + 1))` over all its samples (saturated ones
     /// included) and the peak: the first pass of gray gravity
     /// ([`super::section_baselines::gray_gravity_in`]).
-    pub centroid: Option<((usize, usize), (f64, f64), f64)>,
+    pub centroid: Option<CentroidPass>,
 }
+
+/// Gray gravity's first pass: the region `(lo, hi)`, the sums
+/// `(Σ z_i, Σ z_i (i − lo + 1))` and the peak.
+pub type CentroidPass = ((usize, usize), (f64, f64), f64);
 
 /// The LP-S centre of a section already prepared (`z` its background-free
 /// samples).
@@ -153,8 +157,7 @@ pub fn speckle_fit(profile: &Profile, prep: &Prepared, z: &[f64]) -> SpeckleFit 
     let (mut g0, mut g1, mut x) = (0.0, 0.0, 0.0);
     let mut u = lo as f64 - c;
     let mut count = 0usize;
-    for i in lo..=hi {
-        let zi = z[i];
+    for (i, &zi) in z.iter().enumerate().take(hi + 1).skip(lo) {
         x += 1.0;
         g0 += zi;
         g1 += zi * x;
