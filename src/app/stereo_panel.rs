@@ -382,6 +382,11 @@ impl StereoPanel {
         self.job.is_some()
     }
 
+    /// The running capture, for the status bar.
+    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
+        self.job.as_ref().and_then(|j| j.status())
+    }
+
     /// Waits for the running capture and applies it (tests only).
     pub fn finish_jobs_blocking(&mut self) {
         if let Some(job) = self.job.take() {

@@ -13,6 +13,7 @@ use egui::Color32;
 use egui_plot::{Legend, Plot, PlotPoints, Points};
 
 use super::camera_view::CameraView;
+use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::Shape;
 use crate::jobs::{Job, JobError};
 use crate::pipeline::image::GrayImage;
@@ -144,34 +145,34 @@ impl StripePanel {
             let c = ui.ctx().clone();
             move || c.request_repaint()
         };
-        ui.horizontal(|ui| {
-            egui::ComboBox::new("cross-method", "Method")
-                .selected_text(self.method.name())
-                .show_ui(ui, |ui| {
-                    for m in CenterMethod::ALL {
-                        ui.selectable_value(&mut self.method, m, m.name());
-                    }
-                });
-            ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "));
-            ui.checkbox(&mut self.speckle, "speckle");
-            if ui.button("Render and measure").clicked() {
-                self.measure_demo(repaint.clone());
-            }
-            if ui
-                .add_enabled(
-                    camera_image.is_some(),
-                    egui::Button::new("Measure Camera view image"),
-                )
-                .clicked()
-            {
-                if let Some(img) = camera_image {
-                    self.measure_image(img, repaint);
-                }
-            }
-            if self.job.is_some() {
-                ui.spinner();
-            }
-        });
+        let labels = SourceLabels {
+            render: "Render and measure",
+            camera_image: "Measure Camera view image",
+        };
+        let method = &mut self.method;
+        let speckle = &mut self.speckle;
+        let request = source_bar(
+            ui,
+            &mut self.seed,
+            &labels,
+            camera_image.is_some(),
+            self.job.is_some(),
+            |ui| {
+                egui::ComboBox::new("cross-method", "Method")
+                    .selected_text(method.name())
+                    .show_ui(ui, |ui| {
+                        for m in CenterMethod::ALL {
+                            ui.selectable_value(method, m, m.name());
+                        }
+                    });
+                ui.checkbox(speckle, "speckle");
+            },
+        );
+        match (request, camera_image) {
+            (SourceRequest::Render, _) => self.measure_demo(repaint),
+            (SourceRequest::CameraImage, Some(img)) => self.measure_image(img, repaint),
+            _ => {}
+        }
         egui::Panel::right("cross-readout")
             .resizable(true)
             .default_size(380.0)

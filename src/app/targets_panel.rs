@@ -12,6 +12,7 @@ use std::sync::Arc;
 use egui::Color32;
 
 use super::camera_view::CameraView;
+use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::{OverlayLayer, Shape};
 use crate::jobs::{Job, JobError};
 use crate::pipeline::image::GrayImage;
@@ -147,34 +148,33 @@ impl TargetsPanel {
             let c = ui.ctx().clone();
             move || c.request_repaint()
         };
-        ui.horizontal(|ui| {
-            egui::ComboBox::new("targets-method", "Method")
-                .selected_text(self.method.map_or("all methods", |m| m.name()))
-                .show_ui(ui, |ui| {
-                    ui.selectable_value(&mut self.method, None, "all methods");
-                    for m in Method::ALL {
-                        ui.selectable_value(&mut self.method, Some(m), m.name());
-                    }
-                });
-            ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "));
-            if ui.button("Render and locate").clicked() {
-                self.measure_demo(repaint.clone());
-            }
-            if ui
-                .add_enabled(
-                    camera_image.is_some(),
-                    egui::Button::new("Locate in Camera view image"),
-                )
-                .clicked()
-            {
-                if let Some(img) = camera_image {
-                    self.measure_image(img, repaint);
-                }
-            }
-            if self.job.is_some() {
-                ui.spinner();
-            }
-        });
+        let labels = SourceLabels {
+            render: "Render and locate",
+            camera_image: "Locate in Camera view image",
+        };
+        let method = &mut self.method;
+        let request = source_bar(
+            ui,
+            &mut self.seed,
+            &labels,
+            camera_image.is_some(),
+            self.job.is_some(),
+            |ui| {
+                egui::ComboBox::new("targets-method", "Method")
+                    .selected_text(method.map_or("all methods", |m| m.name()))
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(method, None, "all methods");
+                        for m in Method::ALL {
+                            ui.selectable_value(method, Some(m), m.name());
+                        }
+                    });
+            },
+        );
+        match (request, camera_image) {
+            (SourceRequest::Render, _) => self.measure_demo(repaint),
+            (SourceRequest::CameraImage, Some(img)) => self.measure_image(img, repaint),
+            _ => {}
+        }
         egui::Panel::bottom("targets-table")
             .resizable(true)
             .min_size(340.0)

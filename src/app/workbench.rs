@@ -40,14 +40,17 @@ pub struct Panels {
 impl Panels {
     /// Every job a panel is running, for the status bar.
     pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
-        [
+        let mut jobs: Vec<_> = [
             self.repeatability.job_status(),
             self.stripe.job_status(),
             self.targets.job_status(),
+            self.stereo.job_status(),
         ]
         .into_iter()
         .flatten()
-        .collect()
+        .collect();
+        jobs.extend(self.lasercross.job_statuses());
+        jobs
     }
 }
 

@@ -3,8 +3,9 @@
 //!
 //! JSON keys follow FORMATS.md in its order; each target also carries
 //! `sigma_px` (the method's 1-sigma centre uncertainty, `null` where the
-//! method has none) and `partial` (border or merged targets, reported with
-//! their binary moments and not fitted). `elapsed_ms` is the time of
+//! method has none), `partial` (border or merged targets, reported with
+//! their binary moments and not fitted) and `partial_reason` (`"border"`,
+//! `"merged"` or `null`). `elapsed_ms` is the time of
 //! detection and fitting only, measured after the image is decoded and
 //! before anything is formatted. `--all-methods` runs every method on the
 //! same detected blobs and prints their centres side by side.
@@ -17,7 +18,8 @@ use serde::Serialize;
 use super::{CliError, OutputFormat};
 use crate::pipeline::image::{GrayImage, ImageError};
 use crate::pipeline::targets::{
-    locate_all_methods, locate_targets, Method, Params, Target, TargetReport, Threshold,
+    locate_all_methods, locate_targets, Method, Params, PartialReason, Target, TargetReport,
+    Threshold,
 };
 
 /// Arguments of `poselab targets`.
@@ -103,6 +105,7 @@ struct TargetOut {
     area_px: u32,
     sigma_px: Option<f64>,
     partial: bool,
+    partial_reason: Option<&'static str>,
 }
 
 impl From<&Target> for TargetOut {
@@ -116,6 +119,7 @@ impl From<&Target> for TargetOut {
             area_px: t.area_px,
             sigma_px: t.sigma_px.map(|s| round(s, 5)),
             partial: t.partial.is_some(),
+            partial_reason: t.partial.map(PartialReason::name),
         }
     }
 }
@@ -159,11 +163,13 @@ fn opt(v: Option<f64>) -> String {
 }
 
 fn single_csv(report: &TargetReport) -> String {
-    let mut s = String::from("id,x,y,semi_major,semi_minor,angle_deg,area_px,sigma_px,partial\n");
+    let mut s = String::from(
+        "id,x,y,semi_major,semi_minor,angle_deg,area_px,sigma_px,partial,partial_reason\n",
+    );
     for t in &report.targets {
         let o = TargetOut::from(t);
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{}\n",
             t.id,
             o.x,
             o.y,
@@ -172,7 +178,8 @@ fn single_csv(report: &TargetReport) -> String {
             o.angle_deg,
             o.area_px,
             opt(o.sigma_px),
-            o.partial
+            o.partial,
+            o.partial_reason.unwrap_or("")
         ));
     }
     s
@@ -191,6 +198,7 @@ struct ComparedTarget {
     id: usize,
     area_px: u32,
     partial: bool,
+    partial_reason: Option<&'static str>,
     centres: Vec<CentreOut>,
 }
 
@@ -205,15 +213,12 @@ struct AllOut<'a> {
     elapsed_ms: f64,
 }
 
-/// Every blob id that any method reported, in order, with its area.
-fn blob_ids(reports: &[TargetReport]) -> Vec<(usize, u32, bool)> {
-    let mut ids: Vec<(usize, u32, bool)> = reports
+/// Every blob id that any method reported, in order, with its area and
+/// why it is partial, if it is.
+fn blob_ids(reports: &[TargetReport]) -> Vec<(usize, u32, Option<PartialReason>)> {
+    let mut ids: Vec<(usize, u32, Option<PartialReason>)> = reports
         .iter()
-        .flat_map(|r| {
-            r.targets
-                .iter()
-                .map(|t| (t.id, t.area_px, t.partial.is_some()))
-        })
+        .flat_map(|r| r.targets.iter().map(|t| (t.id, t.area_px, t.partial)))
         .collect();
     ids.sort_by_key(|t| t.0);
     ids.dedup_by_key(|t| t.0);
@@ -241,7 +246,8 @@ fn all_json(
         .map(|(id, area_px, partial)| ComparedTarget {
             id,
             area_px,
-            partial,
+            partial: partial.is_some(),
+            partial_reason: partial.map(PartialReason::name),
             centres: reports.iter().map(|r| centre_of(r, id)).collect(),
         })
         .collect();
@@ -257,13 +263,14 @@ fn all_json(
 }
 
 fn all_csv(reports: &[TargetReport]) -> String {
-    let mut s = String::from("id,area_px,partial");
+    let mut s = String::from("id,area_px,partial,partial_reason");
     for r in reports {
         s.push_str(&format!(",{m}_x,{m}_y", m = r.method.name()));
     }
     s.push('\n');
     for (id, area, partial) in blob_ids(reports) {
-        s.push_str(&format!("{id},{area},{partial}"));
+        let reason = partial.map_or("", PartialReason::name);
+        s.push_str(&format!("{id},{area},{},{reason}", partial.is_some()));
         for r in reports {
             let c = centre_of(r, id);
             s.push_str(&format!(",{},{}", opt(c.x), opt(c.y)));
@@ -354,7 +361,7 @@ mod tests {
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(
             lines[0],
-            "id,x,y,semi_major,semi_minor,angle_deg,area_px,sigma_px,partial"
+            "id,x,y,semi_major,semi_minor,angle_deg,area_px,sigma_px,partial,partial_reason"
         );
         assert_eq!(lines.len(), 3);
         let all = output(&args(Method::Centroid, OutputFormat::Json, true), &image()).unwrap();
@@ -366,8 +373,66 @@ mod tests {
             assert!((c["x"].as_f64().unwrap() - 30.25).abs() < 0.1, "{c}");
         }
         let csv = output(&args(Method::Centroid, OutputFormat::Csv, true), &image()).unwrap();
-        assert!(csv.starts_with("id,area_px,partial,centroid_x,centroid_y,binary-centroid_x"));
+        assert!(csv.starts_with(
+            "id,area_px,partial,partial_reason,centroid_x,centroid_y,binary-centroid_x"
+        ));
         assert_eq!(csv.lines().count(), 3);
+    }
+
+    /// A whole target, one cut by the left border and two merged ones.
+    fn partial_image() -> GrayImage {
+        let disc = |x: f64, y: f64, r: f64| EllipseSpec {
+            x,
+            y,
+            semi_major: r,
+            semi_minor: r,
+            angle_deg: 0.0,
+        };
+        let t = [
+            disc(60.0, 40.0, 8.0),
+            disc(3.0, 40.0, 8.0),
+            disc(120.0, 40.0, 8.0),
+            disc(133.0, 40.0, 8.0),
+        ];
+        render_targets(170, 80, &t, &RenderParams::default(), 0).unwrap()
+    }
+
+    #[test]
+    fn partial_targets_say_why() {
+        let out = output(
+            &args(Method::PointLine, OutputFormat::Json, false),
+            &partial_image(),
+        )
+        .unwrap();
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let mut reasons: Vec<(i64, serde_json::Value)> = v["targets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| {
+                (
+                    t["x"].as_f64().unwrap().round() as i64,
+                    t["partial_reason"].clone(),
+                )
+            })
+            .collect();
+        reasons.sort_by_key(|r| r.0);
+        let names: Vec<String> = reasons.iter().map(|r| r.1.to_string()).collect();
+        assert_eq!(names, ["\"border\"", "null", "\"merged\""], "{out}");
+        let csv = output(
+            &args(Method::PointLine, OutputFormat::Csv, false),
+            &partial_image(),
+        )
+        .unwrap();
+        assert!(csv.lines().any(|l| l.ends_with(",true,border")), "{csv}");
+        assert!(csv.lines().any(|l| l.ends_with(",true,merged")), "{csv}");
+        assert!(csv.lines().any(|l| l.ends_with(",false,")), "{csv}");
+        let all = output(
+            &args(Method::PointLine, OutputFormat::Json, true),
+            &partial_image(),
+        )
+        .unwrap();
+        assert!(all.contains("\"partial_reason\":\"merged\""), "{all}");
     }
 
     #[test]

@@ -169,6 +169,19 @@ impl LaserCrossPanel {
         self.stream.is_some()
     }
 
+    /// The running jobs (capture, screen calibration, stream), for the
+    /// status bar.
+    pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
+        [
+            self.capture.as_ref().and_then(|j| j.status()),
+            self.calibration.as_ref().and_then(|j| j.status()),
+            self.stream.as_ref().and_then(|s| s.job.status()),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
+
     /// Draws the panel.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let notify = {

@@ -142,6 +142,16 @@ pub enum PartialReason {
     Merged,
 }
 
+impl PartialReason {
+    /// The reason as the CLI prints it: `border` or `merged`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PartialReason::Border => "border",
+            PartialReason::Merged => "merged",
+        }
+    }
+}
+
 /// A rectangle of pixels in image coordinates: columns x0..x0+width,
 /// rows y0..y0+height.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
