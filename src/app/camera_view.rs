@@ -233,7 +233,8 @@ impl CameraView {
         if t.zoom >= GRID_ZOOM {
             paint_pixel_grid(&painter, &t, rect, width, height);
         }
-        self.overlays.paint(&painter, &t, rect);
+        // Infinite lines end at the image border, not the view's.
+        self.overlays.paint(&painter, &t, rect.intersect(image_rect));
     }
 }
 
