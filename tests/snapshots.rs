@@ -306,7 +306,7 @@ fn laser_cross_panel_on_a_virtual_image() {
     h.state_mut().panels.stripe.finish_jobs_blocking();
     h.run();
     let panel = &h.state().panels.stripe;
-    let outcome = panel.outcome.as_ref().expect("measured");
+    let outcome = panel.measurement.outcome.as_ref().expect("measured");
     let (r, t) = (outcome.result.as_ref().unwrap(), outcome.truth.unwrap());
     // Typical saturated cross at noise 3: centre error far below 0.01 px.
     assert!((r.geometry.center_x_px - t.center_x_px).abs() < 0.01);
@@ -323,7 +323,14 @@ fn targets_panel_compares_all_methods() {
     h.run_steps(3);
     h.state_mut().panels.targets.finish_jobs_blocking();
     h.run();
-    let outcome = h.state().panels.targets.outcome.as_ref().expect("located");
+    let outcome = h
+        .state()
+        .panels
+        .targets
+        .measurement
+        .outcome
+        .as_ref()
+        .expect("located");
     assert_eq!(outcome.reports.len(), 6, "all methods");
     assert!(
         outcome.reports[0].targets.len() >= 25,

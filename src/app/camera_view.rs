@@ -234,7 +234,8 @@ impl CameraView {
             paint_pixel_grid(&painter, &t, rect, width, height);
         }
         // Infinite lines end at the image border, not the view's.
-        self.overlays.paint(&painter, &t, rect.intersect(image_rect));
+        self.overlays
+            .paint(&painter, &t, rect.intersect(image_rect));
     }
 }
 

@@ -6,6 +6,7 @@ pub mod camera_view;
 pub mod command;
 pub mod fonts;
 pub mod handeye_panel;
+pub mod image_measurement;
 pub mod image_source_bar;
 pub mod lasercross_panel;
 pub mod menu;

@@ -12,10 +12,10 @@ use std::sync::Arc;
 use egui::Color32;
 use egui_plot::{Legend, Plot, PlotPoints, Points};
 
-use super::camera_view::CameraView;
+use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::Shape;
-use crate::jobs::{Job, JobError};
+use crate::jobs::JobError;
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult, LineResult};
 use crate::sim::stripe_render::{render_cross, CrossScene, CrossTruth};
@@ -30,6 +30,16 @@ pub struct CrossOutcome {
     pub result: Result<CrossResult, String>,
 }
 
+impl Presented for CrossOutcome {
+    fn image(&self) -> Arc<GrayImage> {
+        self.image.clone()
+    }
+
+    fn overlays(&self) -> super::overlay::OverlayLayer {
+        overlays(self.result.as_ref().ok())
+    }
+}
+
 /// The tab's state.
 pub struct StripePanel {
     /// The centre estimator.
@@ -38,13 +48,8 @@ pub struct StripePanel {
     pub seed: u64,
     /// Demo image: add laser speckle (contrast 0.25).
     pub speckle: bool,
-    /// The image with overlays.
-    pub view: CameraView,
-    /// The last outcome.
-    pub outcome: Option<CrossOutcome>,
-    /// Why the last job failed.
-    pub error: Option<String>,
-    job: Option<Job<CrossOutcome>>,
+    /// The image, its overlays, the last outcome and the running job.
+    pub measurement: ImageMeasurement<CrossOutcome>,
 }
 
 impl Default for StripePanel {
@@ -53,10 +58,7 @@ impl Default for StripePanel {
             method: CenterMethod::default(),
             seed: 1,
             speckle: false,
-            view: CameraView::default(),
-            outcome: None,
-            error: None,
-            job: None,
+            measurement: ImageMeasurement::default(),
         }
     }
 }
@@ -69,10 +71,8 @@ impl StripePanel {
             scene.sensor.speckle_contrast = 0.25;
         }
         let method = self.method;
-        self.job = Some(Job::spawn(
-            "Laser cross (virtual rig image)",
-            repaint,
-            move |ctx| {
+        self.measurement
+            .spawn("Laser cross (virtual rig image)", repaint, move |ctx| {
                 ctx.progress(0.1, "rendering");
                 let image =
                     Arc::new(render_cross(&scene).map_err(|e| JobError::Failed(e.to_string()))?);
@@ -83,8 +83,7 @@ impl StripePanel {
                     truth: Some(scene.truth()),
                     result,
                 })
-            },
-        ));
+            });
     }
 
     /// Measures `image` in the background.
@@ -94,50 +93,30 @@ impl StripePanel {
         repaint: impl Fn() + Send + Sync + 'static,
     ) {
         let method = self.method;
-        self.job = Some(Job::spawn("Laser cross", repaint, move |_| {
+        self.measurement.spawn("Laser cross", repaint, move |_| {
             let result = measure(&image, method);
             Ok(CrossOutcome {
                 image,
                 truth: None,
                 result,
             })
-        }));
+        });
     }
 
     /// The running job, for the status bar.
     pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
-        self.job.as_ref().and_then(|j| j.status())
+        self.measurement.job_status()
     }
 
     /// Waits for the running job and applies it (tests only).
     pub fn finish_jobs_blocking(&mut self) {
-        if let Some(job) = self.job.take() {
-            self.apply(job.wait());
-        }
-    }
-
-    fn apply(&mut self, result: Result<CrossOutcome, JobError>) {
-        match result {
-            Ok(outcome) => {
-                self.error = None;
-                self.view.set_image(outcome.image.clone());
-                self.view.overlays = overlays(outcome.result.as_ref().ok());
-                self.outcome = Some(outcome);
-            }
-            Err(e) => {
-                self.outcome = None;
-                self.view.overlays = Default::default();
-                self.error = Some(e.to_string());
-            }
-        }
+        self.measurement.finish_blocking();
     }
 
     /// Draws the tab; `camera_image` is the Camera view's image, if any.
     pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
-        if let Some(result) = crate::jobs::take_finished(&mut self.job) {
-            self.apply(result);
-        }
-        if self.outcome.is_none() && self.job.is_none() && self.error.is_none() {
+        self.measurement.poll();
+        if self.measurement.is_untouched() {
             let c = ui.ctx().clone();
             self.measure_demo(move || c.request_repaint());
         }
@@ -156,7 +135,7 @@ impl StripePanel {
             &mut self.seed,
             &labels,
             camera_image.is_some(),
-            self.job.is_some(),
+            self.measurement.is_running(),
             |ui| {
                 egui::ComboBox::new("cross-method", "Method")
                     .selected_text(method.name())
@@ -177,12 +156,12 @@ impl StripePanel {
             .resizable(true)
             .default_size(380.0)
             .show(ui, |ui| self.readout_ui(ui));
-        egui::CentralPanel::default().show(ui, |ui| self.view.ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.measurement.view.ui(ui));
     }
 
     fn readout_ui(&mut self, ui: &mut egui::Ui) {
-        let Some(outcome) = &self.outcome else {
-            match &self.error {
+        let Some(outcome) = &self.measurement.outcome else {
+            match &self.measurement.error {
                 Some(e) => ui.colored_label(ui.visuals().error_fg_color, e),
                 None => ui.label("Measuring…"),
             };

@@ -11,10 +11,10 @@ use std::sync::Arc;
 
 use egui::Color32;
 
-use super::camera_view::CameraView;
+use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::{OverlayLayer, Shape};
-use crate::jobs::{Job, JobError};
+use crate::jobs::JobError;
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::targets::{locate_all_methods, locate_targets, Method, Params, TargetReport};
 use crate::sim::ellipse_render::{demo_target_frame, EllipseSpec};
@@ -29,19 +29,34 @@ pub struct TargetsOutcome {
     pub reports: Vec<TargetReport>,
 }
 
+impl TargetsOutcome {
+    /// The report drawn over the image: point-line if it was run.
+    pub fn shown_report(&self) -> Option<&TargetReport> {
+        self.reports
+            .iter()
+            .find(|r| r.method == Method::PointLine)
+            .or(self.reports.first())
+    }
+}
+
+impl Presented for TargetsOutcome {
+    fn image(&self) -> Arc<GrayImage> {
+        self.image.clone()
+    }
+
+    fn overlays(&self) -> OverlayLayer {
+        overlays(self.shown_report())
+    }
+}
+
 /// The tab's state.
 pub struct TargetsPanel {
     /// The method shown; `None` runs all of them.
     pub method: Option<Method>,
     /// Seed of the virtual frame.
     pub seed: u64,
-    /// The image with overlays.
-    pub view: CameraView,
-    /// The last outcome.
-    pub outcome: Option<TargetsOutcome>,
-    /// Why the last job failed.
-    pub error: Option<String>,
-    job: Option<Job<TargetsOutcome>>,
+    /// The image, its overlays, the last outcome and the running job.
+    pub measurement: ImageMeasurement<TargetsOutcome>,
 }
 
 impl Default for TargetsPanel {
@@ -49,10 +64,7 @@ impl Default for TargetsPanel {
         Self {
             method: None,
             seed: 1,
-            view: CameraView::default(),
-            outcome: None,
-            error: None,
-            job: None,
+            measurement: ImageMeasurement::default(),
         }
     }
 }
@@ -70,18 +82,19 @@ impl TargetsPanel {
     /// Renders a virtual-rig frame and locates its targets in the background.
     pub fn measure_demo(&mut self, repaint: impl Fn() + Send + Sync + 'static) {
         let (seed, method) = (self.seed, self.method);
-        self.job = Some(Job::spawn("Targets (virtual frame)", repaint, move |ctx| {
-            ctx.progress(0.1, "rendering");
-            let (image, truth) =
-                demo_target_frame(seed).map_err(|e| JobError::Failed(e.to_string()))?;
-            ctx.progress(0.7, "locating");
-            let reports = run(&image, method)?;
-            Ok(TargetsOutcome {
-                image: Arc::new(image),
-                truth,
-                reports,
-            })
-        }));
+        self.measurement
+            .spawn("Targets (virtual frame)", repaint, move |ctx| {
+                ctx.progress(0.1, "rendering");
+                let (image, truth) =
+                    demo_target_frame(seed).map_err(|e| JobError::Failed(e.to_string()))?;
+                ctx.progress(0.7, "locating");
+                let reports = run(&image, method)?;
+                Ok(TargetsOutcome {
+                    image: Arc::new(image),
+                    truth,
+                    reports,
+                })
+            });
     }
 
     /// Locates the targets of `image` in the background.
@@ -91,56 +104,30 @@ impl TargetsPanel {
         repaint: impl Fn() + Send + Sync + 'static,
     ) {
         let method = self.method;
-        self.job = Some(Job::spawn("Targets", repaint, move |_| {
+        self.measurement.spawn("Targets", repaint, move |_| {
             let reports = run(&image, method)?;
             Ok(TargetsOutcome {
                 image,
                 truth: Vec::new(),
                 reports,
             })
-        }));
+        });
     }
 
     /// The running job, for the status bar.
     pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
-        self.job.as_ref().and_then(|j| j.status())
+        self.measurement.job_status()
     }
 
     /// Waits for the running job and applies it (tests only).
     pub fn finish_jobs_blocking(&mut self) {
-        if let Some(job) = self.job.take() {
-            self.apply(job.wait());
-        }
-    }
-
-    fn apply(&mut self, result: Result<TargetsOutcome, JobError>) {
-        match result {
-            Ok(outcome) => {
-                self.error = None;
-                self.view.set_image(outcome.image.clone());
-                self.view.overlays = overlays(
-                    outcome
-                        .reports
-                        .iter()
-                        .find(|r| r.method == Method::PointLine)
-                        .or(outcome.reports.first()),
-                );
-                self.outcome = Some(outcome);
-            }
-            Err(e) => {
-                self.outcome = None;
-                self.view.overlays = OverlayLayer::default();
-                self.error = Some(e.to_string());
-            }
-        }
+        self.measurement.finish_blocking();
     }
 
     /// Draws the tab; `camera_image` is the Camera view's image, if any.
     pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
-        if let Some(result) = crate::jobs::take_finished(&mut self.job) {
-            self.apply(result);
-        }
-        if self.outcome.is_none() && self.job.is_none() && self.error.is_none() {
+        self.measurement.poll();
+        if self.measurement.is_untouched() {
             let c = ui.ctx().clone();
             self.measure_demo(move || c.request_repaint());
         }
@@ -158,7 +145,7 @@ impl TargetsPanel {
             &mut self.seed,
             &labels,
             camera_image.is_some(),
-            self.job.is_some(),
+            self.measurement.is_running(),
             |ui| {
                 egui::ComboBox::new("targets-method", "Method")
                     .selected_text(method.map_or("all methods", |m| m.name()))
@@ -182,23 +169,18 @@ impl TargetsPanel {
             .show(ui, |ui| {
                 egui::ScrollArea::both().show(ui, |ui| self.tables_ui(ui));
             });
-        egui::CentralPanel::default().show(ui, |ui| self.view.ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.measurement.view.ui(ui));
     }
 
     fn tables_ui(&self, ui: &mut egui::Ui) {
-        if let Some(e) = &self.error {
+        if let Some(e) = &self.measurement.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
-        let Some(outcome) = &self.outcome else {
+        let Some(outcome) = &self.measurement.outcome else {
             ui.label("Locating…");
             return;
         };
-        let Some(main) = outcome
-            .reports
-            .iter()
-            .find(|r| r.method == Method::PointLine)
-            .or(outcome.reports.first())
-        else {
+        let Some(main) = outcome.shown_report() else {
             return;
         };
         for w in &main.warnings {
