@@ -116,7 +116,9 @@ impl CameraView {
 
     /// Draws the toolbar and the view into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
+        // Wrapped: in the narrow side-by-side views (Laser cross rig,
+        // Stereo) the readouts go to a second line instead of being cut.
+        ui.horizontal_wrapped(|ui| {
             let has_image = self.image.is_some();
             ui.add_enabled_ui(has_image, |ui| {
                 if ui
@@ -153,16 +155,18 @@ impl CameraView {
                     self.texture_stale = true;
                 }
             });
+            // Each readout stays whole when the toolbar wraps.
             if let Some(t) = self.transform {
-                ui.label(format!("zoom {:.3}x", t.zoom));
+                ui.add(egui::Label::new(format!("zoom {:.3}x", t.zoom)).extend());
             }
             if let Some(img) = &self.image {
-                ui.label(format!(
+                let size = format!(
                     "{}x{} {}-bit",
                     img.width(),
                     img.height(),
                     if img.saturation() > 255 { 16 } else { 8 }
-                ));
+                );
+                ui.add(egui::Label::new(size).extend());
             }
             if let Some(c) = self.cursor {
                 ui.monospace(c.text());
