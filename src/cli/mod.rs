@@ -10,6 +10,7 @@ pub mod handeye;
 pub mod lasercross;
 pub mod lasercross_screen;
 pub mod repeatability;
+pub mod seed_experiments;
 pub mod targets;
 pub mod triangulate;
 
@@ -115,6 +116,9 @@ pub enum Command {
     /// Hand-eye calibration: X = flange_from_target and Y = meas_from_base
     /// from a station table (FORMATS.md).
     Handeye(handeye::HandeyeArgs),
+    /// Seed 001 §3.2–3.4 on the virtual stereo rig: calibration, 3D
+    /// distance and 6D accuracy tables (README "seed-experiments").
+    SeedExperiments(seed_experiments::SeedExperimentsArgs),
 }
 
 /// Reads an input file; a missing or unreadable file is bad input.
@@ -136,6 +140,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Lasercross(args) => lasercross::run(args),
         Command::LasercrossScreen(args) => lasercross_screen::run(args),
         Command::Handeye(args) => handeye::run(args),
+        Command::SeedExperiments(args) => seed_experiments::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }

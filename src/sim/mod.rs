@@ -12,6 +12,7 @@ pub mod lasercross_rig;
 pub mod pose_meter;
 pub mod robot;
 pub mod screen_dot_grid;
+pub mod seed_experiments;
 pub mod stereo_images;
 pub mod stereo_rig;
 pub mod stripe_render;
