@@ -125,3 +125,43 @@ fn calibration_with_uncertainties() {
     }
     snapshot(&mut h, "stereo_calibration");
 }
+
+#[test]
+fn seed_experiments_run_in_a_job_and_show_their_tables() {
+    let mut h = captured_panel();
+    h.get_by_label("Seed experiments").click();
+    h.run();
+    assert_eq!(h.state().view, StereoView::Experiments);
+    h.get_by_label("Not run yet.");
+    // Small counts keep the test short; the numbers themselves are the
+    // library's and the CLI's tests.
+    {
+        let e = &mut h.state_mut().experiments.options;
+        e.pairs = 8;
+        e.poses = 6;
+    }
+    h.get_by_label("Run experiments").click();
+    h.run();
+    assert_eq!(
+        h.state().job_statuses().len(),
+        1,
+        "the run is in the status bar"
+    );
+    h.state_mut().experiments.finish_blocking();
+    h.run();
+    let report = h.state().experiments.report.clone().expect("finished");
+    assert!(h.state().experiments.error.is_none());
+    assert!(h.state().job_statuses().is_empty());
+    assert_eq!(report.distance.pairs, 8);
+    assert_eq!(report.six_d.poses, 6);
+    // The vision system alone with four point-line targets: a few µm, far
+    // below the tracker's ±30 µm (`sim::seed_experiments` tests).
+    let cell = report.distance.rows[0].cells[3];
+    let truth = cell.truth.expect("measured");
+    assert!(truth.std_mm < 0.02, "{truth:?}");
+    h.get_by_label(&format!("{:.4} / {:.4}", truth.mean_abs_mm, truth.std_mm));
+    h.get_by_label(&format!(
+        "§3.4 6D accuracy, RMS over 6 poses: x y z (mm) | Rx Ry Rz (deg)"
+    ));
+    snapshot(&mut h, "stereo_experiments");
+}

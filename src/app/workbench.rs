@@ -44,11 +44,11 @@ impl Panels {
             self.repeatability.job_status(),
             self.stripe.job_status(),
             self.targets.job_status(),
-            self.stereo.job_status(),
         ]
         .into_iter()
         .flatten()
         .collect();
+        jobs.extend(self.stereo.job_statuses());
         jobs.extend(self.lasercross.job_statuses());
         jobs
     }

@@ -13,10 +13,15 @@
 //! views, per-point reprojection errors and the calibration with 1σ per
 //! parameter.
 //!
+//! A third view runs the seed's own experiments (§3.2–3.4) on the virtual
+//! rig in a job and shows their tables.
+//!
 //! Files: `job.rs` the capture job, `views.rs` the camera images and the
 //! Images & points layout, `plots.rs` the top and side views, `tables.rs`
-//! the points table and the calibration view.
+//! the points table and the calibration view, `experiments.rs` the seed
+//! experiments.
 
+mod experiments;
 mod job;
 mod plots;
 mod tables;
@@ -28,6 +33,7 @@ use super::camera_view::CameraView;
 use crate::jobs::{Job, JobState, Progress};
 use crate::pipeline::targets::Method;
 
+pub use experiments::SeedExperiments;
 pub use job::{run_capture, CorrectedPoint, StereoCapture, StereoPoint, StereoSettings};
 
 /// Which part of the panel is shown.
@@ -38,6 +44,8 @@ pub enum StereoView {
     Points,
     /// The calibration result.
     Calibration,
+    /// Seed 001 §3.2–3.4 on the virtual rig.
+    Experiments,
 }
 
 /// The Stereo panel's state.
@@ -52,6 +60,8 @@ pub struct StereoPanel {
     pub capture: Option<StereoCapture>,
     /// The last failure.
     pub error: Option<String>,
+    /// The seed experiments.
+    pub experiments: SeedExperiments,
     /// Whether a capture was ever started (the first open starts one).
     started: bool,
     job: Option<Job<StereoCapture>>,
@@ -67,6 +77,7 @@ impl Default for StereoPanel {
             correct_bias: true,
             capture: None,
             error: None,
+            experiments: SeedExperiments::default(),
             started: false,
             job: None,
             progress: Progress::default(),
@@ -101,9 +112,15 @@ impl StereoPanel {
         self.job.is_some()
     }
 
-    /// The running capture, for the status bar.
-    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
-        self.job.as_ref().and_then(|j| j.status())
+    /// The running capture and experiments, for the status bar.
+    pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
+        [
+            self.job.as_ref().and_then(|j| j.status()),
+            self.experiments.job_status(),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
     }
 
     /// Waits for the running capture and applies it (tests only).
@@ -134,8 +151,13 @@ impl StereoPanel {
             self.start(ui.ctx());
         }
         self.poll();
+        self.experiments.poll();
         self.toolbar_ui(ui);
         ui.separator();
+        if self.view == StereoView::Experiments {
+            self.experiments.ui(ui);
+            return;
+        }
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
@@ -146,6 +168,7 @@ impl StereoPanel {
         match self.view {
             StereoView::Points => self.points_ui(ui),
             StereoView::Calibration => self.calibration_ui(ui),
+            StereoView::Experiments => {}
         }
     }
 
@@ -174,6 +197,7 @@ impl StereoPanel {
             ui.separator();
             ui.selectable_value(&mut self.view, StereoView::Points, "Images & points");
             ui.selectable_value(&mut self.view, StereoView::Calibration, "Calibration");
+            ui.selectable_value(&mut self.view, StereoView::Experiments, "Seed experiments");
             ui.separator();
             if running {
                 ui.add(
