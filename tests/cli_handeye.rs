@@ -86,3 +86,24 @@ fn too_few_stations_is_exit_2() {
     assert_eq!(status, 2);
     assert!(stderr.contains("2 stations"), "{stderr}");
 }
+
+#[test]
+fn a_degenerate_set_is_solved_with_a_warning_on_stderr() {
+    // Four stations: solvable, but fewer than the diagnostics want; the
+    // result is printed (exit 0) and the warning goes to stderr, once for
+    // a single method and once for the whole table.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("four.csv");
+    std::fs::write(&path, station_table(4)).unwrap();
+    let p = path.to_str().unwrap();
+    for args in [
+        &["handeye", p, "--method", "refined"][..],
+        &["handeye", p, "--all-methods", "--format", "csv"][..],
+    ] {
+        let (status, stdout, stderr) = run(args);
+        assert_eq!(status, 0, "stderr: {stderr}");
+        assert!(!stdout.is_empty());
+        let warning = format!("poselab: warning: {p}: only 4 stations");
+        assert_eq!(stderr.matches(&warning).count(), 1, "{stderr}");
+    }
+}

@@ -7,7 +7,9 @@ use egui_kittest::Harness;
 use poselab::app::handeye_panel::{HandEyePanel, Instrument, Source, Step};
 use poselab::app::recent::RecentProjects;
 use poselab::app::Workbench;
-use poselab::pipeline::handeye::{calibrate, calibrate_all, HandEyeOptions, Method, Station};
+use poselab::pipeline::handeye::{
+    calibrate, calibrate_all, HandEyeOptions, Method, Station, Warning,
+};
 use poselab::project::Project;
 use poselab::sim::handeye_capture::{check_planned, plan_stations, HandEyeCapture};
 
@@ -149,6 +151,88 @@ fn step3_skipped_stations_are_reported_not_used() {
 }
 
 #[test]
+fn step2_diagnostics_follow_the_plan_live() {
+    // Changing the plan re-checks it on the next frame, without a button:
+    // fewer stations give fewer motions and the few-stations warning.
+    let mut p = HandEyePanel::default();
+    p.step = Step::Plan;
+    let mut h = harness(p);
+    let before = h.state().plan_check.clone().unwrap().unwrap();
+    assert!(before.warnings.is_empty(), "{:?}", before.warnings);
+    h.state_mut().count = 5;
+    h.run();
+    let after = h.state().plan_check.clone().unwrap().unwrap();
+    assert!(after.diagnostics.motions < before.diagnostics.motions);
+    let few = after
+        .warnings
+        .iter()
+        .find(|w| matches!(w, Warning::FewStations { count: 5 }))
+        .expect("few-stations warning");
+    h.get_by_label(&format!("• {few}"));
+}
+
+#[test]
+fn step3_residuals_appear_as_the_solution_updates() {
+    // Watched frame by frame while the job runs: after every re-solve the
+    // stations it used show their residuals and the newer ones do not yet.
+    let mut p = HandEyePanel::default();
+    p.step = Step::Capture;
+    p.count = 12;
+    p.resolve_every = 4;
+    p.move_time_ms = 25;
+    let mut h = harness(p);
+    h.get_by_label("Capture 12 stations").click();
+    h.step();
+    assert!(h.state().is_busy());
+    let mut solves = std::collections::BTreeSet::new();
+    let start = std::time::Instant::now();
+    while h.state().is_busy() && start.elapsed() < std::time::Duration::from_secs(60) {
+        h.step();
+        let p = h.state();
+        assert!(p.job_status().is_some() || !p.is_busy());
+        if let Some(s) = &p.solution {
+            let used: Vec<u64> = s.stations.iter().map(|r| r.row).collect();
+            for row in &p.captured {
+                assert_eq!(
+                    row.distance_mm.is_some(),
+                    used.contains(&row.station.row),
+                    "row {} with a solution on {:?}",
+                    row.station.row,
+                    used
+                );
+            }
+            solves.insert(used.len());
+            h.get_by_label_contains(&format!("Solution (refined, {} stations)", used.len()));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(!h.state().is_busy(), "the capture did not end");
+    // No station of this plan is skipped; the solves on 4 and 8 stations
+    // were on screen before the one on all 12.
+    assert!(h.state().skipped.is_empty());
+    assert_eq!(solves.into_iter().collect::<Vec<_>>(), vec![4, 8, 12]);
+    assert!(h.state().job_status().is_none());
+    assert!(h.state().captured.iter().all(|r| r.distance_mm.is_some()));
+}
+
+#[test]
+fn the_status_bar_handle_cancels_the_capture() {
+    let mut p = HandEyePanel::default();
+    p.step = Step::Capture;
+    p.move_time_ms = 500;
+    let mut h = harness(p);
+    assert!(h.state().job_status().is_none());
+    h.get_by_label("Capture 40 stations").click();
+    h.run_steps(2);
+    let status = h.state().job_status().expect("a running job");
+    assert_eq!(status.name, "Hand-eye capture");
+    status.cancel.cancel();
+    h.state_mut().finish_jobs_blocking();
+    assert_eq!(h.state().error.as_deref(), Some("cancelled"));
+    assert!(h.state().job_status().is_none());
+}
+
+#[test]
 fn step3_capture_can_be_cancelled() {
     let mut p = HandEyePanel::default();
     p.step = Step::Capture;
@@ -197,10 +281,27 @@ fn step5_accept_adds_a_record() {
     snapshot(&mut h, "handeye_step5_accept");
     let record = h.state().record().unwrap();
     assert_eq!(record.kind, "hand-eye");
-    assert!(record
-        .summary
-        .iter()
-        .any(|(k, _)| k.starts_with("X flange_from_target")));
+    // X and Y go into the record with their 1σ, as the panel shows them.
+    let u = s.uncertainty.clone().unwrap();
+    for (name, sigma_mm) in [
+        ("X flange_from_target", u.flange_from_target.sigma_mm),
+        ("Y meas_from_base", u.meas_from_base.sigma_mm),
+    ] {
+        let line = |suffix: &str| {
+            record
+                .summary
+                .iter()
+                .find(|(k, _)| *k == format!("{name} {suffix}"))
+                .map(|(_, v)| v.clone())
+                .unwrap_or_else(|| panic!("{name} {suffix} missing: {:?}", record.summary))
+        };
+        line("x, y, z (mm) / a, b, c (deg)");
+        let sigma = line("1σ (mm) / (deg)");
+        assert!(
+            sigma.starts_with(&format!("{:.5}, ", sigma_mm[0])),
+            "{sigma}"
+        );
+    }
     h.get_by_label("Accept into project").click();
     h.run();
     let taken = h.state_mut().take_accepted().unwrap();

@@ -173,6 +173,13 @@ impl HandEyePanel {
         self.job.is_some()
     }
 
+    /// The running job (capture, method comparison with the e_m study),
+    /// for the workbench's status bar; its cancel handle stops the job as
+    /// the panel's own Cancel button does.
+    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
+        self.job.as_ref().and_then(|(j, _)| j.status())
+    }
+
     /// The accepted calibration, once (the workbench adds it to the project).
     pub fn take_accepted(&mut self) -> Option<CalibrationRecord> {
         self.accepted.take()
