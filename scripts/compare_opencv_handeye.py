@@ -4,8 +4,13 @@
 Reproduce (from the repository root; OpenCV >= 4.5 with Python and numpy):
 
     cargo build --release --no-default-features --bin poselab --example handeye_station_sets
-    target/release/examples/handeye_station_sets /tmp/he_sets --sets 50 --robot repeatable
-    python3 scripts/compare_opencv_handeye.py /tmp/he_sets
+    for n in 8 15 40; do
+        target/release/examples/handeye_station_sets /tmp/he_s$n --sets 50 --stations $n
+        python3 scripts/compare_opencv_handeye.py /tmp/he_s$n
+    done
+    # the robot's geometric errors and drift too (what no method removes):
+    target/release/examples/handeye_station_sets /tmp/he_a15 --sets 50 --stations 15 --robot actual
+    python3 scripts/compare_opencv_handeye.py /tmp/he_a15
 
 The station sets come from poselab's virtual rig (sim::handeye_capture, see
 examples/handeye_station_sets.rs): the DH robot moves, the stereo system
@@ -46,9 +51,11 @@ target and OpenCV's calibration target is our measuring frame:
 
 Units: OpenCV's linear solvers that put rotation and translation into one
 system (ANDREFF, SHAH, LI) weight them by the length unit: given millimetres
-(the default, the unit of the CSV) ANDREFF and DANIILIDIS do better here than
-given metres (the scale of OpenCV's own tests), LI worse; `--opencv-unit m`
-converts to metres and back. calibrateHandEye builds
+(the unit of the CSV) ANDREFF and DANIILIDIS do better here than given
+metres (the scale of OpenCV's own tests), LI worse. By default
+(`--opencv-unit both`) every OpenCV method runs in both units and is listed
+twice, "[mm]" and "[m]", so that each is compared at its best; `mm` or `m`
+runs one. calibrateHandEye builds
 its motions from all pairs of stations, and so do poselab's AX=XB methods
 here (`--pairs all`; `--pairs consecutive` is poselab's CLI default); li, shah
 and refined use the absolute stations, so pairs do not matter to them.
@@ -156,8 +163,9 @@ def prediction_rms(x, y, robot, meas):
     return float(np.sqrt(np.mean(np.square(d))))
 
 
-def opencv_methods(robot, meas, scale):
-    """X and Y of every OpenCV method; `scale` converts mm to OpenCV's unit."""
+def opencv_methods(robot, meas, scale, unit):
+    """X and Y of every OpenCV method; `scale` converts mm to OpenCV's
+    `unit`, which names the rows."""
     out = {}
     r_g2b = [a[:3, :3] for a in robot]
     t_g2b = [a[:3, 3:4] * scale for a in robot]
@@ -168,7 +176,7 @@ def opencv_methods(robot, meas, scale):
         r, t = cv2.calibrateHandEye(r_g2b, t_g2b, r_t2c, t_t2c, method=flag)
         x = pose(r, np.ravel(t) / scale)
         y = mean_pose([m @ inv(x) @ inv(a) for a, m in zip(robot, meas)])
-        out["opencv " + name.lower()] = (x, y)
+        out[f"opencv {name.lower()} [{unit}]"] = (x, y)
     b2g = [inv(a) for a in robot]
     r_b2g = [p[:3, :3] for p in b2g]
     t_b2g = [p[:3, 3:4] * scale for p in b2g]
@@ -177,7 +185,7 @@ def opencv_methods(robot, meas, scale):
             r_t2c, t_t2c, r_b2g, t_b2g, method=flag)
         y = pose(r_b2w, np.ravel(t_b2w) / scale)
         x = inv(pose(r_g2c, np.ravel(t_g2c) / scale))
-        out["opencv " + name.lower()] = (x, y)
+        out[f"opencv {name.lower()} [{unit}]"] = (x, y)
     return out
 
 
@@ -195,18 +203,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("sets", type=Path, help="directory written by examples/handeye_station_sets")
     ap.add_argument("--poselab", default="target/release/poselab", help="the poselab binary")
-    ap.add_argument("--opencv-unit", choices=["m", "mm"], default="mm")
+    ap.add_argument("--opencv-unit", choices=["m", "mm", "both"], default="both")
     ap.add_argument("--pairs", choices=["all", "consecutive"], default="all",
                     help="poselab's motions for its AX=XB methods (OpenCV uses all pairs)")
     args = ap.parse_args()
     truth = json.loads((args.sets / "truth.json").read_text())
-    scale = 1e-3 if args.opencv_unit == "m" else 1.0
+    units = {"m": [("m", 1e-3)], "mm": [("mm", 1.0)], "both": [("mm", 1.0), ("m", 1e-3)]}
     per_set = {}
     n_sets = 0
     for s in truth["sets"]:
         x_true, y_true = record_pose(s["x"]), record_pose(s["y"])
         robot, meas = read_stations(args.sets / s["file"])
-        results = opencv_methods(robot, meas, scale)
+        results = {}
+        for unit, scale in units[args.opencv_unit]:
+            results.update(opencv_methods(robot, meas, scale, unit))
         results.update(poselab_methods(args.poselab, args.sets / s["file"], args.pairs))
         check_robot, check_meas = read_stations(args.sets / s["check_file"])
         for name, (x, y) in results.items():
@@ -220,7 +230,7 @@ def main():
         print(f"methods without a result on every set: {incomplete}", file=sys.stderr)
         return 2
     stations = np.mean([s["stations"] for s in truth["sets"]])
-    print(f"{n_sets} sets, robot {truth['robot']}, {stations:.1f} stations per set; OpenCV in "
+    print(f"{n_sets} sets, robot {truth['robot']}, {stations:.1f} stations per set; OpenCV units "
           f"{args.opencv_unit}, poselab AX=XB on {args.pairs} pairs; mean error against the truth "
           f"(± standard error of the mean)")
     columns = ["X rotation (deg)", "X translation (mm)", "Y rotation (deg)", "Y translation (mm)",
