@@ -30,6 +30,14 @@
 //! isotropic in the measurement frame; robot noise enters through the
 //! lever arm of X and makes it only approximately so.
 //!
+//! Orientation noise of a stereo system or tracker is not isotropic: the
+//! tilts of a target set across the line of sight are measured worse than
+//! its roll about it. From the second round on, with at least 12 stations,
+//! the rotation residual is therefore whitened by its own 3x3 sample
+//! covariance instead of σ_r, log(R_meas,i R_P,iᵀ) / σ_r → W_r log(…) with
+//! W_rᵀ W_r = Σ_r⁻¹ (the Gaussian likelihood with a full covariance); see
+//! [`whitening`] for why the translation keeps its scalar σ_t.
+//!
 //! Robust loss: Huber on the station's normalised residual
 //! u_i = |r_i| / √6 with k = 2, by iteratively reweighted least squares
 //! (w_i = 1 for u_i ≤ k, k/u_i above). A station with a gross error thus
@@ -44,7 +52,7 @@
 //! [`super::uncertainty`]. The Jacobian is analytic
 //! ([`super::refined_jacobian`], derived there for both noise frames and
 //! tested against central differences through the same retraction).
-use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 use super::refined_jacobian::station_jacobian;
 use super::stations::Station;
@@ -91,11 +99,20 @@ pub struct RefinedFit {
     pub frame: NoiseFrame,
 }
 
+/// The whitening of a station's raw residual: r = [dt / σ_t; W_r dr]
+/// (see [`whitening`]).
+#[derive(Debug, Clone, Copy)]
+struct Whitening {
+    /// 1 / σ_t (1/mm).
+    translation: f64,
+    /// W_r (1/rad).
+    rotation: Matrix3<f64>,
+}
+
 struct Problem<'a> {
     stations: &'a [Station],
     sqrt_weights: Vec<f64>,
-    sigma_mm: f64,
-    sigma_rad: f64,
+    whitening: Whitening,
     frame: NoiseFrame,
 }
 
@@ -154,9 +171,13 @@ impl LeastSquaresProblem for Problem<'_> {
         for (i, s) in self.stations.iter().enumerate() {
             let (dt, dr) = raw_residual(s, &x, &y, self.frame);
             let w = self.sqrt_weights[i];
+            let (wt, wr) = (
+                self.whitening.translation * dt,
+                self.whitening.rotation * dr,
+            );
             for k in 0..3 {
-                out[6 * i + k] = w * dt[k] / self.sigma_mm;
-                out[6 * i + 3 + k] = w * dr[k] / self.sigma_rad;
+                out[6 * i + k] = w * wt[k];
+                out[6 * i + 3 + k] = w * wr[k];
             }
         }
         Ok(())
@@ -165,13 +186,12 @@ impl LeastSquaresProblem for Problem<'_> {
     fn jacobian(&self, params: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), LmError> {
         let (x, y) = unpack(params);
         for (i, s) in self.stations.iter().enumerate() {
-            let mut jac = station_jacobian(s, &x, &y, self.frame);
+            let jac = station_jacobian(s, &x, &y, self.frame);
             let w = self.sqrt_weights[i];
-            for r in 0..6 {
-                let scale = w / if r < 3 { self.sigma_mm } else { self.sigma_rad };
-                jac.row_mut(r).scale_mut(scale);
-            }
-            out.fixed_view_mut::<6, 12>(6 * i, 0).copy_from(&jac);
+            let top = self.whitening.translation * jac.fixed_rows::<3>(0) * w;
+            let bottom = self.whitening.rotation * jac.fixed_rows::<3>(3) * w;
+            out.fixed_view_mut::<3, 12>(6 * i, 0).copy_from(&top);
+            out.fixed_view_mut::<3, 12>(6 * i + 3, 0).copy_from(&bottom);
         }
         Ok(())
     }
@@ -246,6 +266,81 @@ pub fn robust_sigmas(
     )
 }
 
+/// Fewest stations for a 3x3 rotation residual covariance; below, the
+/// isotropic scale is used (a covariance from fewer 3-vectors is too
+/// noisy to weight with).
+const MIN_STATIONS_ANISOTROPIC: usize = 12;
+
+/// The whitening of the residuals of (X, Y). Translation: the isotropic
+/// scale σ_t. Rotation: the 3x3 covariance Σ_r of the rotation residuals
+/// in the noise frame, over the stations within the Huber threshold of
+/// the whitened residual when `robust` (a gross error would otherwise
+/// inflate it), floored at 1e-6 σ_r² so that a direction without scatter
+/// cannot take an unbounded weight; W_r = L⁻¹ with Σ_r = L Lᵀ.
+///
+/// Why the rotation: a stereo system or tracker measures the tilts of a
+/// target set (rotations about axes across the line of sight, which need
+/// depth differences) worse than its roll about the line of sight, by
+/// about the distance over the baseline, and that shape is fixed in the
+/// measuring frame. Σᵢ drᵢᵀ Σ_r⁻¹ drᵢ is then the Gaussian
+/// maximum-likelihood cost (the isotropic model is Σ_r = σ_r² I). Why not
+/// the translation: its residual is dominated by the robot's scatter and
+/// error carried through the lever arm of X, which changes with the pose
+/// and, for a robot with geometric errors, is systematic; whitening by its
+/// sample covariance made X and Y worse on the virtual rig with the actual
+/// robot (Y translation 0.57 → 0.61 mm, 50 sets of 15 stations), while
+/// this rotation weighting improved every error there and without robot
+/// errors (README, "Against OpenCV on independent data").
+fn whitening(
+    stations: &[Station],
+    x: &Isometry3<f64>,
+    y: &Isometry3<f64>,
+    frame: NoiseFrame,
+    robust: bool,
+    sigma_mm: f64,
+    sigma_rad: f64,
+) -> Whitening {
+    let isotropic = Whitening {
+        translation: 1.0 / sigma_mm,
+        rotation: Matrix3::identity() / sigma_rad,
+    };
+    let residuals: Vec<(Vector3<f64>, Vector3<f64>)> = stations
+        .iter()
+        .map(|s| raw_residual(s, x, y, frame))
+        .collect();
+    // The inliers are chosen by the whitened residual, so the selection is
+    // refined with the estimate: the isotropic scale alone would cut the
+    // tails of the noisier axes and bias their variance low (three passes
+    // settle it; the Huber threshold in 6 dimensions trims 0.05 % of
+    // Gaussian stations).
+    let mut w = isotropic;
+    for _ in 0..if robust { 3 } else { 1 } {
+        let mut cr = Matrix3::zeros();
+        let mut used = 0usize;
+        for (dt, dr) in &residuals {
+            let u = ((dt * w.translation).norm_squared() + (w.rotation * dr).norm_squared()).sqrt()
+                / 6f64.sqrt();
+            if !robust || u <= HUBER_K {
+                cr += dr * dr.transpose();
+                used += 1;
+            }
+        }
+        if used < MIN_STATIONS_ANISOTROPIC {
+            return isotropic;
+        }
+        let cr = cr / used as f64 + Matrix3::identity() * (1e-3 * sigma_rad).powi(2);
+        match cr
+            .cholesky()
+            .and_then(|l| l.l().try_inverse())
+            .filter(|r| r.iter().all(|v| v.is_finite()))
+        {
+            Some(rotation) => w.rotation = rotation,
+            None => return isotropic,
+        }
+    }
+    w
+}
+
 /// Refines (X, Y) from a start (usually `li`), with a Huber loss if
 /// `robust`, modelling the noise in `frame`.
 pub fn refine(
@@ -282,10 +377,24 @@ fn refine_in(
     let mut last = None;
     for round in 0..MAX_ROUNDS {
         let (sigma_mm, sigma_rad) = robust_sigmas(stations, &x, &y, frame);
+        // The first round fits with the isotropic scales (the start may be
+        // far off, its residuals say little about the noise's shape); later
+        // rounds weight by the residual covariance of the previous fit.
+        let whitening = whitening(
+            if round == 0 { &[] } else { stations },
+            &x,
+            &y,
+            frame,
+            robust,
+            sigma_mm,
+            sigma_rad,
+        );
         if robust && round > 0 {
             for (w, s) in weights.iter_mut().zip(stations) {
                 let (dt, dr) = raw_residual(s, &x, &y, frame);
-                let u = ((dt / sigma_mm).norm_squared() + (dr / sigma_rad).norm_squared()).sqrt()
+                let u = ((whitening.translation * dt).norm_squared()
+                    + (whitening.rotation * dr).norm_squared())
+                .sqrt()
                     / 6f64.sqrt();
                 *w = if u <= HUBER_K { 1.0 } else { HUBER_K / u };
             }
@@ -293,8 +402,7 @@ fn refine_in(
         let problem = Problem {
             stations,
             sqrt_weights: weights.iter().map(|w| w.sqrt()).collect(),
-            sigma_mm,
-            sigma_rad,
+            whitening,
             frame,
         };
         let report =
@@ -336,3 +444,7 @@ fn refine_in(
         frame,
     })
 }
+
+#[cfg(test)]
+#[path = "refined_whitening_tests.rs"]
+mod whitening_tests;
