@@ -282,7 +282,7 @@ fn step5_accept_adds_a_record() {
     let record = h.state().record().unwrap();
     assert_eq!(record.kind, "hand-eye");
     // X and Y go into the record with their 1σ, as the panel shows them.
-    let u = s.uncertainty.clone().unwrap();
+    let u = s.uncertainty.unwrap();
     for (name, sigma_mm) in [
         ("X flange_from_target", u.flange_from_target.sigma_mm),
         ("Y meas_from_base", u.meas_from_base.sigma_mm),
