@@ -493,4 +493,6 @@ pub fn calibrate_all(
 }
 
 #[cfg(test)]
+mod rig_comparison_tests;
+#[cfg(test)]
 mod tests;

@@ -24,6 +24,14 @@ use super::HandEyeError;
 /// Rows kept in the buffer before a QR compression, per unknown.
 const ROWS_PER_UNKNOWN: usize = 16;
 
+/// Convergence threshold of the SVD iterations: nalgebra's own default
+/// (5 ε). With 1 ε its bidiagonal iteration can stop on a wrong answer
+/// instead of failing: on a 12x12 Andreff triangle of the virtual rig it
+/// moved two of the singular values by 1e-4 relative and X by 1.4 mm
+/// (`every_method_is_stable_under_rounding_level_changes` in
+/// `rig_comparison_tests.rs` keeps that case).
+const SVD_EPS: f64 = 5.0 * f64::EPSILON;
+
 /// A tall system of equations being accumulated.
 #[derive(Debug, Clone)]
 pub(crate) struct TallSystem {
@@ -93,7 +101,7 @@ impl TallSystem {
         if !square.iter().all(|v| v.is_finite()) {
             return Err(HandEyeError::NotFinite);
         }
-        let svd = SVD::try_new(square, false, true, f64::EPSILON, 0)
+        let svd = SVD::try_new(square, false, true, SVD_EPS, 0)
             .ok_or(HandEyeError::Singular("the SVD did not converge"))?;
         let v_t = svd
             .v_t
@@ -124,7 +132,7 @@ impl TallSystem {
         }
         let r = square.view((0, 0), (n, n)).into_owned();
         let z = square.view((0, n), (n, 1)).into_owned();
-        let svd = SVD::try_new(r, true, true, f64::EPSILON, 0)
+        let svd = SVD::try_new(r, true, true, SVD_EPS, 0)
             .ok_or(HandEyeError::Singular("the SVD did not converge"))?;
         let max = svd.singular_values.max();
         let min = svd.singular_values.min();
