@@ -31,10 +31,8 @@ use poselab::cli::handeye::write_stations;
 use poselab::pipeline::geometry::pose::PoseRecord;
 use poselab::pipeline::handeye::Station;
 use poselab::sim::handeye_capture::{
-    CapturePlan, HandEyeCapture, HandEyeCell, MeasuringSystem, ToolTargets,
+    capture_stations, spindle_stereo_cell, CapturePlan, HandEyeCell,
 };
-use poselab::sim::robot::virtual_robot::{ThermalDrift, TwinErrors, VirtualRobotConfig};
-use poselab::sim::stereo_rig::{CentreModel, StereoRigConfig};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -107,40 +105,13 @@ fn parse_args() -> Result<Args, String> {
 /// The cell of set `k`: its own robot, stereo and plan seeds.
 fn cell(args: &Args, k: usize) -> HandEyeCell {
     let seed = args.seed.wrapping_mul(1_000_003).wrapping_add(k as u64);
-    let mut robot = VirtualRobotConfig::irb2600(seed);
-    if !args.actual_robot {
-        robot.twin = TwinErrors {
-            joint_offset_sigma_rad: 0.0,
-            link_sigma_mm: 0.0,
-            twist_sigma_rad: 0.0,
-        };
-        robot.thermal = ThermalDrift::none();
-    }
     // The default joint scatter (σ_q = 2.4″ per joint) stays in both cases.
-    HandEyeCell::facing_tool(
-        robot,
-        ToolTargets::spindle(),
-        MeasuringSystem::Stereo {
-            config: StereoRigConfig {
-                seed: seed ^ 0x5354_4552_454f,
-                ..StereoRigConfig::default()
-            },
-            centre_model: CentreModel::EllipseCentre,
-        },
-    )
+    spindle_stereo_cell(seed, args.actual_robot)
 }
 
 /// The captured stations of one capture and the number skipped.
 fn capture(cell: HandEyeCell, plan: &CapturePlan) -> Result<(Vec<Station>, usize), String> {
-    let mut stations = Vec::new();
-    let mut skipped = 0;
-    for outcome in HandEyeCapture::new(cell, plan).map_err(|e| e.to_string())? {
-        match outcome.result {
-            Ok(c) => stations.push(c.station),
-            Err(_) => skipped += 1,
-        }
-    }
-    Ok((stations, skipped))
+    capture_stations(cell, plan).map_err(|e| e.to_string())
 }
 
 fn main() -> Result<(), String> {

@@ -62,10 +62,12 @@ use crate::pipeline::geometry::target_set_pose::target_set_pose;
 use crate::pipeline::geometry::triangulation::triangulate_point;
 use crate::pipeline::handeye::Station;
 use crate::sim::handeye_stations::{simulate_stations, StationPlan};
-use crate::sim::robot::virtual_robot::VirtualRobot;
+use crate::sim::robot::virtual_robot::{
+    ThermalDrift, TwinErrors, VirtualRobot, VirtualRobotConfig,
+};
 use crate::sim::robot::{Robot, RobotError};
 use crate::sim::stereo_rig::{
-    CentreModel, CircularTarget, LaserTracker, SimError, VirtualStereoRig,
+    CentreModel, CircularTarget, LaserTracker, SimError, StereoRigConfig, VirtualStereoRig,
 };
 
 /// Errors that stop a capture before it starts.
@@ -397,6 +399,52 @@ fn measure_target_set(
     let fit = target_set_pose(&seen_layout, &points, None)
         .map_err(|e| SkipReason::NoPose(e.to_string()))?;
     Ok((fit.rig_from_target, seen.len(), fit.fit.rms_mm))
+}
+
+/// The cell of the comparison station sets (`examples/handeye_station_sets.rs`,
+/// the pipeline's rig comparison tests): the virtual IRB 2600 with seed
+/// `seed`, with its actual twin's geometric errors and thermal drift if
+/// `robot_errors`, otherwise with its repeatability scatter only (as a
+/// kinematically calibrated arm); the stereo system (seeded from `seed`)
+/// with ellipse-centre targets; the spindle's eight targets.
+pub fn spindle_stereo_cell(seed: u64, robot_errors: bool) -> HandEyeCell {
+    let mut robot = VirtualRobotConfig::irb2600(seed);
+    if !robot_errors {
+        robot.twin = TwinErrors {
+            joint_offset_sigma_rad: 0.0,
+            link_sigma_mm: 0.0,
+            twist_sigma_rad: 0.0,
+        };
+        robot.thermal = ThermalDrift::none();
+    }
+    HandEyeCell::facing_tool(
+        robot,
+        ToolTargets::spindle(),
+        MeasuringSystem::Stereo {
+            config: StereoRigConfig {
+                seed: seed ^ 0x5354_4552_454f,
+                ..StereoRigConfig::default()
+            },
+            centre_model: CentreModel::EllipseCentre,
+        },
+    )
+}
+
+/// Runs a whole capture: the measured stations and how many planned ones
+/// were skipped.
+pub fn capture_stations(
+    cell: HandEyeCell,
+    plan: &CapturePlan,
+) -> Result<(Vec<Station>, usize), CaptureError> {
+    let mut stations = Vec::new();
+    let mut skipped = 0;
+    for outcome in HandEyeCapture::new(cell, plan)? {
+        match outcome.result {
+            Ok(c) => stations.push(c.station),
+            Err(_) => skipped += 1,
+        }
+    }
+    Ok((stations, skipped))
 }
 
 /// The nominal outcome of a planned station, before any move: whether the

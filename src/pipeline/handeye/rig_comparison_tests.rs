@@ -8,35 +8,24 @@
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
 use super::*;
-use crate::sim::handeye_capture::{
-    CapturePlan, HandEyeCapture, HandEyeCell, MeasuringSystem, ToolTargets,
-};
-use crate::sim::robot::virtual_robot::{ThermalDrift, TwinErrors, VirtualRobotConfig};
-use crate::sim::stereo_rig::{CentreModel, StereoRigConfig};
+use crate::sim::handeye_capture::{capture_stations, spindle_stereo_cell, CapturePlan};
 
-/// The cell of set `k` as `examples/handeye_station_sets.rs` builds it:
-/// the IRB 2600 with its repeatability scatter only, the stereo system
-/// 2 m away with 0.02 px ellipse centres, the spindle's eight targets.
-fn cell(k: u64) -> HandEyeCell {
-    let seed = 1_000_003 + k;
-    let mut robot = VirtualRobotConfig::irb2600(seed);
-    robot.twin = TwinErrors {
-        joint_offset_sigma_rad: 0.0,
-        link_sigma_mm: 0.0,
-        twist_sigma_rad: 0.0,
+/// Set `k` of `examples/handeye_station_sets.rs` with 15 stations (±15°
+/// in 400 x 400 x 300 mm): the repeatable IRB 2600, the stereo system 2 m
+/// away with 0.02 px ellipse centres, the spindle's eight targets. Returns
+/// the stations and the true X and Y.
+fn captured_set(k: u64) -> (Vec<Station>, Isometry3<f64>, Isometry3<f64>) {
+    let cell = spindle_stereo_cell(1_000_003 + k, false);
+    let (x, y) = (cell.tool.flange_from_target, cell.meas_from_base);
+    let plan = CapturePlan {
+        count: 15,
+        orientation_spread_deg: 15.0,
+        volume_half_extent_mm: Vector3::new(200.0, 200.0, 150.0),
+        seed: 7919 + k,
     };
-    robot.thermal = ThermalDrift::none();
-    HandEyeCell::facing_tool(
-        robot,
-        ToolTargets::spindle(),
-        MeasuringSystem::Stereo {
-            config: StereoRigConfig {
-                seed: seed ^ 0x5354_4552_454f,
-                ..StereoRigConfig::default()
-            },
-            centre_model: CentreModel::EllipseCentre,
-        },
-    )
+    let (stations, _) = capture_stations(cell, &plan).unwrap();
+    assert!(stations.len() >= 12, "set {k}: {} stations", stations.len());
+    (stations, x, y)
 }
 
 fn errors(est: &Isometry3<f64>, truth: &Isometry3<f64>) -> [f64; 2] {
@@ -59,19 +48,7 @@ fn refined_has_the_smallest_x_and_y_errors_on_virtual_rig_captures() {
     };
     let mut sums = vec![[0.0; 4]; Method::ALL.len()];
     for k in 0..sets {
-        let cell = cell(k);
-        let (x, y) = (cell.tool.flange_from_target, cell.meas_from_base);
-        let plan = CapturePlan {
-            count: 15,
-            orientation_spread_deg: 15.0,
-            volume_half_extent_mm: Vector3::new(200.0, 200.0, 150.0),
-            seed: 7919 + k,
-        };
-        let stations: Vec<Station> = HandEyeCapture::new(cell, &plan)
-            .unwrap()
-            .filter_map(|o| o.result.ok().map(|c| c.station))
-            .collect();
-        assert!(stations.len() >= 12, "set {k}: {} stations", stations.len());
+        let (stations, x, y) = captured_set(k);
         for (i, (method, result)) in calibrate_all(&stations, &options)
             .unwrap()
             .into_iter()
@@ -128,17 +105,7 @@ fn every_method_is_stable_under_rounding_level_changes() {
     };
     let nudge = UnitQuaternion::from_scaled_axis(Vector3::new(1e-14, -2e-14, 1e-14));
     for k in 0..20 {
-        let cell = cell(k);
-        let plan = CapturePlan {
-            count: 15,
-            orientation_spread_deg: 15.0,
-            volume_half_extent_mm: Vector3::new(200.0, 200.0, 150.0),
-            seed: 7919 + k,
-        };
-        let stations: Vec<Station> = HandEyeCapture::new(cell, &plan)
-            .unwrap()
-            .filter_map(|o| o.result.ok().map(|c| c.station))
-            .collect();
+        let (stations, _, _) = captured_set(k);
         let mut nudged = stations.clone();
         for s in &mut nudged {
             s.meas_from_target.rotation = nudge * s.meas_from_target.rotation;
