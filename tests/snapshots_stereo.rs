@@ -160,8 +160,6 @@ fn seed_experiments_run_in_a_job_and_show_their_tables() {
     let truth = cell.truth.expect("measured");
     assert!(truth.std_mm < 0.02, "{truth:?}");
     h.get_by_label(&format!("{:.4} / {:.4}", truth.mean_abs_mm, truth.std_mm));
-    h.get_by_label(&format!(
-        "§3.4 6D accuracy, RMS over 6 poses: x y z (mm) | Rx Ry Rz (deg)"
-    ));
+    h.get_by_label("§3.4 6D accuracy, RMS over 6 poses: x y z (mm) | Rx Ry Rz (deg)");
     snapshot(&mut h, "stereo_experiments");
 }

@@ -44,6 +44,7 @@ impl Panels {
             self.repeatability.job_status(),
             self.stripe.job_status(),
             self.targets.job_status(),
+            self.handeye.job_status(),
         ]
         .into_iter()
         .flatten()
