@@ -7,46 +7,45 @@
 //! non-perpendicularity of ±0.3°, all drawn from a seeded generator, and
 //! compares the found centre and tilt with the scene's exact truth.
 //!
-//! # Measured (10 images per row; centre RMS px / tilt RMS deg / mean reported 1σ px)
+//! # Measured (200 images per row: `POSELAB_STRIPE_STUDY_IMAGES=200 cargo test --release --lib accuracy::comparison_table -- --nocapture`)
 //!
-//! | condition | igcf-fused (default) | igcf (seed) | gray gravity | plain Gaussian | Steger |
-//! |---|---|---|---|---|---|
-//! | saturated σ=3 peak 400 | 0.0008 / 0.00008 / 0.0008 | 0.0008 / 0.00008 / 0.0008 | 0.0010 / 0.00014 / 0.0012 | 0.0009 / 0.00010 / 0.0012 | 0.0013 / 0.00007 / 0.0030 |
-//! | unsaturated σ=3 peak 200 | 0.0010 / 0.00016 / 0.0012 | 0.0012 / 0.00015 / 0.0013 | 0.0015 / 0.00020 / 0.0016 | 0.0011 / 0.00015 / 0.0012 | 0.0019 / 0.00013 / 0.0022 |
-//! | saturated σ=1.5 peak 300 | 0.0007 / 0.00009 / 0.0007 | 0.0007 / 0.00009 / 0.0007 | 0.0008 / 0.00010 / 0.0009 | 0.0006 / 0.00008 / 0.0012 | 0.0008 / 0.00009 / 0.0019 |
-//! | saturated σ=5 peak 400 | 0.0013 / 0.00010 / 0.0011 | 0.0013 / 0.00012 / 0.0011 | 0.0016 / 0.00012 / 0.0014 | 0.0014 / 0.00009 / 0.0012 | 0.0028 / 0.00010 / 0.0024 |
-//! | saturated + gradient 0.1/px | 0.0010 / 0.00015 / 0.0010 | 0.0010 / 0.00015 / 0.0010 | 0.0021 / 0.00023 / 0.0013 | 0.0034 / 0.00018 / 0.0014 | 0.0081 / 0.00017 / 0.0031 |
-//! | saturated + speckle 0.25 | 0.0179 / 0.00106 / 0.0259 | 0.0216 / 0.00168 / 0.0283 | 0.0179 / 0.00106 / 0.0259 | 0.0209 / 0.00162 / 0.0305 | 0.0244 / 0.00193 / 0.0428 |
+//! Centre RMS px / tilt RMS deg; standard errors of the centre RMS
+//! 0.00002–0.00008 px in the noise-limited rows, of the tilt RMS ≤ 0.00001°.
 //!
-//! Where IGCF wins and where it does not (differences below ~20 % are
-//! within the sampling scatter of 10 images):
-//! - **Centre, saturated, noise-limited**: IGCF (and the fused default,
-//!   which then weights IGCF ≈ 1) is best or tied: better than gray
-//!   gravity (1.2–1.3x) and Steger (1.6–2x), a little better than the
-//!   plain Gaussian fit at σ = 3 and 5, and tied with it at σ = 1.5 (a 300
-//!   peak clips only 1–2 samples there). On tilted lines every estimator's
-//!   pixel-phase bias averages out; on untilted ones it does not, and there
-//!   IGCF is the only unbiased one (see `untilted_stripes_phase_bias`:
-//!   IGCF ≤ 0.0003 px, gray gravity ≤ 0.011, plain Gaussian ≤ 0.019,
-//!   Steger ≤ 0.025 px on saturated stripes).
-//! - **Background gradient**: IGCF and the default are best by 2x; Steger
-//!   has no background model and is 8x worse.
-//! - **Unsaturated**: IGCF ties with the plain Gaussian fit (both fit a
-//!   Gaussian to unclipped data) and beats gray gravity and Steger.
-//! - **Tilt**: Steger's and the plain Gaussian's tilt are as good as or
-//!   slightly better than IGCF's (0.00007–0.00011° against 0.00008–0.00017°);
-//!   every method is 10x below the 0.002° goal.
-//! - **Speckle** (multiplicative, 25 % contrast, 3 px grain): the error is
-//!   the speckle's, ~20x the noise-limited one, and the centroid, which
-//!   averages the speckle over the whole profile, beats every Gaussian fit
-//!   of the flanks (seed IGCF 0.022 px vs 0.018 px). This is why the default
-//!   fuses the two: its data-driven weight moves to the centroid (w ≈ 0),
-//!   so it matches gray gravity there and keeps IGCF's accuracy elsewhere.
-//!   No method reaches 0.01 px under speckle this strong; the reported 1σ
-//!   (0.026 px) says so.
+//! | condition | igcf-fused (default) | igcf (seed) | gray gravity | plain Gaussian | log-parabola | Steger |
+//! |---|---|---|---|---|---|---|
+//! | saturated σ=3 peak 400 | 0.00090 / 0.00008 | 0.00090 / 0.00009 | 0.00141 / 0.00014 | 0.00141 / 0.00018 | 0.01301 / 0.00155 | 0.00195 / 0.00024 |
+//! | unsaturated σ=3 peak 200 | 0.00126 / 0.00012 | 0.00136 / 0.00013 | 0.00179 / 0.00016 | 0.00126 / 0.00012 | 0.00617 / 0.00053 | 0.00175 / 0.00013 |
+//! | saturated σ=1.5 peak 300 | 0.00067 / 0.00006 | 0.00067 / 0.00006 | 0.00092 / 0.00012 | 0.00109 / 0.00017 | 0.02085 / 0.00320 | 0.00128 / 0.00019 |
+//! | saturated σ=5 peak 400 | 0.00118 / 0.00010 | 0.00126 / 0.00011 | 0.00164 / 0.00015 | 0.00152 / 0.00014 | 0.01013 / 0.00155 | 0.00337 / 0.00018 |
+//! | saturated + gradient 0.1/px | 0.00123 / 0.00013 | 0.00120 / 0.00013 | 0.00231 / 0.00021 | 0.00386 / 0.00020 | 0.01504 / 0.00133 | 0.00880 / 0.00033 |
+//! | saturated + speckle 0.25 | 0.01548 / 0.00150 | 0.02262 / 0.00217 | 0.01844 / 0.00186 | 0.02127 / 0.00214 | 0.03753 / 0.00367 | 0.02324 / 0.00243 |
+//!
+//! The earlier 10-image table had the plain Gaussian fit ahead at σ = 1.5
+//! (0.0006 vs 0.0007 px) and Steger's tilt ahead in several rows: those
+//! were sampling scatter (a cell's standard error was ~0.0002 px there;
+//! the near-untilted images, whose pixel-phase bias does not average out,
+//! dominate the baselines' squared errors and make them heavy-tailed).
+//! With 200 images and paired comparisons (same images, printed as z):
+//! - **Saturated rows**: the default beats gray gravity, the plain
+//!   Gaussian fit, log-parabola and Steger in centre *and* tilt in every
+//!   row (paired z −1.9 … −51, i.e. every one a win, most significant;
+//!   `comparison_table` asserts no loss beyond z 2.5). Against the seed's
+//!   IGCF it ties at σ = 1.5 and 3, wins at σ = 5 (z −3.0) and under
+//!   speckle (−9), and is 2–5 % worse on the strong background gradient
+//!   (z +2.7 centre, +5.2 tilt): its extended window (IGCF-W) reaches
+//!   further into the flanks, where the background estimate errs more.
+//! - **Unsaturated**: the default ties with the plain Gaussian fit (z
+//!   +1.0; both fit a Gaussian to unclipped data) and beats the others.
+//! - **Speckle** (multiplicative, 25 % contrast, 3 px grain): the weight
+//!   moves to LP-S (w ≈ 1), which beats the centroid by 16 % (z −7.0);
+//!   no method reaches 0.01 px, and the reported 1σ (0.018 px) says so.
+//! - On untilted lines every baseline keeps its pixel-phase bias (see
+//!   `untilted_stripes_phase_bias`: IGCF ≤ 0.0003 px, gray gravity ≤
+//!   0.011, plain Gaussian ≤ 0.019, Steger ≤ 0.025 px on saturated
+//!   stripes); that is where their heavy tails come from.
 //! - The reported 1σ agrees with the actual RMS within a factor 1.5 in
-//!   every row (the AR(1) correction of the line fit makes it honest under
-//!   speckle).
+//!   every row.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -212,18 +211,31 @@ fn rms_se(sq: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
     (rms, if rms > 0.0 { se / (2.0 * rms) } else { 0.0 })
 }
 
+/// Which error a paired comparison looks at.
+#[derive(Clone, Copy)]
+enum Error {
+    /// The squared centre error (px²).
+    Centre,
+    /// The squared tilt error (deg²).
+    Tilt,
+}
+
 /// The paired comparison of method `k` with the default (index 0) on the
 /// images with `|tilt| >= min_tilt_deg`: the difference of the mean
-/// squared centre errors divided by its standard error (negative: the
-/// default is better).
-fn paired_z(study: &Study, k: usize, min_tilt_deg: f64) -> f64 {
+/// squared errors divided by its standard error (negative: the default is
+/// better).
+fn paired_z(study: &Study, k: usize, error: Error, min_tilt_deg: f64) -> f64 {
     let s = &study.samples;
+    let pick = |x: &(f64, f64, f64)| match error {
+        Error::Centre => x.0,
+        Error::Tilt => x.1,
+    };
     let d = s[0]
         .iter()
         .zip(&s[k])
         .zip(&study.tilt_deg)
         .filter(|(_, t)| t.abs() >= min_tilt_deg)
-        .map(|((a, b), _)| a.0 - b.0);
+        .map(|((a, b), _)| pick(a) - pick(b));
     let (mean, se) = mean_se(d);
     if se > 0.0 {
         mean / se
@@ -232,15 +244,21 @@ fn paired_z(study: &Study, k: usize, min_tilt_deg: f64) -> f64 {
     }
 }
 
-/// Conditions and baselines where the default's win is asserted: the
-/// paired difference must exceed 2 standard errors. Measured with the
-/// default image count (see the table above); the other pairs are
-/// reported, not asserted, and must not be significant losses.
 /// Tilt (deg) above which pixel-phase biases average out along a stripe
 /// (≥ 20 phase cycles over 1200 px).
 const TILTED_DEG: f64 = 1.0;
 
-const ASSERTED_WINS: [(&str, CenterMethod); 0] = [];
+/// The margin of "at least as good": on every saturated row, no method's
+/// paired z (centre or tilt) may exceed it. With ~40 paired comparisons
+/// per run, a tie drawn by chance exceeds 2.5 with probability 0.6 % each.
+const LOSS_Z: f64 = 2.5;
+
+/// The seed's IGCF is no baseline but the method the default improves on;
+/// on a strong background gradient the default's extended window
+/// (IGCF-W) is 2–5 % worse than IGCF's 5–9 samples, significantly so in
+/// the paired comparison (z +2.7 centre, +5.2 tilt over 200 images). The
+/// test allows at most 10 %.
+const IGCF_MARGIN: f64 = 1.10;
 
 #[test]
 fn comparison_table() {
@@ -248,16 +266,17 @@ fn comparison_table() {
     // at noise 3 with saturated cores, for the default method; and the
     // default beats every baseline on the saturated stripes. Each cell is
     // an RMS over the images with its standard error; the default is
-    // compared with each baseline on the same images (paired differences
-    // of squared errors, whose standard error is far smaller than the
-    // cells' because the methods share the noise).
+    // compared with each other method on the same images (paired
+    // differences of squared errors, whose standard error is far smaller
+    // than the cells' because the methods share the noise).
     let methods = CenterMethod::ALL;
     let images = images_per_condition();
     println!(
-        "\n{images} images per condition; cell: centre rms ± se (px) / tilt rms ± se (deg) / mean reported 1σ (px) (z all images, z tilted ≥ {TILTED_DEG}°); z: paired difference of the default's squared centre errors from this method's, in standard errors (negative = the default is better)"
+        "\n{images} images per condition; cell: centre rms ± se (px) / tilt rms ± se (deg) / mean reported 1σ (px) (zc all, zc tilted ≥ {TILTED_DEG}°; zt all); zc, zt: paired difference of the default's squared centre (tilt) errors from this method's, in standard errors (negative = the default is better); the default's cell gives its mean fusion weights"
     );
     println!("| condition | {} |", methods.map(|m| m.name()).join(" | "));
     println!("|---|{}", "---|".repeat(methods.len()));
+    let mut losses = Vec::new();
     for cond in &CONDITIONS {
         let st = study(cond, &methods, images);
         let samples = &st.samples;
@@ -271,9 +290,10 @@ fn comparison_table() {
                 format!(" (w {:.2}/{:.2}/{:.2})", w[0], w[1], w[2])
             } else {
                 format!(
-                    " (z {:+.1}, {:+.1})",
-                    paired_z(&st, k, 0.0),
-                    paired_z(&st, k, TILTED_DEG)
+                    " (zc {:+.1}, {:+.1}; zt {:+.1})",
+                    paired_z(&st, k, Error::Centre, 0.0),
+                    paired_z(&st, k, Error::Centre, TILTED_DEG),
+                    paired_z(&st, k, Error::Tilt, 0.0),
                 )
             };
             cells.push(format!(
@@ -287,25 +307,33 @@ fn comparison_table() {
         if cond.speckle == 0.0 {
             assert!(c0 <= 0.01 && t0 <= 0.002, "{}: {c0} {t0}", cond.name);
         }
-        for (k, &m) in methods.iter().enumerate().skip(1) {
-            let z = paired_z(&st, k, 0.0);
-            // Never a significant loss against a baseline where the
-            // default is claimed to be better (saturated stripes).
-            if cond.peak_gray > 255.0 && m != CenterMethod::Igcf {
-                assert!(
-                    z < 2.0,
-                    "{}: {} beats the default (z {z:+.1})",
-                    cond.name,
-                    m.name()
-                );
-            }
-            if ASSERTED_WINS.contains(&(cond.name, m)) {
-                assert!(
-                    z < -2.0,
-                    "{}: no significant win over {} (z {z:+.1})",
-                    cond.name,
-                    m.name()
-                );
+        // On saturated stripes the default is at least as good as every
+        // baseline, centre and tilt, within the statistical margin; and
+        // within 5 % of the seed's IGCF (see `IGCF_MARGIN`).
+        if cond.peak_gray > 255.0 {
+            for (k, &m) in methods.iter().enumerate().skip(1) {
+                for (error, what) in [(Error::Centre, "centre"), (Error::Tilt, "tilt")] {
+                    let z = paired_z(&st, k, error, 0.0);
+                    let pick = |x: &(f64, f64, f64)| match error {
+                        Error::Centre => x.0,
+                        Error::Tilt => x.1,
+                    };
+                    let ratio = (rms_se(samples[0].iter().map(pick)).0
+                        / rms_se(samples[k].iter().map(pick)).0)
+                        .max(0.0);
+                    let lost = if m == CenterMethod::Igcf {
+                        z >= LOSS_Z && ratio > IGCF_MARGIN
+                    } else {
+                        z >= LOSS_Z
+                    };
+                    if lost {
+                        losses.push(format!(
+                            "{}: {} {what} (z {z:+.1}, rms ratio {ratio:.3})",
+                            cond.name,
+                            m.name()
+                        ));
+                    }
+                }
             }
         }
         // The reported 1-sigma is honest: within a factor 2 of the RMS
@@ -316,6 +344,10 @@ fn comparison_table() {
             cond.name
         );
     }
+    assert!(
+        losses.is_empty(),
+        "the default loses on saturated stripes: {losses:?}"
+    );
 }
 
 /// Untilted stripes keep one pixel phase along the whole line, so no

@@ -48,7 +48,18 @@
 //!    minimum-variance unbiased combination, `w ∝ C⁻¹1` on the best
 //!    support; negative weights would extrapolate, amplifying the
 //!    centroid's pixel-phase bias on untilted stripes, so they are not
-//!    allowed).
+//!    allowed);
+//! 5. but first, an estimator whose line differs from IGCF-W's by more
+//!    than [`BIAS_Z`] standard errors in offset or slope (the trend `t` of
+//!    step 2, its standard errors from the same batch means) is taken to be
+//!    biased and gets no weight. The trend is invisible to `C` (it is
+//!    removed before), so without this test a small weight on a biased
+//!    estimator passes its bias into the line unseen. The case it catches
+//!    is the centroid's pixel-phase bias on an untilted stripe, a constant
+//!    offset along the whole line: on 40 noisy crosses at 0° and phase
+//!    0.25 px it takes the default's centre RMS from 0.00119 px to
+//!    0.00112 px, IGCF-W's own. IGCF-W is the reference because it models
+//!    the clipping (the seed's saturation rule) and the background.
 //!
 //! Below 0.005 px residual rms the image is practically noise-free and `C`
 //! undetermined: IGCF-W (unbiased at every pixel phase) is kept. With
@@ -124,17 +135,19 @@ pub fn fused_points(
         .iter()
         .map(|&i| [fa.residuals_px[i], 0.0, 0.0])
         .collect();
+    let mut allowed = [true; 3];
     for k in 0..2 {
         let d: Vec<(f64, f64)> = used
             .iter()
             .map(|&i| (along(&points[i]), other(&points[i], k) - across(&points[i])))
             .collect();
-        let (t0, t1, mean_t) = trend(&d);
+        let tr = trend(&d);
         for (r, &(t, di)) in residuals.iter_mut().zip(&d) {
-            r[k + 1] = r[0] + n_across * (di - (t0 + t1 * (t - mean_t)));
+            r[k + 1] = r[0] + n_across * (di - (tr.offset + tr.slope * (t - tr.mean_along)));
         }
+        allowed[k + 1] = !tr.significant();
     }
-    let weights = simplex_weights(&block_covariance(&residuals));
+    let weights = simplex_weights(&block_covariance(&residuals), allowed);
     let fused = points
         .iter()
         .map(|p| {
@@ -149,21 +162,74 @@ pub fn fused_points(
     })
 }
 
-/// Least-squares line `d ≈ t0 + t1 (t − mean t)`; returns (t0, t1, mean t).
-fn trend(d: &[(f64, f64)]) -> (f64, f64, f64) {
+/// Significance (in standard errors) above which an estimator's line is
+/// taken to differ from IGCF-W's by a bias, not by noise: 3.5, so that an
+/// unbiased estimator is dropped by chance in 0.05 % of the lines per test.
+pub const BIAS_Z: f64 = 3.5;
+
+/// The least-squares line `d ≈ offset + slope (t − mean t)` through the
+/// differences `d` of one estimator's centres from IGCF-W's, with the
+/// standard errors of its two coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Trend {
+    offset: f64,
+    slope: f64,
+    mean_along: f64,
+    sigma_offset: f64,
+    sigma_slope: f64,
+}
+
+impl Trend {
+    /// Whether the two estimators' lines differ by more than their noise
+    /// explains ([`BIAS_Z`] standard errors in offset or slope).
+    fn significant(&self) -> bool {
+        self.offset.abs() > BIAS_Z * self.sigma_offset
+            || self.slope.abs() > BIAS_Z * self.sigma_slope
+    }
+}
+
+/// The [`Trend`] of `d` = (along px, difference px). The standard errors
+/// use the long-run variance of the residuals about the line (batch means
+/// over [`BLOCK_SECTIONS`], as for the weights): `σ²_lr / n` for the
+/// offset and `σ²_lr / Σ(t − t̄)²` for the slope. Infinite without enough
+/// blocks (then nothing is called significant).
+fn trend(d: &[(f64, f64)]) -> Trend {
+    let mut tr = Trend {
+        offset: 0.0,
+        slope: 0.0,
+        mean_along: 0.0,
+        sigma_offset: f64::INFINITY,
+        sigma_slope: f64::INFINITY,
+    };
     if d.is_empty() {
-        return (0.0, 0.0, 0.0);
+        return tr;
     }
     let n = d.len() as f64;
-    let mean_t = d.iter().map(|p| p.0).sum::<f64>() / n;
-    let mean_d = d.iter().map(|p| p.1).sum::<f64>() / n;
+    tr.mean_along = d.iter().map(|p| p.0).sum::<f64>() / n;
+    tr.offset = d.iter().map(|p| p.1).sum::<f64>() / n;
     let (mut stt, mut std) = (0.0, 0.0);
     for &(t, v) in d {
-        stt += (t - mean_t) * (t - mean_t);
-        std += (t - mean_t) * (v - mean_d);
+        stt += (t - tr.mean_along) * (t - tr.mean_along);
+        std += (t - tr.mean_along) * (v - tr.offset);
     }
-    let slope = if stt > 0.0 { std / stt } else { 0.0 };
-    (mean_d, slope, mean_t)
+    tr.slope = if stt > 0.0 { std / stt } else { 0.0 };
+    let blocks = d.len() / BLOCK_SECTIONS;
+    if blocks >= MIN_BLOCKS && stt > 0.0 {
+        let long_run_var = d
+            .chunks_exact(BLOCK_SECTIONS)
+            .map(|block| {
+                let s: f64 = block
+                    .iter()
+                    .map(|&(t, v)| v - tr.offset - tr.slope * (t - tr.mean_along))
+                    .sum();
+                s * s
+            })
+            .sum::<f64>()
+            / (blocks * BLOCK_SECTIONS) as f64;
+        tr.sigma_offset = (long_run_var / n).sqrt();
+        tr.sigma_slope = (long_run_var / stt).sqrt();
+    }
+    tr
 }
 
 /// The covariance of the block means of the residual vectors; `None` if
@@ -194,9 +260,10 @@ fn block_covariance(residuals: &[[f64; 3]]) -> Option<[[f64; 3]; 3]> {
     (rms_a > 5e-3).then_some(cov)
 }
 
-/// `argmin wᵀCw` over `w ≥ 0, Σw = 1`, by trying every support (7 for
-/// three estimators); `(1, 0, 0)` without a covariance.
-pub fn simplex_weights(cov: &Option<[[f64; 3]; 3]>) -> [f64; 3] {
+/// `argmin wᵀCw` over `w ≥ 0, Σw = 1` with `w_k = 0` where `!allowed[k]`,
+/// by trying every support (7 for three estimators); `(1, 0, 0)` without
+/// a covariance (IGCF-W, index 0, is always allowed).
+pub fn simplex_weights(cov: &Option<[[f64; 3]; 3]>, allowed: [bool; 3]) -> [f64; 3] {
     let Some(c) = cov else {
         return [1.0, 0.0, 0.0];
     };
@@ -211,7 +278,8 @@ pub fn simplex_weights(cov: &Option<[[f64; 3]; 3]>) -> [f64; 3] {
     };
     let mut best = ([1.0, 0.0, 0.0], c[0][0]);
     let mut consider = |w: [f64; 3]| {
-        if w.iter().all(|&x| x.is_finite() && x >= 0.0) {
+        let permitted = w.iter().zip(allowed).all(|(&x, ok)| ok || x == 0.0);
+        if permitted && w.iter().all(|&x| x.is_finite() && x >= 0.0) {
             let q = quad(&w);
             if q < best.1 {
                 best = (w, q);
@@ -254,7 +322,7 @@ mod tests {
     fn simplex_weights_of_known_covariances() {
         // Independent estimators with variances 1, 2, 4: w ∝ (1, ½, ¼).
         let c = Some([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 4.0]]);
-        let w = simplex_weights(&c);
+        let w = simplex_weights(&c, [true; 3]);
         let s = 1.0 + 0.5 + 0.25;
         for (got, want) in w.iter().zip([1.0 / s, 0.5 / s, 0.25 / s]) {
             assert!((got - want).abs() < 1e-12, "{w:?}");
@@ -262,13 +330,21 @@ mod tests {
         // A much worse, strongly correlated third estimator would get a
         // negative unconstrained weight; on the simplex it gets none.
         let c = Some([[1.0, 0.0, 1.5], [0.0, 1.0, 0.0], [1.5, 0.0, 4.0]]);
-        let w = simplex_weights(&c);
+        let w = simplex_weights(&c, [true; 3]);
         assert_eq!(w[2], 0.0, "{w:?}");
         assert!(
             (w[0] - 0.5).abs() < 1e-12 && (w[1] - 0.5).abs() < 1e-12,
             "{w:?}"
         );
-        assert_eq!(simplex_weights(&None), [1.0, 0.0, 0.0]);
+        assert_eq!(simplex_weights(&None, [true; 3]), [1.0, 0.0, 0.0]);
+        // An estimator found biased gets no weight: with variances 1, 2, 4
+        // and the second one excluded, w ∝ (1, 0, ¼).
+        let c = Some([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 4.0]]);
+        let w = simplex_weights(&c, [true, false, true]);
+        assert!(
+            (w[0] - 0.8).abs() < 1e-12 && w[1] == 0.0 && (w[2] - 0.2).abs() < 1e-12,
+            "{w:?}"
+        );
     }
 
     fn section(x: f64, a: f64, b: f64, g: f64) -> SectionPoint {
@@ -319,5 +395,38 @@ mod tests {
             .collect();
         let f = fused_points(&exact, SectionAxis::Column, 4.685).unwrap();
         assert_eq!(f.weights, [1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn an_estimator_whose_line_is_tilted_gets_no_weight() {
+        // IGCF-W and gray gravity with independent white noise 0.05 px:
+        // equally good, about half the weight each. Give gray gravity a
+        // bias growing along the line, 0.1 px over 1200 sections: its
+        // slope differs from IGCF-W's by 8e-5 against a standard error of
+        // 0.07 px / √(Σ(t − t̄)²) = 2e-7 · 10 ≈ 2e-6, so it is dropped.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let n = Normal::new(0.0, 1.0).unwrap();
+        for biased in [false, true] {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let pts: Vec<SectionPoint> = (0..1200)
+                .map(|i| {
+                    let x = i as f64;
+                    let y = 300.0 - 0.03 * x;
+                    let bias = if biased { 0.1 * x / 1200.0 } else { 0.0 };
+                    let a = y + 0.05 * n.sample(&mut rng);
+                    let b = y + 0.5 * n.sample(&mut rng);
+                    let g = y + 0.05 * n.sample(&mut rng) + bias;
+                    section(x, a, b, g)
+                })
+                .collect();
+            let f = fused_points(&pts, SectionAxis::Column, 4.685).unwrap();
+            if biased {
+                assert_eq!(f.weights[2], 0.0, "{:?}", f.weights);
+            } else {
+                // Block-mean covariance of ~150 blocks: ±0.15 on the weight.
+                assert!((f.weights[2] - 0.5).abs() < 0.15, "{:?}", f.weights);
+            }
+        }
     }
 }
