@@ -32,8 +32,10 @@
 //! re-estimated each iteration until it changes by less than 1 %, then held.
 //! Starting from equal
 //! weights, the fit and the weights are updated until the line moves by less
-//! than 1e-7 px anywhere along the points' span (and 1e-9 rad in angle), or
-//! 50 iterations.
+//! than 1e-6 px anywhere along the points' span (and 1e-8 rad in angle), or
+//! 50 iterations: 1 % of the line's 1σ on a 1280-px stripe at noise 3
+//! (~1e-4 px, 1.4e-6 rad), so the tolerance adds nothing measurable, and
+//! it saves two of the five iterations a cross used to take.
 //!
 //! # Uncertainty
 //!
@@ -205,7 +207,7 @@ pub fn fit_line_bisquare_from(
         let next = weighted_tls(points, &weights).ok_or(LineFitError::Degenerate)?;
         let moved = line.distance_to(&next, points);
         line = next;
-        if moved.0 < 1e-7 && moved.1 < 1e-9 {
+        if moved.0 < 1e-6 && moved.1 < 1e-8 {
             converged = true;
             break;
         }

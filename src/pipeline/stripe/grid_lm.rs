@@ -12,7 +12,8 @@
 //! e_{j+1} = e_j ρ_j,  ρ_j = exp(−(2(j − m) + 1)/2σ²),  ρ_{j+1} = ρ_j q,  q = exp(−1/σ²)
 //! ```
 //!
-//! (and likewise downwards), so one pass over a window costs four `exp`
+//! (and likewise downwards), so one pass over a window costs three `exp` (`q`, `e`, `ρ` at the
+//! start; `λ₀ = q/ρ₀`)
 //! instead of one per sample. Walking outwards from the sample nearest the
 //! centre keeps every factor ≤ 1 beyond it: the products only decrease, the
 //! relative rounding error grows by ~1e-16 per step.
@@ -31,7 +32,7 @@ use super::gauss_fit::{solve3, GaussFit};
 /// taken without evaluating it: Gauss–Newton converges quadratically, so
 /// the error left after it is of order step²/σ, ≤ 1e-6 px, four orders
 /// below a section's noise.
-pub const CONVERGED_PX: f64 = 1e-3;
+pub const CONVERGED_PX: f64 = 3e-3;
 
 /// Sums of one pass at given parameters.
 struct Pass {
@@ -80,9 +81,10 @@ fn pass(
     let k0 = (m.max(first as f64).min(last as f64) + 0.5) as usize - first;
     let d0 = (k0 + first) as f64 - m;
     let e0 = (-d0 * d0 * inv2s2).exp();
+    let rho0 = (-(2.0 * d0 + 1.0) * inv2s2).exp();
     let mut acc = [0.0f64; 8];
     // Upwards from k0: e_{j+1} = e_j ρ_j.
-    let (mut e, mut rho, mut d) = (e0, (-(2.0 * d0 + 1.0) * inv2s2).exp(), d0);
+    let (mut e, mut rho, mut d) = (e0, rho0, d0);
     for (&zk, &use_k) in zs[k0..].iter().zip(&mask[k0..]) {
         if use_k {
             moments(zk, d, e, a, &mut acc);
@@ -92,7 +94,8 @@ fn pass(
         d += 1.0;
     }
     // Downwards from k0 − 1: e_{j−1} = e_j λ_j, λ_j = exp((2(j − m) − 1)/2σ²).
-    let (mut e, mut lambda, mut d) = (e0, ((2.0 * d0 - 1.0) * inv2s2).exp(), d0);
+    // λ₀ ρ₀ = exp(−1/σ²) = q: one exp fewer (ρ₀ ≥ exp(−1/σ²) as |d₀| ≤ ½).
+    let (mut e, mut lambda, mut d) = (e0, q / rho0, d0);
     for (&zk, &use_k) in zs[..k0].iter().zip(&mask[..k0]).rev() {
         e *= lambda;
         lambda *= q;

@@ -84,41 +84,61 @@ pub fn igcf_wide_prepared(
     let mid = c + start.center;
     let mut first = (mid - reach).ceil().max(0.0) as usize;
     let mut last = ((mid + reach).max(0.0) as usize).min(n - 1);
+    first = first.min(last);
     // At least the seed window: four usable samples on each side of the
     // centre (a narrow stripe with a wide saturated core has few within
-    // 2.5σ; IGCF's far flank samples are what stabilises its fit).
+    // 2.5σ; IGCF's far flank samples are what stabilises its fit). The
+    // mask is built once; the window is widened only when a side is short
+    // (the saturation rule tested once per sample: it is a third of the
+    // cost of this function otherwise).
     let usable = |i: usize| !excluded_by_saturation_rule(v, i, profile.saturation);
-    let count = |below: bool| {
-        (first..=last)
-            .filter(|&i| ((i as f64) < mid) == below && (i as f64) != mid && usable(i))
-            .count()
+    let side = |i: usize| (i as f64) < mid;
+    let on_side = |i: usize, below: bool| side(i) == below && (i as f64) != mid;
+    let (mut left, mut right) = (0usize, 0usize);
+    let mut stack = [false; STACK_SAMPLES];
+    let mut heap = Vec::new();
+    let mut fill = |first: usize, last: usize, mask: &mut [bool]| {
+        for (k, m) in mask.iter_mut().enumerate() {
+            let i = first + k;
+            *m = usable(i);
+            left += (*m && on_side(i, true)) as usize;
+            right += (*m && on_side(i, false)) as usize;
+        }
     };
-    let (mut left, mut right) = (count(true), count(false));
-    while left < 4 && first > 0 {
-        first -= 1;
-        left += usable(first) as usize;
+    let span = last - first + 1;
+    if span <= STACK_SAMPLES {
+        fill(first, last, &mut stack[..span]);
+    } else {
+        heap.resize(span, false);
+        fill(first, last, &mut heap);
     }
-    while right < 4 && last + 1 < n {
-        last += 1;
-        right += usable(last) as usize;
+    if left < 4 || right < 4 {
+        while left < 4 && first > 0 {
+            first -= 1;
+            left += usable(first) as usize;
+        }
+        while right < 4 && last + 1 < n {
+            last += 1;
+            right += usable(last) as usize;
+        }
+        let span = last - first + 1;
+        heap.clear();
+        heap.extend((first..=last).map(usable));
+        if span <= STACK_SAMPLES {
+            stack[..span].copy_from_slice(&heap);
+            heap.clear();
+        }
     }
     if last < first + 4 {
         return Err(SectionReject::TooFewUsable);
     }
-    let mut stack = [false; STACK_SAMPLES];
-    let mut heap = Vec::new();
     let span = last - first + 1;
-    let mask: &mut [bool] = if span <= STACK_SAMPLES {
-        &mut stack[..span]
+    let mask: &[bool] = if heap.is_empty() {
+        &stack[..span]
     } else {
-        heap.resize(span, false);
-        &mut heap
+        &heap
     };
-    let mut used = 0;
-    for (k, m) in mask.iter_mut().enumerate() {
-        *m = usable(first + k);
-        used += *m as usize;
-    }
+    let used = mask.iter().filter(|&&m| m).count();
     if used < 5 {
         return Err(SectionReject::TooFewUsable);
     }

@@ -151,6 +151,13 @@ pub fn segment_cross(
         v_cand = row_candidates(image, &rows, threshold, params);
     }
     let (h, v) = separate(&h_cand, &v_cand);
+    // Two parallel stripes are refused as such, whether or not a stripe
+    // of the other direction was found too.
+    for (line, direction) in [(&h, "horizontal"), (&v, "vertical")] {
+        if line.as_ref().is_some_and(|l| l.parallel) {
+            return Err(StripeError::ParallelStripes { direction });
+        }
+    }
     let (h, v) = match (h, v) {
         (None, None) => {
             return Err(StripeError::NoStripe {
@@ -165,11 +172,6 @@ pub fn segment_cross(
         (None, Some(_)) => return Err(StripeError::OneStripe { found: "vertical" }),
         (Some(h), Some(v)) => (h, v),
     };
-    for (line, direction) in [(&h, "horizontal"), (&v, "vertical")] {
-        if line.parallel {
-            return Err(StripeError::ParallelStripes { direction });
-        }
-    }
     let (h, v) = (h.stripe, v.stripe);
     // Two directions within 45° of the same axis are one stripe (or two
     // parallel ones), not a cross.
