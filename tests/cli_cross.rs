@@ -100,3 +100,45 @@ fn default_method_and_bad_inputs() {
     let out = poselab(&["cross", good.to_str().unwrap(), "--method", "nonsense"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn every_method_is_accepted_by_name_and_an_unknown_one_lists_them() {
+    use poselab::pipeline::stripe::CenterMethod;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("k0.png");
+    render_cross(&scene(BitDepth::Eight))
+        .unwrap()
+        .save_png(&path)
+        .unwrap();
+    let p = path.to_str().unwrap();
+    let help = String::from_utf8(poselab(&["cross", "--help"]).stdout).unwrap();
+    for m in CenterMethod::ALL {
+        let out = poselab(&["cross", p, "--method", m.name()]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}: {}",
+            m.name(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        // Steger and log-parabola are the loosest on this small saturated
+        // image (see finds_the_cross_in_8_and_16_bit_png): 0.1 px.
+        assert!(
+            (v["center"]["x"].as_f64().unwrap() - 161.3).abs() < 0.1,
+            "{}: {v}",
+            m.name()
+        );
+        assert!(help.contains(&format!("- {}:", m.name())), "{help}");
+    }
+    assert!(help.contains("[default: igcf-fused]"), "{help}");
+    let out = poselab(&["cross", p, "--method", "igcf-turbo"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let listed = CenterMethod::ALL.map(|m| m.name()).join(", ");
+    assert!(
+        err.contains("igcf-turbo") && err.contains(&format!("[possible values: {listed}]")),
+        "{err}"
+    );
+}

@@ -209,6 +209,27 @@ mod tests {
     }
 
     #[test]
+    fn every_pipeline_method_has_its_cli_name() {
+        use clap::ValueEnum;
+        let cli: Vec<(String, CenterMethod)> = MethodArg::value_variants()
+            .iter()
+            .map(|&m| {
+                (
+                    m.to_possible_value().unwrap().get_name().to_string(),
+                    m.into(),
+                )
+            })
+            .collect();
+        assert_eq!(cli.len(), CenterMethod::ALL.len());
+        for (name, method) in &cli {
+            assert_eq!(name, method.name());
+        }
+        for m in CenterMethod::ALL {
+            assert!(cli.iter().any(|(_, c)| *c == m), "{m:?} has no CLI name");
+        }
+    }
+
+    #[test]
     fn images_without_a_cross_are_bad_input() {
         let white = GrayImage::filled(64, 48, BitDepth::Eight, 255).unwrap();
         let e = cross_from_image("w.png", &white, &args(MethodArg::IgcfFused)).unwrap_err();
