@@ -116,6 +116,7 @@ fn sixteen_bit_cross_keeps_its_range() {
     scene.sensor.noise_gray *= 257.0;
     scene.sensor.gradient_x_gray_per_px *= 257.0;
     scene.sensor.gradient_y_gray_per_px *= 257.0;
+    scene.sensor.gradient_y_gray_per_px *= 257.0;
     let img = render_cross(&scene).unwrap();
     let r = find_cross(&img, &CrossParams::default()).unwrap();
     let t = scene.truth();
@@ -174,11 +175,25 @@ fn outliers_are_flagged() {
     assert!((r.geometry.center_y_px - scene.center_y_px).abs() < 0.01);
 }
 
+/// The error of `img` with the default method; every other method must
+/// give the same one (bad input is refused by the segmentation, before any
+/// section method runs, so no method can panic or return NaN on it).
 fn err_of(img: &GrayImage) -> StripeError {
-    match find_cross(img, &CrossParams::default()) {
+    let err = |method| match find_cross(
+        img,
+        &CrossParams {
+            method,
+            ..Default::default()
+        },
+    ) {
         Err(e) => e,
-        Ok(r) => panic!("expected an error, got {:?}", r.geometry),
+        Ok(r) => panic!("{method:?}: expected an error, got {:?}", r.geometry),
+    };
+    let e = err(CenterMethod::default());
+    for method in CenterMethod::ALL {
+        assert_eq!(err(method), e, "{method:?}");
     }
+    e
 }
 
 #[test]
@@ -200,6 +215,18 @@ fn noise_only_image_has_no_stripe() {
     scene.h_peak_gray = 0.0;
     scene.v_peak_gray = 0.0;
     scene.sensor.gradient_x_gray_per_px = 0.05;
+    let img = render_cross(&scene).unwrap();
+    assert!(
+        matches!(err_of(&img), StripeError::NoStripe { .. }),
+        "{:?}",
+        err_of(&img)
+    );
+    // The same at 16 bit.
+    scene.sensor.depth = BitDepth::Sixteen;
+    scene.sensor.background_gray *= 257.0;
+    scene.sensor.noise_gray *= 257.0;
+    scene.sensor.gradient_x_gray_per_px *= 257.0;
+    scene.sensor.gradient_y_gray_per_px *= 257.0;
     let img = render_cross(&scene).unwrap();
     assert!(
         matches!(err_of(&img), StripeError::NoStripe { .. }),
