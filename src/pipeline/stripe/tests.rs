@@ -116,7 +116,6 @@ fn sixteen_bit_cross_keeps_its_range() {
     scene.sensor.noise_gray *= 257.0;
     scene.sensor.gradient_x_gray_per_px *= 257.0;
     scene.sensor.gradient_y_gray_per_px *= 257.0;
-    scene.sensor.gradient_y_gray_per_px *= 257.0;
     let img = render_cross(&scene).unwrap();
     let r = find_cross(&img, &CrossParams::default()).unwrap();
     let t = scene.truth();
