@@ -97,7 +97,7 @@ pub fn igcf_wide_prepared(
     let (mut left, mut right) = (0usize, 0usize);
     let mut stack = [false; STACK_SAMPLES];
     let mut heap = Vec::new();
-    let mut fill = |first: usize, last: usize, mask: &mut [bool]| {
+    let mut fill = |first: usize, mask: &mut [bool]| {
         for (k, m) in mask.iter_mut().enumerate() {
             let i = first + k;
             *m = usable(i);
@@ -107,10 +107,10 @@ pub fn igcf_wide_prepared(
     };
     let span = last - first + 1;
     if span <= STACK_SAMPLES {
-        fill(first, last, &mut stack[..span]);
+        fill(first, &mut stack[..span]);
     } else {
         heap.resize(span, false);
-        fill(first, last, &mut heap);
+        fill(first, &mut heap);
     }
     if left < 4 || right < 4 {
         while left < 4 && first > 0 {
