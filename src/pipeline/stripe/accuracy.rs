@@ -31,7 +31,8 @@
 //!   Gaussian fit, log-parabola and Steger in centre *and* tilt in every
 //!   row (paired z −1.9 … −51, i.e. every one a win, most significant;
 //!   `comparison_table` asserts no loss beyond z 2.5). Against the seed's
-//!   IGCF it ties at σ = 1.5 and 3, wins at σ = 5 (z −3.0) and under
+//!   IGCF it ties at σ = 1.5 and 3 (its tilt is 1 % worse at σ = 1.5,
+//!   z +2.2, 0.00006° both), wins at σ = 5 (z −3.0) and under
 //!   speckle (−9), and is 2–5 % worse on the strong background gradient
 //!   (z +2.7 centre, +5.2 tilt): its extended window (IGCF-W) reaches
 //!   further into the flanks, where the background estimate errs more.
