@@ -30,7 +30,7 @@
 //!
 //! Pixel coordinates of ~1000 make the columns x², x, 1 of D differ by six
 //! orders of magnitude. Points are translated to their centroid and scaled so
-//! that their mean distance from it is √2; the fitted conic is mapped back by
+//! that their RMS distance from it is √2; the fitted conic is mapped back by
 //! [`Normalisation::denormalise`].
 //!
 //! The same constrained solver serves the point-line fit
@@ -51,32 +51,38 @@ pub struct Normalisation {
     pub mean_x: f64,
     /// Mean y of the data (px).
     pub mean_y: f64,
-    /// Scale factor (1/px) making the mean distance from the mean √2.
+    /// Scale factor (1/px) making the RMS distance from the mean √2.
     pub scale: f64,
 }
 
 impl Normalisation {
     /// The normalisation of a set of points, or `None` if they coincide.
-    pub fn of_points(points: impl Iterator<Item = (f64, f64)> + Clone) -> Option<Self> {
+    ///
+    /// Hartley's scaling with the RMS instead of the mean distance (both
+    /// condition the scatter matrix alike): one pass and one square root
+    /// instead of one per point, which was a tenth of a target's fit time.
+    /// The coordinates are ROI-local (tens of px), so `Σ(x²+y²)/n − |mean|²`
+    /// loses no significant digits.
+    pub fn of_points(points: impl Iterator<Item = (f64, f64)>) -> Option<Self> {
         let mut n = 0usize;
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for (x, y) in points.clone() {
+        let (mut sx, mut sy, mut s2) = (0.0, 0.0, 0.0);
+        for (x, y) in points {
             sx += x;
             sy += y;
+            s2 += x * x + y * y;
             n += 1;
         }
         if n == 0 {
             return None;
         }
-        let (mean_x, mean_y) = (sx / n as f64, sy / n as f64);
-        let mean_dist = points
-            .map(|(x, y)| ((x - mean_x).powi(2) + (y - mean_y).powi(2)).sqrt())
-            .sum::<f64>()
-            / n as f64;
-        (mean_dist > 1e-12 && mean_dist.is_finite()).then(|| Self {
+        let inv_n = 1.0 / n as f64;
+        let (mean_x, mean_y) = (sx * inv_n, sy * inv_n);
+        let mean_sq = (s2 * inv_n - (mean_x * mean_x + mean_y * mean_y)).max(0.0);
+        let rms_dist = mean_sq.sqrt();
+        (rms_dist > 1e-12 && rms_dist.is_finite()).then(|| Self {
             mean_x,
             mean_y,
-            scale: std::f64::consts::SQRT_2 / mean_dist,
+            scale: std::f64::consts::SQRT_2 / rms_dist,
         })
     }
 
