@@ -136,17 +136,27 @@ pub fn render_rig_images(
     seed: u64,
 ) -> Result<RigImages, RigImageError> {
     let truth = rig.image_crosses_exact(meas_from_fixture)?;
-    let mut images = Vec::with_capacity(3);
-    for id in ScreenId::ALL {
-        let scene = cross_scene(rig, id, &truth[id.index()], look, seed);
-        images.push(
-            render_cross(&scene).map_err(|source| RigImageError::Render { screen: id, source })?,
-        );
-    }
-    let images: [GrayImage; 3] = images.try_into().map_err(|_| {
-        RigImageError::Geometry(LaserCrossError::InvalidRig("three screens expected".into()))
-    })?;
-    Ok(RigImages { images, truth })
+    let scenes = ScreenId::ALL.map(|id| (id, cross_scene(rig, id, &truth[id.index()], look, seed)));
+    // The three cameras render on their own threads: each scene carries its
+    // own seed, so the images are the same as rendered one after another,
+    // and a frame of the default 2448x2048 rig takes a third of the time on
+    // three cores.
+    let rendered = std::thread::scope(|scope| {
+        let handles = scenes.map(|(id, scene)| (id, scope.spawn(move || render_cross(&scene))));
+        handles.map(|(id, handle)| {
+            // A panic in a renderer is re-raised here, as it would have been
+            // without the threads.
+            handle
+                .join()
+                .unwrap_or_else(|payload| std::panic::resume_unwind(payload))
+                .map_err(|source| RigImageError::Render { screen: id, source })
+        })
+    });
+    let [k, p, q] = rendered;
+    Ok(RigImages {
+        images: [k?, p?, q?],
+        truth,
+    })
 }
 
 /// A repeatability-like scatter about a taught pose (see the module doc).
@@ -242,5 +252,32 @@ mod tests {
         assert_ne!(s.pose(7), s.pose(8));
         let d = s.pose(7).translation.vector - s.taught().translation.vector;
         assert!(d.norm() < 0.03, "{d}");
+    }
+
+    #[test]
+    fn threaded_rendering_gives_the_sequential_images() {
+        let mut config = crate::pipeline::lasercross::rig::LaserCrossRig::default_rig();
+        for screen in &mut config.screens {
+            // A small camera keeps the test fast; the threading is the same.
+            screen.image_from_screen =
+                crate::pipeline::lasercross::image_from_screen::ImageFromScreen::square_on(
+                    320, 256, 2.0,
+                );
+        }
+        let rig = VirtualLaserCrossRig::new(
+            config,
+            &super::super::lasercross_rig::RigErrors::none(),
+            crate::pipeline::lasercross::inverse::CrossNoise::default(),
+            5,
+        )
+        .unwrap();
+        let pose = PoseScatter::typical(3).pose(2);
+        let look = CrossLook::default();
+        let frame = render_rig_images(&rig, &pose, &look, 9).unwrap();
+        for id in ScreenId::ALL {
+            let scene = cross_scene(&rig, id, &frame.truth[id.index()], &look, 9);
+            let alone = render_cross(&scene).unwrap();
+            assert_eq!(frame.images[id.index()], alone, "screen {id:?}");
+        }
     }
 }
