@@ -40,12 +40,15 @@ pub trait Presented {
 }
 
 impl<T: Presented + Send + 'static> ImageMeasurement<T> {
-    /// Starts `work` in the background (replacing a running job, whose
-    /// result is then dropped).
+    /// Starts `work` in the background; a running job is cancelled and its
+    /// result dropped.
     pub fn spawn<F>(&mut self, name: &str, repaint: impl Fn() + Send + Sync + 'static, work: F)
     where
         F: FnOnce(&JobContext) -> Result<T, JobError> + Send + 'static,
     {
+        if let Some(job) = &self.job {
+            job.cancel();
+        }
         self.job = Some(Job::spawn(name, repaint, work));
     }
 
