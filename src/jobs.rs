@@ -246,8 +246,20 @@ impl<T: Send + 'static> Job<T> {
 /// Polls the job in `slot` (if any): its result once it has finished,
 /// clearing the slot; `None` while it runs or when there is none.
 pub fn take_finished<T: Send + 'static>(slot: &mut Option<Job<T>>) -> Option<Result<T, JobError>> {
+    take_finished_tracking(slot, &mut Progress::default())
+}
+
+/// [`take_finished`] that also copies the running job's latest progress
+/// into `progress` (for a panel's own progress bar).
+pub fn take_finished_tracking<T: Send + 'static>(
+    slot: &mut Option<Job<T>>,
+    progress: &mut Progress,
+) -> Option<Result<T, JobError>> {
     match slot.as_mut()?.poll() {
-        JobState::Running(_) => None,
+        JobState::Running(p) => {
+            *progress = p;
+            None
+        }
         JobState::Finished(result) => {
             *slot = None;
             Some(result)

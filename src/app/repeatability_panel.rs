@@ -14,7 +14,7 @@ use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints, Points};
 use nalgebra::Vector3;
 
 use super::command::Command;
-use crate::jobs::{Job, JobError, JobState, Progress};
+use crate::jobs::{take_finished_tracking, Job, JobError, Progress};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::iso9283::Attained;
 use crate::pipeline::iso9283::{
@@ -315,20 +315,14 @@ impl RepeatabilityPanel {
             // a crash loses at most the current move.
             commands.push(Command::SaveQuietly);
         }
-        let Some(job) = &mut self.job else { return };
-        match job.poll() {
-            JobState::Running(p) => self.progress = p,
-            JobState::Finished(result) => {
-                self.job = None;
-                if self.drain(project) {
-                    commands.push(Command::SaveQuietly);
-                }
-                match result {
-                    Ok(outcome) => self.outcome = Some(outcome),
-                    Err(e) => self.error = Some(self.run_error(project, &e)),
-                }
+        if let Some(result) = take_finished_tracking(&mut self.job, &mut self.progress) {
+            if self.drain(project) {
+                commands.push(Command::SaveQuietly);
             }
-            JobState::Done => self.job = None,
+            match result {
+                Ok(outcome) => self.outcome = Some(outcome),
+                Err(e) => self.error = Some(self.run_error(project, &e)),
+            }
         }
     }
 

@@ -4,7 +4,7 @@
 //! and their tables: the calibration summary, §3.3 distance accuracy per
 //! method and target count, §3.4 6D accuracy per target set.
 
-use crate::jobs::{Job, JobError, JobState, JobStatus, Progress};
+use crate::jobs::{take_finished_tracking, Job, JobError, JobStatus, Progress};
 use crate::pipeline::targets::Method;
 use crate::sim::seed_experiments::{
     run_seed_experiments, DistanceReport, SeedExperimentError, SeedExperimentOptions,
@@ -78,16 +78,8 @@ impl SeedExperiments {
 
     /// Applies a finished run (each frame, whichever view is shown).
     pub fn poll(&mut self) {
-        let Some(job) = &mut self.job else {
-            return;
-        };
-        match job.poll() {
-            JobState::Running(p) => self.progress = p,
-            JobState::Finished(result) => {
-                self.job = None;
-                self.apply(result);
-            }
-            JobState::Done => self.job = None,
+        if let Some(result) = take_finished_tracking(&mut self.job, &mut self.progress) {
+            self.apply(result);
         }
     }
 

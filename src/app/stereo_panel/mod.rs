@@ -30,7 +30,7 @@ mod views;
 use egui::Color32;
 
 use super::camera_view::CameraView;
-use crate::jobs::{Job, JobState, Progress};
+use crate::jobs::{take_finished_tracking, Job, Progress};
 use crate::pipeline::targets::Method;
 
 pub use experiments::SeedExperiments;
@@ -132,16 +132,8 @@ impl StereoPanel {
     }
 
     fn poll(&mut self) {
-        let Some(job) = &mut self.job else {
-            return;
-        };
-        match job.poll() {
-            JobState::Running(p) => self.progress = p,
-            JobState::Finished(result) => {
-                self.job = None;
-                self.apply(result);
-            }
-            JobState::Done => self.job = None,
+        if let Some(result) = take_finished_tracking(&mut self.job, &mut self.progress) {
+            self.apply(result);
         }
     }
 
