@@ -127,14 +127,13 @@ impl TargetsPanel {
     /// Draws the tab; `camera_image` is the Camera view's image, if any.
     pub fn ui(&mut self, ui: &mut egui::Ui, camera_image: Option<Arc<GrayImage>>) {
         self.measurement.poll();
-        if self.measurement.is_untouched() {
-            let c = ui.ctx().clone();
-            self.measure_demo(move || c.request_repaint());
-        }
         let repaint = {
             let c = ui.ctx().clone();
             move || c.request_repaint()
         };
+        if self.measurement.is_untouched() {
+            self.measure_demo(repaint.clone());
+        }
         let labels = SourceLabels {
             render: "Render and locate",
             camera_image: "Locate in Camera view image",

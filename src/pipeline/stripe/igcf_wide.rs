@@ -159,13 +159,13 @@ mod tests {
     use super::*;
 
     fn profile(center: f64, sigma: f64, peak: f64, n: usize) -> Vec<u16> {
-        (0..n)
-            .map(|i| {
-                let d = i as f64 - center;
-                let v = 20.0 + 0.4 * i as f64 + peak * (-d * d / (2.0 * sigma * sigma)).exp();
-                v.round().clamp(0.0, 255.0) as u16
-            })
-            .collect()
+        crate::pipeline::stripe::profile::sloped_gaussian_profile(
+            (20.0, 0.4),
+            center,
+            sigma,
+            peak,
+            n,
+        )
     }
 
     #[test]

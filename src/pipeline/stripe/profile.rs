@@ -99,6 +99,19 @@ pub struct Prepared {
     pub zmax: f64,
 }
 
+impl Prepared {
+    /// The sample at the coarse centre and its background-free value `z`,
+    /// or [`SectionReject::NoSignal`] if it is not above the background:
+    /// where every centroid- and parabola-type estimator starts.
+    pub fn peak(&self, z: &[f64]) -> Result<(usize, f64), SectionReject> {
+        let p = round_index(self.center);
+        match z.get(p) {
+            Some(&zp) if zp > 0.0 => Ok((p, zp)),
+            _ => Err(SectionReject::NoSignal),
+        }
+    }
+}
+
 /// Which end of a section window the image border cut short.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Clip {
@@ -283,6 +296,27 @@ pub enum SectionReject {
     TooFewUsable,
     /// The fit failed or converged outside the window / to an absurd width.
     BadFit,
+}
+
+/// A section across a Gaussian stripe on a sloped background,
+/// `base_gray + slope_gray · i + peak · exp(−(i − centre)²/2σ²)`, rounded
+/// and clipped to 8 bits (tests of the per-section estimators).
+#[cfg(test)]
+pub fn sloped_gaussian_profile(
+    (base_gray, slope_gray): (f64, f64),
+    center: f64,
+    sigma: f64,
+    peak: f64,
+    n: usize,
+) -> Vec<u16> {
+    (0..n)
+        .map(|i| {
+            let d = i as f64 - center;
+            let v =
+                base_gray + slope_gray * i as f64 + peak * (-d * d / (2.0 * sigma * sigma)).exp();
+            v.round().clamp(0.0, 255.0) as u16
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -61,11 +61,7 @@ pub fn gray_gravity_prepared(
     prep: &Prepared,
     z: &[f64],
 ) -> Result<SectionCenter, SectionReject> {
-    let p = round_index(prep.center);
-    let zmax = z[p];
-    if zmax <= 0.0 {
-        return Err(SectionReject::NoSignal);
-    }
+    let (p, zmax) = prep.peak(z)?;
     // The stripe must not run into the window edge: the centroid would be cut.
     let (lo, hi) = contiguous_above(z, p, CUT_FRACTION * zmax).ok_or(SectionReject::BadFit)?;
     let (mut s0, mut s1) = (0.0, 0.0);
@@ -161,55 +157,44 @@ pub fn plain_gaussian_prepared(
     prep: &Prepared,
     z: &[f64],
 ) -> Result<SectionCenter, SectionReject> {
-    {
-        let p = round_index(prep.center);
-        let zmax = z[p];
-        if zmax <= 0.0 {
-            return Err(SectionReject::NoSignal);
-        }
-        let u: Vec<f64> = (0..z.len()).map(|i| i as f64 - p as f64).collect();
-        let cut = CUT_FRACTION * zmax;
-        let (us, zs): (Vec<f64>, Vec<f64>) = u
-            .iter()
-            .zip(z)
-            .filter(|(_, &zi)| zi > cut)
-            .map(|(&a, &b)| (a, b))
-            .unzip();
-        let start = log_parabola(&us, &zs).unwrap_or(GaussFit {
-            amplitude: zmax,
-            center: 0.0,
-            sigma: 2.0,
-            sigma_center: f64::INFINITY,
-            rms: f64::INFINITY,
-            converged: false,
-        });
-        let fit = refine_lm(&u, z, start, 30).ok_or(SectionReject::BadFit)?;
-        let half = 0.5 * z.len() as f64;
-        if fit.center.abs() > half || fit.sigma < 0.3 || fit.sigma > z.len() as f64 {
-            return Err(SectionReject::BadFit);
-        }
-        Ok(SectionCenter {
-            center_px: profile.start_px as f64 + p as f64 + fit.center,
-            width_px: fit.sigma,
-            amplitude_gray: fit.amplitude,
-            used: z.len() as u32,
-            saturated_excluded: 0,
-        })
+    let (p, zmax) = prep.peak(z)?;
+    let u: Vec<f64> = (0..z.len()).map(|i| i as f64 - p as f64).collect();
+    let cut = CUT_FRACTION * zmax;
+    let (us, zs): (Vec<f64>, Vec<f64>) = u
+        .iter()
+        .zip(z)
+        .filter(|(_, &zi)| zi > cut)
+        .map(|(&a, &b)| (a, b))
+        .unzip();
+    let start = log_parabola(&us, &zs).unwrap_or(GaussFit {
+        amplitude: zmax,
+        center: 0.0,
+        sigma: 2.0,
+        sigma_center: f64::INFINITY,
+        rms: f64::INFINITY,
+        converged: false,
+    });
+    let fit = refine_lm(&u, z, start, 30).ok_or(SectionReject::BadFit)?;
+    let half = 0.5 * z.len() as f64;
+    if fit.center.abs() > half || fit.sigma < 0.3 || fit.sigma > z.len() as f64 {
+        return Err(SectionReject::BadFit);
     }
+    Ok(SectionCenter {
+        center_px: profile.start_px as f64 + p as f64 + fit.center,
+        width_px: fit.sigma,
+        amplitude_gray: fit.amplitude,
+        used: z.len() as u32,
+        saturated_excluded: 0,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::stripe::profile::sloped_gaussian_profile;
 
     fn profile(center: f64, sigma: f64, peak: f64, n: usize) -> Vec<u16> {
-        (0..n)
-            .map(|i| {
-                let d = i as f64 - center;
-                let v = 15.0 + 0.3 * i as f64 + peak * (-d * d / (2.0 * sigma * sigma)).exp();
-                v.round().clamp(0.0, 255.0) as u16
-            })
-            .collect()
+        sloped_gaussian_profile((15.0, 0.3), center, sigma, peak, n)
     }
 
     #[test]

@@ -38,7 +38,7 @@
 
 use super::gauss_fit::GaussFit;
 use super::igcf::excluded_by_saturation_rule;
-use super::profile::{round_index, with_signal, Prepared, Profile, SectionCenter, SectionReject};
+use super::profile::{with_signal, Prepared, Profile, SectionCenter, SectionReject};
 use super::section_baselines::{contiguous_above, CUT_FRACTION};
 
 /// Fewest samples for the three-parameter fit (one degree of freedom left).
@@ -141,11 +141,10 @@ pub fn speckle_fit(profile: &Profile, prep: &Prepared, z: &[f64]) -> SpeckleFit 
     };
     // The peak and region of gray gravity, so that the fused default can
     // finish gray gravity from this pass's sums.
-    let p = round_index(prep.center);
-    let zp = z[p];
-    if zp <= 0.0 {
-        return fail(SectionReject::NoSignal);
-    }
+    let (p, zp) = match prep.peak(z) {
+        Ok(peak) => peak,
+        Err(e) => return fail(e),
+    };
     let Some((lo, hi)) = contiguous_above(z, p, CUT_FRACTION * zp) else {
         return fail(SectionReject::BadFit);
     };
