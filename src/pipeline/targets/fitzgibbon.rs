@@ -40,6 +40,7 @@ use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
 
 use super::conic::Conic;
 use super::edges::EdgePoint;
+use super::lanes::Lanes4;
 use super::scatter::{PointMoments, Scatter};
 use super::uncertainty::{conic_centre_covariance, scale_covariance};
 use super::{EllipseFit, FitError};
@@ -92,6 +93,15 @@ impl Normalisation {
         (
             (x - self.mean_x) * self.scale,
             (y - self.mean_y) * self.scale,
+        )
+    }
+
+    /// Four points in normalised coordinates.
+    #[inline(always)]
+    pub fn apply4<L: Lanes4>(&self, x: L, y: L) -> (L, L) {
+        (
+            (x - L::splat(self.mean_x)) * self.scale,
+            (y - L::splat(self.mean_y)) * self.scale,
         )
     }
 

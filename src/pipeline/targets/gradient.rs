@@ -14,27 +14,7 @@
 //! only when a larger ROI than before comes along.
 
 use super::detection::Roi;
-use super::ownership::Ownership;
 use crate::pipeline::image::GrayImage;
-
-/// A pixel with a significant gradient, in ROI-local coordinates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GradPixel {
-    /// Local column.
-    pub x: f64,
-    /// Local row.
-    pub y: f64,
-    /// Local column as an index.
-    pub col: u32,
-    /// Local row as an index.
-    pub row: u32,
-    /// Unit gradient x.
-    pub nx: f64,
-    /// Unit gradient y.
-    pub ny: f64,
-    /// |∇I| (gray/px).
-    pub mag: f64,
-}
 
 /// Gradient components and magnitude of one ROI, row-major, local indices.
 #[derive(Debug, Clone, Default)]
@@ -108,51 +88,6 @@ impl GradientField {
             max = mag.iter().fold(max, |acc, &v| acc.max(v));
         }
         self.max_mag = max;
-    }
-
-    /// Collects the pixels whose magnitude is at least `min_fraction` of the
-    /// ROI's maximum (and non-zero) into `out` (cleared first), with their
-    /// unit gradients: the input of the line and point-line fits. Pixels
-    /// that `owner` gives to a neighbour are left out.
-    pub fn strong_pixels(&self, min_fraction: f32, owner: &Ownership, out: &mut Vec<GradPixel>) {
-        out.clear();
-        let w = self.width();
-        let (x0, y0) = self.roi.map_or((0.0, 0.0), |r| (r.x0 as f64, r.y0 as f64));
-        let cut = (min_fraction * self.max_mag).max(f32::MIN_POSITIVE);
-        if w == 0 {
-            return;
-        }
-        let rows = self
-            .mag
-            .chunks_exact(w)
-            .zip(self.gx.chunks_exact(w))
-            .zip(self.gy.chunks_exact(w));
-        for (row, ((mags, gxs), gys)) in rows.enumerate() {
-            let y = row as f64;
-            for (col, ((&m, &gx), &gy)) in mags.iter().zip(gxs).zip(gys).enumerate() {
-                if m < cut {
-                    continue;
-                }
-                let x = col as f64;
-                if !(owner.is_alone() || owner.owns(x + x0, y + y0)) {
-                    continue;
-                }
-                let inv = 1.0 / m as f64;
-                let (nx, ny) = (gx as f64 * inv, gy as f64 * inv);
-                if !owner.faces_inwards(x + x0, y + y0, nx, ny) {
-                    continue;
-                }
-                out.push(GradPixel {
-                    x,
-                    y,
-                    col: col as u32,
-                    row: row as u32,
-                    nx,
-                    ny,
-                    mag: m as f64,
-                });
-            }
-        }
     }
 
     /// ROI width (0 before the first `compute`).

@@ -79,10 +79,13 @@ pub mod edges;
 pub mod fitzgibbon;
 pub mod gradient;
 pub mod heikkila;
+pub mod lanes;
+pub mod noise_propagation;
 pub mod ouellet;
 pub mod ownership;
 pub mod patraucean;
 pub mod scatter;
+pub mod strong_pixels;
 pub mod uncertainty;
 
 use std::fmt;
@@ -306,9 +309,9 @@ pub struct TargetWorkspace {
     field: gradient::GradientField,
     edges: Vec<EdgePoint>,
     edge_scratch: edges::EdgeScratch,
-    propagation: uncertainty::NoisePropagation,
+    propagation: noise_propagation::NoisePropagation,
     values: Vec<f64>,
-    strong: Vec<gradient::GradPixel>,
+    strong: strong_pixels::StrongPixels,
     neighbours: Vec<ownership::Disc>,
 }
 

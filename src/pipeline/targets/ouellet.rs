@@ -38,7 +38,7 @@
 //! covariance is therefore propagated from the pixel noise instead: the
 //! derivative of the solution with respect to each pixel's gradient
 //! direction and weight, pushed through the Sobel operator
-//! (`uncertainty::NoisePropagation`).
+//! (`noise_propagation.rs`).
 //!
 //! The seed's eq. (10) writes the point-line tangency rows with x_1, y_1 in
 //! every row; it means x_i, y_i (see `patraucean.rs`, which uses them).
@@ -55,9 +55,10 @@ use nalgebra::{Matrix3, Matrix5, Vector5};
 use super::conic::Conic;
 use super::detection::Roi;
 use super::fitzgibbon::Normalisation;
-use super::gradient::GradPixel;
+use super::lanes::{wide_fn, Lanes4};
+use super::noise_propagation::{pixel_ranges, NoisePropagation};
 use super::scatter::Scatter;
-use super::uncertainty::{pixel_ranges, NoisePropagation, V2};
+use super::strong_pixels::StrongPixels;
 use super::{EllipseFit, FitError};
 
 /// Fits the line ellipse to `pixels` (ROI-local, from
@@ -65,7 +66,7 @@ use super::{EllipseFit, FitError};
 /// given, the centre covariance is propagated from that pixel noise (gray
 /// levels) with `prop` (see `uncertainty.rs`).
 pub fn fit_line_ellipse(
-    pixels: &[GradPixel],
+    pixels: &StrongPixels,
     roi: Roi,
     noise_sigma: Option<f64>,
     prop: &mut NoisePropagation,
@@ -79,16 +80,19 @@ pub fn fit_line_ellipse(
     }
     // Weighted mean and mean distance (Ouellet's normalisation).
     let (mut sw, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
-    for p in pixels {
-        let wt = p.mag * p.mag;
+    let (xs, ys, mags) = (pixels.xs(), pixels.ys(), pixels.mags());
+    for ((&x, &y), &m) in xs.iter().zip(ys).zip(mags) {
+        let wt = m * m;
         sw += wt;
-        sx += wt * p.x;
-        sy += wt * p.y;
+        sx += wt * x;
+        sy += wt * y;
     }
     let (mx, my) = (sx / sw, sy / sw);
-    let sd: f64 = pixels
+    let sd: f64 = xs
         .iter()
-        .map(|p| p.mag * p.mag * ((p.x - mx).powi(2) + (p.y - my).powi(2)).sqrt())
+        .zip(ys)
+        .zip(mags)
+        .map(|((&x, &y), &m)| m * m * ((x - mx).powi(2) + (y - my).powi(2)).sqrt())
         .sum();
     let mean_dist = sd / sw;
     if mean_dist.is_nan() || mean_dist <= 1e-9 {
@@ -99,15 +103,7 @@ pub fn fit_line_ellipse(
         mean_y: my,
         scale: std::f64::consts::SQRT_2 / mean_dist,
     };
-    // Scatter of [a², ab, b², ac, bc, c²] with weight ‖g‖².
-    let mut sc = Scatter::default();
-    for p in pixels {
-        let (a, b) = (p.nx, p.ny);
-        let (u, v) = norm.apply(p.x, p.y);
-        let c = -(a * u + b * v);
-        sc.add(&[a * a, a * b, b * b, a * c, b * c, c * c], p.mag * p.mag);
-    }
-    let s = sc.matrix();
+    let s = line_scatter(pixels, &norm).matrix();
     let ata: Matrix5<f64> = s.fixed_view::<5, 5>(0, 0).into();
     let atb: Vector5<f64> = -Vector5::from_iterator(s.fixed_view::<5, 1>(0, 5).iter().copied());
     let chol = ata.cholesky().ok_or(FitError::Degenerate(
@@ -144,6 +140,22 @@ pub fn fit_line_ellipse(
     })
 }
 
+wide_fn! {
+    /// The scatter of the rows [a², ab, b², ac, bc, c²] with weight ‖g‖²,
+    /// four pixels at a time (`lanes.rs`).
+    fn line_scatter<L>(pixels: &StrongPixels, norm: &Normalisation) -> Scatter {
+        let mut sc = Scatter::<L>::default();
+        for first in pixels.group_starts() {
+            let p = pixels.group::<L>(first);
+            let (a, b) = (p.nx, p.ny);
+            let (u, v) = norm.apply4(p.x, p.y);
+            let c = -(a * u + b * v);
+            sc.add(&[a * a, a * b, b * b, a * c, b * c, c * c], p.mag * p.mag);
+        }
+        sc.reduce(pixels.len())
+    }
+}
+
 /// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
 ///
 /// The row r = [a², ab, b², ac, bc, c²] of the line l = (a, b, c) is the
@@ -151,7 +163,7 @@ pub fn fit_line_ellipse(
 /// evaluated as ½ l·∇(lᵀQl) and their derivatives with respect to the
 /// gradient direction as ∇(lᵀQl)·l′, without building r or r′.
 fn propagate(
-    pixels: &[GradPixel],
+    pixels: &StrongPixels,
     roi: Roi,
     norm: &Normalisation,
     inv: &Matrix5<f64>,
@@ -162,42 +174,100 @@ fn propagate(
     // to δ(Sθ̃) is G = −(rows 3, 4 of H⁻¹)/(2s); its sixth entry (the
     // fixed F) is 0.
     let k = -0.5 / norm.scale;
-    // The five rows' coefficients as 2-vectors (x and y of the centre); the
-    // sixth (the fixed F) is 0.
-    let g: [V2; 5] = std::array::from_fn(|j| V2([inv[(3, j)] * k, inv[(4, j)] * k]));
-    let [t0, t1, t2, t3, t4, t5] = *theta;
-    let (xs, ys) = pixel_ranges(pixels.iter().map(|p| (p.col, p.row)));
+    let gx: [f64; 5] = std::array::from_fn(|j| inv[(3, j)] * k);
+    let gy: [f64; 5] = std::array::from_fn(|j| inv[(4, j)] * k);
+    let (xs, ys) = pixel_ranges(pixels.cells());
     prop.reset(roi.width as usize, roi.height as usize, xs, ys);
-    for px in pixels {
-        let (a, b, m) = (px.nx, px.ny, px.mag);
-        let (u, v) = norm.apply(px.x, px.y);
-        let c = -(a * u + b * v);
-        // d/dφ of the line for n = (cos φ, sin φ).
-        let (da, db, dc) = (-b, a, b * u - a * v);
-        // ∇ of θ·r with respect to (a, b, c), θ·r = ½ l·∇ and its
-        // derivative ∇·l′.
-        let te = [
-            2.0 * t0 * a + t1 * b + t3 * c,
-            t1 * a + 2.0 * t2 * b + t4 * c,
-            t3 * a + t4 * b + 2.0 * t5 * c,
-        ];
-        let e = 0.5 * (a * te[0] + b * te[1] + c * te[2]);
-        let de = da * te[0] + db * te[1] + dc * te[2];
-        // The same for the two rows of G at once.
-        let tg = [
-            g[0] * (2.0 * a) + g[1] * b + g[3] * c,
-            g[1] * a + g[2] * (2.0 * b) + g[4] * c,
-            g[3] * a + g[4] * b,
-        ];
-        let gr = (tg[0] * a + tg[1] * b + tg[2] * c) * 0.5;
-        let gdr = tg[0] * da + tg[1] * db + tg[2] * dc;
-        // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m²,
-        // δm = n·δg, δφ = t·δg/m with t = (−b, a); G is linear, so apply
-        // it to r and r′ once.
-        let gm = gr * (2.0 * m * e);
+    spread(pixels, norm, &gx, &gy, theta, prop);
+}
+
+wide_fn! {
+    /// The per-pixel part of [`propagate`], four pixels at a time, for the
+    /// centre response rows `gx`, `gy`.
+    fn spread<L>(
+        pixels: &StrongPixels,
+        norm: &Normalisation,
+        gx: &[f64; 5],
+        gy: &[f64; 5],
+        theta: &[f64; 6],
+        prop: &mut NoisePropagation,
+    ) {
+        let [t0, t1, t2, t3, t4, t5] = *theta;
+        for first in pixels.group_starts() {
+            let px = pixels.group::<L>(first);
+            let (a, b, m) = (px.nx, px.ny, px.mag);
+            let (u, v) = norm.apply4(px.x, px.y);
+            let c = -(a * u + b * v);
+            // d/dφ of the line for n = (cos φ, sin φ).
+            let line = Line {
+                a,
+                b,
+                c,
+                da: -b,
+                db: a,
+                dc: b * u - a * v,
+            };
+            // ∇ of θ·r with respect to (a, b, c); θ·r = ½ l·∇ and its
+            // derivative ∇·l′.
+            let te = line.gradient(&[t0, t1, t2, t3, t4], t5);
+            let e = line.half_dot(&te);
+            let de = line.dot_derivative(&te);
+            let (ax_of_cx, ay_of_cx) = line.sensitivity(gx, e, de, m);
+            let (ax_of_cy, ay_of_cy) = line.sensitivity(gy, e, de, m);
+            prop.add_group(pixels, px.first, (ax_of_cx, ay_of_cx), (ax_of_cy, ay_of_cy));
+        }
+    }
+}
+
+/// Four pixels' lines l = (a, b, c) and their derivatives l′ with respect
+/// to the gradient direction.
+struct Line<L> {
+    a: L,
+    b: L,
+    c: L,
+    da: L,
+    db: L,
+    dc: L,
+}
+
+impl<L: Lanes4> Line<L> {
+    /// ∇_l (lᵀQl) for the dual conic's coefficients q = [A, B, C, D, E]
+    /// and F (`f`, zero for a response row).
+    #[inline(always)]
+    fn gradient(&self, q: &[f64; 5], f: f64) -> [L; 3] {
+        let &Self { a, b, c, .. } = self;
+        let [q0, q1, q2, q3, q4] = *q;
+        [
+            a * (2.0 * q0) + b * q1 + c * q3,
+            a * q1 + b * (2.0 * q2) + c * q4,
+            a * q3 + b * q4 + c * (2.0 * f),
+        ]
+    }
+
+    #[inline(always)]
+    fn half_dot(&self, g: &[L; 3]) -> L {
+        (self.a * g[0] + self.b * g[1] + self.c * g[2]) * 0.5
+    }
+
+    #[inline(always)]
+    fn dot_derivative(&self, g: &[L; 3]) -> L {
+        self.da * g[0] + self.db * g[1] + self.dc * g[2]
+    }
+
+    /// (∂c/∂g_x, ∂c/∂g_y) of one centre coordinate with response row `g`,
+    /// given θ·r (`e`), its derivative (`de`) and ‖g‖ (`m`).
+    ///
+    /// δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ, w = m², δm = n·δg,
+    /// δφ = t·δg/m with t = (−b, a); G is linear, so it is applied to r and
+    /// r′ once.
+    #[inline(always)]
+    fn sensitivity(&self, g: &[f64; 5], e: L, de: L, m: L) -> (L, L) {
+        let tg = self.gradient(g, 0.0);
+        let gr = self.half_dot(&tg);
+        let gdr = self.dot_derivative(&tg);
+        let gm = gr * (m * e * 2.0);
         let gphi = (gdr * e + gr * de) * m;
-        let ax = gm * a - gphi * b;
-        let ay = gm * b + gphi * a;
-        prop.add(px.col as usize, px.row as usize, ax, ay);
+        let (a, b) = (self.a, self.b);
+        (gm * a - gphi * b, gm * b + gphi * a)
     }
 }

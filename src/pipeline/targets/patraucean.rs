@@ -46,9 +46,11 @@ use super::edges::EdgePoint;
 use super::fitzgibbon::{
     finish_constrained_fit, point_row, solve_ellipse_constrained, Normalisation,
 };
-use super::gradient::GradPixel;
+use super::lanes::{wide_fn, Lanes4};
+use super::noise_propagation::{pixel_ranges, NoisePropagation};
 use super::scatter::{PointMoments, Scatter};
-use super::uncertainty::{constrained_centre_response, pixel_ranges, NoisePropagation, V2};
+use super::strong_pixels::StrongPixels;
+use super::uncertainty::constrained_centre_response;
 use super::{EllipseFit, FitError};
 use nalgebra::SMatrix;
 
@@ -103,7 +105,7 @@ pub fn fit_point_line_ellipse(points: &[EdgePoint]) -> Result<EllipseFit, FitErr
 /// residuals of the point rows measure the width of the edge band, not the
 /// noise.
 pub fn fit_point_line_region(
-    pixels: &[GradPixel],
+    pixels: &StrongPixels,
     roi: Roi,
     noise_sigma: Option<f64>,
     prop: &mut NoisePropagation,
@@ -114,20 +116,12 @@ pub fn fit_point_line_region(
             needed: 3,
         });
     }
-    let norm = Normalisation::of_points(pixels.iter().map(|p| (p.x, p.y)))
-        .ok_or(FitError::Degenerate("edge pixels coincide"))?;
-    let max2 = pixels.iter().map(|p| p.mag).fold(0.0, f64::max).powi(2);
-    // Point rows as moments, tangent rows (last entry 0) directly.
-    let (mut points, mut tangents) = (PointMoments::default(), Scatter::default());
+    let norm =
+        Normalisation::of_points(pixels.xs().iter().copied().zip(pixels.ys().iter().copied()))
+            .ok_or(FitError::Degenerate("edge pixels coincide"))?;
+    let max2 = pixels.mags().iter().copied().fold(0.0, f64::max).powi(2);
     let inv_max2 = 1.0 / max2;
-    for p in pixels {
-        let (x, y) = norm.apply(p.x, p.y);
-        let wt = p.mag * p.mag * inv_max2;
-        points.add(x, y, wt);
-        tangents.add_without_last(&tangent_row5(x, y, p.nx, p.ny), wt * TANGENT_WEIGHT);
-    }
-    let mut sc = points.scatter();
-    sc.add_scatter(&tangents);
+    let sc = region_scatter(pixels, &norm, inv_max2);
     let s = sc.matrix();
     let theta = solve_ellipse_constrained(&s)?;
     let mut ellipse = norm.denormalise(&Conic { theta }).to_ellipse()?;
@@ -145,62 +139,175 @@ pub fn fit_point_line_region(
     })
 }
 
-/// [`tangent_row`] without its last entry, which is always 0.
-#[inline]
-fn tangent_row5(x: f64, y: f64, nx: f64, ny: f64) -> [f64; 5] {
-    let (tx, ty) = (-ny, nx);
-    [tx * x, 0.5 * (tx * y + ty * x), ty * y, 0.5 * tx, 0.5 * ty]
+wide_fn! {
+    /// Σ w (r rᵀ + k q qᵀ) over `pixels` (w = m²/max², k =
+    /// [`TANGENT_WEIGHT`]): point rows as moments, tangent rows (last entry
+    /// 0) directly, four pixels at a time (`lanes.rs`).
+    fn region_scatter<L>(pixels: &StrongPixels, norm: &Normalisation, inv_max2: f64) -> Scatter {
+        let (mut points, mut tangents) = (PointMoments::<L>::default(), Scatter::<L>::default());
+        for first in pixels.group_starts() {
+            let p = pixels.group::<L>(first);
+            let (x, y) = norm.apply4(p.x, p.y);
+            let wt = p.mag * p.mag * inv_max2;
+            points.add(x, y, wt);
+            tangents.add_without_last(&tangent_row5(x, y, p.nx, p.ny), wt * TANGENT_WEIGHT);
+        }
+        let mut sc = points.reduce(pixels.len()).scatter();
+        sc.add_scatter(&tangents.reduce(pixels.len()));
+        sc
+    }
 }
 
-/// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
-///
-/// For a pixel at normalised p with unit gradient n, t = (−n_y, n_x), the
-/// three rows involved are the point row r, the tangent row q(t) and its
-/// derivative q′ = q(−n) with respect to the gradient direction. Their
-/// products with θ are F(p), ½∇F·t and −½∇F·n; their products with a row
-/// G_k of the centre response are the conic G_k evaluated at p (G_k·r) and
-/// U_k t_x + V_k t_y, −(U_k n_x + V_k n_y) with (U_k, V_k) = ½∇G_k(p), so
-/// no row is built.
-fn propagate(
-    pixels: &[GradPixel],
-    roi: Roi,
-    norm: &Normalisation,
-    g: &SMatrix<f64, 2, 6>,
-    theta: &[f64; 6],
-    inv_max2: f64,
-    prop: &mut NoisePropagation,
-) {
-    let [a, b, c, d, e, f] = *theta;
-    // The centre response as six 2-vectors, one per conic coefficient.
-    let [g0, g1, g2, g3, g4, g5]: [V2; 6] = std::array::from_fn(|i| V2([g[(0, i)], g[(1, i)]]));
-    let kw = TANGENT_WEIGHT;
-    let (xs, ys) = pixel_ranges(pixels.iter().map(|p| (p.col, p.row)));
-    prop.reset(roi.width as usize, roi.height as usize, xs, ys);
-    for p in pixels {
-        let (nx, ny, m) = (p.nx, p.ny, p.mag);
-        let (x, y) = norm.apply(p.x, p.y);
-        let (xx, xy, yy) = (x * x, x * y, y * y);
-        // θ·r, ½∇F, θ·q and θ·q′.
-        let ep = a * xx + b * xy + c * yy + d * x + e * y + f;
-        let fx = a * x + 0.5 * (b * y + d);
-        let fy = c * y + 0.5 * (b * x + e);
-        let eq = fy * nx - fx * ny;
-        let deq = -(fx * nx + fy * ny);
-        // The same for the two rows of G at once.
-        let gp = g0 * xx + g1 * xy + g2 * yy + g3 * x + g4 * y + g5;
-        let u = g0 * x + (g1 * y + g3) * 0.5;
-        let v = g2 * y + (g1 * x + g4) * 0.5;
+/// [`tangent_row`] without its last entry, which is always 0, for four
+/// pixels.
+#[inline(always)]
+fn tangent_row5<L: Lanes4>(x: L, y: L, nx: L, ny: L) -> [L; 5] {
+    let (tx, ty) = (-ny, nx);
+    [tx * x, (tx * y + ty * x) * 0.5, ty * y, tx * 0.5, ty * 0.5]
+}
+
+wide_fn! {
+    /// Feeds the centre's sensitivity to every pixel's gradient into `prop`.
+    ///
+    /// For a pixel at normalised p with unit gradient n, t = (−n_y, n_x), the
+    /// three rows involved are the point row r, the tangent row q(t) and its
+    /// derivative q′ = q(−n) with respect to the gradient direction. Their
+    /// products with θ are F(p), ½∇F·t and −½∇F·n; their products with a row
+    /// G_k of the centre response are the conic G_k evaluated at p (G_k·r) and
+    /// U_k t_x + V_k t_y, −(U_k n_x + V_k n_y) with (U_k, V_k) = ½∇G_k(p), so
+    /// no row is built.
+    fn propagate<L>(
+        pixels: &StrongPixels,
+        roi: Roi,
+        norm: &Normalisation,
+        g: &SMatrix<f64, 2, 6>,
+        theta: &[f64; 6],
+        inv_max2: f64,
+        prop: &mut NoisePropagation,
+    ) {
+        let [a, b, c, d, e, f] = *theta;
+        // The centre response's two rows, six coefficients each.
+        let gx: [f64; 6] = std::array::from_fn(|i| g[(0, i)]);
+        let gy: [f64; 6] = std::array::from_fn(|i| g[(1, i)]);
+        let kw = TANGENT_WEIGHT;
+        let (xs, ys) = pixel_ranges(pixels.cells());
+        prop.reset(roi.width as usize, roi.height as usize, xs, ys);
+        for first in pixels.group_starts() {
+            let p = pixels.group::<L>(first);
+            let (nx, ny, m) = (p.nx, p.ny, p.mag);
+            let (x, y) = norm.apply4(p.x, p.y);
+            let (xx, xy, yy) = (x * x, x * y, y * y);
+            // θ·r, ½∇F, θ·q and θ·q′.
+            let ep = xx * a + xy * b + yy * c + x * d + y * e + L::splat(f);
+            let fx = x * a + (y * b + L::splat(d)) * 0.5;
+            let fy = y * c + (x * b + L::splat(e)) * 0.5;
+            let eq = fy * nx - fx * ny;
+            let deq = -(fx * nx + fy * ny);
+            // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ with w = m²/max²,
+            // δm = n·δg, δφ = t·δg/m; G is linear, so it is applied to the
+            // three rows once, for each centre coordinate.
+            let dw = m * (2.0 * inv_max2);
+            let kphi = m * (kw * inv_max2);
+            let rows = RowsAt {
+                x,
+                y,
+                xx,
+                xy,
+                yy,
+                nx,
+                ny,
+            };
+            let terms = [ep, eq, deq, dw, kphi];
+            let (ax_of_cx, ay_of_cx) = rows.sensitivity(&gx, &terms);
+            let (ax_of_cy, ay_of_cy) = rows.sensitivity(&gy, &terms);
+            prop.add_group(pixels, p.first, (ax_of_cx, ay_of_cx), (ax_of_cy, ay_of_cy));
+        }
+    }
+}
+
+/// The quantities of four pixels that [`propagate`] evaluates the centre
+/// response's rows at.
+struct RowsAt<L> {
+    x: L,
+    y: L,
+    xx: L,
+    xy: L,
+    yy: L,
+    nx: L,
+    ny: L,
+}
+
+impl<L: Lanes4> RowsAt<L> {
+    /// (∂c/∂g_x, ∂c/∂g_y) of one centre coordinate whose response row is
+    /// `g`, given [θ·r, θ·q, θ·q′, w′, k w/m] (see [`propagate`]).
+    #[inline(always)]
+    fn sensitivity(&self, g: &[f64; 6], &[ep, eq, deq, dw, kphi]: &[L; 5]) -> (L, L) {
+        let Self {
+            x,
+            y,
+            xx,
+            xy,
+            yy,
+            nx,
+            ny,
+        } = *self;
+        let [g0, g1, g2, g3, g4, g5] = *g;
+        let gp = xx * g0 + xy * g1 + yy * g2 + x * g3 + y * g4 + L::splat(g5);
+        let u = x * g0 + (y * g1 + L::splat(g3)) * 0.5;
+        let v = y * g2 + (x * g1 + L::splat(g4)) * 0.5;
         let gq = v * nx - u * ny;
-        let gdq = (u * nx + v * ny) * -1.0;
-        // δ(w r rᵀθ) = w′e r δm + w (e r′ + (r′ᵀθ) r) δφ with w = m²/max²,
-        // δm = n·δg, δφ = t·δg/m; G is linear, so it is applied to the
-        // three rows once.
-        let dw = 2.0 * m * inv_max2;
-        let kphi = kw * m * inv_max2;
-        let gm = (gp * ep + gq * (kw * eq)) * dw;
+        let gdq = -(u * nx + v * ny);
+        let gm = (gp * ep + gq * eq * TANGENT_WEIGHT) * dw;
         let gphi = (gdq * eq + gq * deq) * kphi;
-        let ax = gm * nx - gphi * ny;
-        let ay = gm * ny + gphi * nx;
-        prop.add(p.col as usize, p.row as usize, ax, ay);
+        (gm * nx - gphi * ny, gm * ny + gphi * nx)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::pipeline::targets::lanes::force_baseline;
+    use crate::pipeline::targets::{detect_targets, fit_blob, Method, Params, TargetWorkspace};
+    use crate::sim::ellipse_render::{render_targets, EllipseSpec, RenderParams};
+
+    #[test]
+    fn every_lane_type_gives_the_same_bits() {
+        // `lanes.rs`: the SSE2 and AVX versions of the per-pixel loops run
+        // the same operations in the same order. 37 strong pixels or so per
+        // row of the ROI, so the last group of four is a filled one for
+        // some targets: three sizes.
+        for (k, a) in [5.3, 9.1, 14.0].into_iter().enumerate() {
+            let spec = EllipseSpec {
+                x: 30.3,
+                y: 29.6,
+                semi_major: a,
+                semi_minor: 0.85 * a,
+                angle_deg: 20.0,
+            };
+            let params = RenderParams {
+                noise_sigma: 2.0,
+                ..RenderParams::default()
+            };
+            let img = render_targets(64, 64, &[spec], &params, k as u64).expect("render");
+            let p = Params::default();
+            let blob = &detect_targets(&img, &p.detection).expect("detect")[0];
+            let mut ws = TargetWorkspace::default();
+            for m in [Method::Line, Method::PointLine] {
+                let wide = fit_blob(&img, blob, m, &p.fit, &mut ws).expect("fit");
+                force_baseline(true);
+                let base = fit_blob(&img, blob, m, &p.fit, &mut ws).expect("fit");
+                force_baseline(false);
+                let bits = |t: &crate::pipeline::targets::Target| {
+                    let cov = t.centre_cov_px2.expect("uncertainty on");
+                    [t.x, t.y, t.semi_major, t.semi_minor, cov[0], cov[1], cov[2]].map(f64::to_bits)
+                };
+                assert_eq!(bits(&wide), bits(&base), "{m} a {a}");
+                assert!(
+                    (wide.x - spec.x).abs() < 0.05,
+                    "{m}: {} vs {}",
+                    wide.x,
+                    spec.x
+                );
+            }
+        }
     }
 }

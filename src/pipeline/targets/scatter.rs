@@ -14,8 +14,17 @@
 //! given by the weighted moments m_pq = Σ w x^p y^q. [`PointMoments`]
 //! accumulates those (9 products and 15 additions per point instead of 21
 //! products and 21 additions) and expands them into a [`Scatter`].
+//!
+//! # Four rows at a time
+//!
+//! Both accumulators are generic over the [`Lane`] type: `f64` adds one
+//! row per call, a [`Lanes4`] type four rows (four pixels) per call into four sets of
+//! partial sums, which [`Scatter::reduce`] and [`PointMoments::reduce`] add
+//! up in a fixed order (`lanes.rs`).
 
 use nalgebra::Matrix6;
+
+use super::lanes::{Lane, Lanes4};
 
 /// The (row, column) of each of the 21 upper-triangle entries, row-major.
 const PAIRS: [(usize, usize); 21] = [
@@ -43,17 +52,18 @@ const PAIRS: [(usize, usize); 21] = [
 ];
 
 /// A symmetric 6x6 scatter matrix Σ w rrᵀ accumulated row by row (upper
-/// triangle only; no allocation).
+/// triangle only; no allocation), one row per call (`T = f64`) or four
+/// (`T: Lanes4`).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Scatter {
-    upper: [f64; 21],
+pub struct Scatter<T = f64> {
+    upper: [T; 21],
     rows: usize,
 }
 
-impl Scatter {
+impl<T: Lane> Scatter<T> {
     /// Adds the row `r` with weight `w`.
-    #[inline]
-    pub fn add(&mut self, r: &[f64; 6], w: f64) {
+    #[inline(always)]
+    pub fn add(&mut self, r: &[T; 6], w: T) {
         let [r0, r1, r2, r3, r4, r5] = *r;
         let [w0, w1, w2, w3, w4, w5] = r.map(|v| v * w);
         let u = &mut self.upper;
@@ -84,8 +94,8 @@ impl Scatter {
 
     /// Adds a row whose last entry is zero (the tangent rows of eq. 10):
     /// 15 products instead of 21.
-    #[inline]
-    pub fn add_without_last(&mut self, r: &[f64; 5], w: f64) {
+    #[inline(always)]
+    pub fn add_without_last(&mut self, r: &[T; 5], w: T) {
         let [r0, r1, r2, r3, r4] = *r;
         let [w0, w1, w2, w3, w4] = r.map(|v| v * w);
         let u = &mut self.upper;
@@ -106,7 +116,20 @@ impl Scatter {
         u[18] += w4 * r4;
         self.rows += 1;
     }
+}
 
+impl<T: Lanes4> Scatter<T> {
+    /// The sum of the four lanes' matrices, as `rows` rows (the number of
+    /// real pixels among the groups of four added).
+    pub fn reduce(&self, rows: usize) -> Scatter {
+        Scatter {
+            upper: self.upper.map(T::sum),
+            rows,
+        }
+    }
+}
+
+impl Scatter {
     /// Adds another scatter matrix (stacking design matrices, eq. 12).
     pub fn add_scatter(&mut self, other: &Scatter) {
         for (a, b) in self.upper.iter_mut().zip(other.upper.iter()) {
@@ -134,10 +157,10 @@ impl Scatter {
 /// Weighted moments m_pq = Σ w x^p y^q, p + q ≤ 4, of point rows (see the
 /// module essay).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct PointMoments {
+pub struct PointMoments<T = f64> {
     /// [m00, m10, m01, m20, m11, m02, m30, m21, m12, m03, m40, m31, m22,
     /// m13, m04].
-    m: [f64; 15],
+    m: [T; 15],
     rows: usize,
 }
 
@@ -152,10 +175,10 @@ const POINT_MONOMIAL: [usize; 21] = [
     0, // 1
 ];
 
-impl PointMoments {
+impl<T: Lane> PointMoments<T> {
     /// Adds the point (x, y) (normalised coordinates) with weight `w`.
-    #[inline]
-    pub fn add(&mut self, x: f64, y: f64, w: f64) {
+    #[inline(always)]
+    pub fn add(&mut self, x: T, y: T, w: T) {
         let (wx, wy) = (w * x, w * y);
         let (wxx, wxy, wyy) = (wx * x, wx * y, wy * y);
         let (wxxx, wxxy, wxyy, wyyy) = (wxx * x, wxx * y, wxy * y, wyy * y);
@@ -179,7 +202,19 @@ impl PointMoments {
         self.m = std::array::from_fn(|k| self.m[k] + terms[k]);
         self.rows += 1;
     }
+}
 
+impl<T: Lanes4> PointMoments<T> {
+    /// The sum of the four lanes' moments, as `rows` points.
+    pub fn reduce(&self, rows: usize) -> PointMoments {
+        PointMoments {
+            m: self.m.map(T::sum),
+            rows,
+        }
+    }
+}
+
+impl PointMoments {
     /// The scatter matrix Σ w r rᵀ of the point rows.
     pub fn scatter(&self) -> Scatter {
         Scatter {
