@@ -14,6 +14,7 @@
 //! only when a larger ROI than before comes along.
 
 use super::detection::Roi;
+use super::lanes::wide_fn;
 use crate::pipeline::image::GrayImage;
 
 /// Gradient components and magnitude of one ROI, row-major, local indices.
@@ -57,36 +58,14 @@ impl GradientField {
                 row[w - 1] = 0.0;
             }
         }
-        let stride = image.width() as usize;
-        let data = image.data();
-        let base = roi.y0 as usize * stride + roi.x0 as usize;
-        // The interior of each row as equal-length slices, so that the
-        // compiler drops the bounds checks and vectorises the row.
-        let m = w - 2;
-        let mut max = 0.0f32;
-        for y in 1..h - 1 {
-            let row = |dy: usize| &data[base + (y + dy - 1) * stride..][..w];
-            let (r0, r1, r2) = (row(0), row(1), row(2));
-            let (a, b, c) = (&r0[..m], &r0[1..m + 1], &r0[2..m + 2]);
-            let (d, f) = (&r1[..m], &r1[2..m + 2]);
-            let (g, hh, i) = (&r2[..m], &r2[1..m + 1], &r2[2..m + 2]);
-            let k = y * w + 1;
-            let gx = &mut self.gx[k..k + m];
-            let gy = &mut self.gy[k..k + m];
-            let mag = &mut self.mag[k..k + m];
-            for j in 0..m {
-                let (a, b, c) = (a[j] as i32, b[j] as i32, c[j] as i32);
-                let (d, f) = (d[j] as i32, f[j] as i32);
-                let (g, hh, i) = (g[j] as i32, hh[j] as i32, i[j] as i32);
-                let sx = (c + 2 * f + i) - (a + 2 * d + g);
-                let sy = (g + 2 * hh + i) - (a + 2 * b + c);
-                let (fx, fy) = (sx as f32 * 0.125, sy as f32 * 0.125);
-                gx[j] = fx;
-                gy[j] = fy;
-                mag[j] = (fx * fx + fy * fy).sqrt();
-            }
-            max = mag.iter().fold(max, |acc, &v| acc.max(v));
-        }
+        let rows = SobelRows {
+            data: image.data(),
+            stride: image.width() as usize,
+            base: roi.y0 as usize * image.width() as usize + roi.x0 as usize,
+            width: w,
+            height: h,
+        };
+        let max = sobel_interior(&rows, &mut self.gx, &mut self.gy, &mut self.mag);
         self.max_mag = max;
     }
 
@@ -116,6 +95,61 @@ impl GradientField {
         let m = &self.mag;
         (m[k] * (1.0 - fx) + m[k + 1] * fx) * (1.0 - fy)
             + (m[k + w] * (1.0 - fx) + m[k + w + 1] * fx) * fy
+    }
+}
+
+/// Where a ROI's samples are: `data[base + y * stride + x]` for local
+/// (x, y) in `width` x `height`.
+struct SobelRows<'a> {
+    data: &'a [u16],
+    stride: usize,
+    base: usize,
+    width: usize,
+    height: usize,
+}
+
+wide_fn! {
+    /// Sobel/8 gradient and magnitude of the ROI's interior pixels into the
+    /// row-major buffers; returns the largest magnitude.
+    fn sobel_interior(rows: &SobelRows, gx: &mut [f32], gy: &mut [f32], mag: &mut [f32]) -> f32 {
+        let SobelRows {
+            data,
+            stride,
+            base,
+            width: w,
+            height: h,
+        } = *rows;
+        // The interior of each row as equal-length slices, so that the
+        // compiler drops the bounds checks and vectorises the row.
+        let m = w - 2;
+        // Magnitudes are never negative, and the bits of non-negative
+        // floats order as the floats do: an integer maximum, which
+        // vectorises (a float maximum does not, because of NaN rules).
+        let mut max_bits = 0u32;
+        for y in 1..h - 1 {
+            let row = |dy: usize| &data[base + (y + dy - 1) * stride..][..w];
+            let (r0, r1, r2) = (row(0), row(1), row(2));
+            let (a, b, c) = (&r0[..m], &r0[1..m + 1], &r0[2..m + 2]);
+            let (d, f) = (&r1[..m], &r1[2..m + 2]);
+            let (g, hh, i) = (&r2[..m], &r2[1..m + 1], &r2[2..m + 2]);
+            let k = y * w + 1;
+            let gx = &mut gx[k..k + m];
+            let gy = &mut gy[k..k + m];
+            let mag = &mut mag[k..k + m];
+            for j in 0..m {
+                let (a, b, c) = (a[j] as i32, b[j] as i32, c[j] as i32);
+                let (d, f) = (d[j] as i32, f[j] as i32);
+                let (g, hh, i) = (g[j] as i32, hh[j] as i32, i[j] as i32);
+                let sx = (c + 2 * f + i) - (a + 2 * d + g);
+                let sy = (g + 2 * hh + i) - (a + 2 * b + c);
+                let (fx, fy) = (sx as f32 * 0.125, sy as f32 * 0.125);
+                gx[j] = fx;
+                gy[j] = fy;
+                mag[j] = (fx * fx + fy * fy).sqrt();
+            }
+            max_bits = mag.iter().fold(max_bits, |acc, v| acc.max(v.to_bits()));
+        }
+        f32::from_bits(max_bits)
     }
 }
 

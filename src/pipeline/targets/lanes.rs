@@ -63,6 +63,30 @@ macro_rules! wide_fn {
             body::<lanes::F4>($($arg),*)
         }
     };
+    // Without a lane type: a loop the compiler vectorises by itself, over
+    // wider registers in the AVX2 version.
+    (
+        $(#[$meta:meta])*
+        $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block
+    ) => {
+        $(#[$meta])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $(-> $ret)? $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    body($($arg),*)
+                }
+                if $crate::pipeline::targets::lanes::use_avx2() {
+                    // SAFETY: the CPU supports AVX2 (`use_avx2` checked).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
 }
 pub(crate) use wide_fn;
 
@@ -113,6 +137,8 @@ pub trait Lanes4: Lane + Neg<Output = Self> {
     fn from_array(a: [f64; 4]) -> Self;
     /// The lanes as an array.
     fn to_array(self) -> [f64; 4];
+    /// Lanes 0 and 1 swapped, and 2 and 3: [l1, l0, l3, l2].
+    fn swap_pairs(self) -> Self;
     /// The sum of the four lanes, always as (l0 + l1) + (l2 + l3).
     #[inline(always)]
     fn sum(self) -> f64 {
@@ -217,6 +243,11 @@ impl Lanes4 for F4 {
     fn to_array(self) -> [f64; 4] {
         self.0
     }
+    #[inline(always)]
+    fn swap_pairs(self) -> Self {
+        let [a, b, c, d] = self.0;
+        F4([b, a, d, c])
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -247,7 +278,7 @@ mod x86 {
     /// Implements the lane traits for one of the types, given its
     /// lane-wise binary operation `$bin(a, b, op)`, splat, load and store.
     macro_rules! x86_lanes {
-        ($t:ident, $bin:ident, $splat:expr, $load:expr, $store:expr) => {
+        ($t:ident, $bin:ident, $splat:expr, $load:expr, $store:expr, $swap:expr) => {
             impl Default for $t {
                 #[inline(always)]
                 fn default() -> Self {
@@ -310,6 +341,10 @@ mod x86 {
                 fn to_array(self) -> [f64; 4] {
                     $store(self)
                 }
+                #[inline(always)]
+                fn swap_pairs(self) -> Self {
+                    $swap(self)
+                }
             }
         };
     }
@@ -360,7 +395,8 @@ mod x86 {
                 _mm_storeu_pd(out.as_mut_ptr().add(2), v.1);
             }
             out
-        }
+        },
+        |v: Sse4| unsafe { Sse4(_mm_shuffle_pd::<1>(v.0, v.0), _mm_shuffle_pd::<1>(v.1, v.1)) }
     );
 
     x86_lanes!(
@@ -373,7 +409,8 @@ mod x86 {
             // SAFETY: `out` holds the four f64 of one store.
             unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v.0) };
             out
-        }
+        },
+        |v: Avx4| unsafe { Avx4(_mm256_permute_pd::<0b0101>(v.0)) }
     );
 }
 
@@ -382,7 +419,7 @@ mod tests {
     use super::*;
 
     /// Runs the same arithmetic on one lane type.
-    fn exercise<L: Lanes4>(a: [f64; 4], b: [f64; 4]) -> [[f64; 4]; 7] {
+    fn exercise<L: Lanes4>(a: [f64; 4], b: [f64; 4]) -> [[f64; 4]; 8] {
         let (x, y) = (L::from_array(a), L::from_array(b));
         let mut acc = L::default();
         acc += x * y;
@@ -395,6 +432,7 @@ mod tests {
             (-x).to_array(),
             acc.to_array(),
             [acc.sum(), L::splat(1.5).sum(), 0.0, 0.0],
+            x.swap_pairs().to_array(),
         ]
     }
 
@@ -404,14 +442,15 @@ mod tests {
         let b = [0.1, 3.0, -1.0 / 7.0, 2.0];
         let reference = exercise::<F4>(a, b);
         assert_eq!(reference[6][1], 6.0);
+        assert_eq!(reference[7], [a[1], a[0], a[3], a[2]]);
         assert_eq!(reference[4][3].to_bits(), 0.0f64.to_bits());
         #[cfg(target_arch = "x86_64")]
         {
-            let bits = |r: [[f64; 4]; 7]| r.map(|row| row.map(f64::to_bits));
+            let bits = |r: [[f64; 4]; 8]| r.map(|row| row.map(f64::to_bits));
             assert_eq!(bits(exercise::<Sse4>(a, b)), bits(reference));
             if std::arch::is_x86_feature_detected!("avx2") {
                 #[target_feature(enable = "avx2")]
-                unsafe fn with_avx(a: [f64; 4], b: [f64; 4]) -> [[f64; 4]; 7] {
+                unsafe fn with_avx(a: [f64; 4], b: [f64; 4]) -> [[f64; 4]; 8] {
                     exercise::<Avx4>(a, b)
                 }
                 // SAFETY: the CPU has AVX2, checked just above.

@@ -47,7 +47,7 @@
 
 use nalgebra::Matrix2;
 
-use super::lanes::{Lanes4, V2};
+use super::lanes::{wide_fn, Lanes4, V2};
 use super::strong_pixels::StrongPixels;
 
 /// The accumulator of the d_k (see the module essay), reused from target
@@ -193,21 +193,43 @@ impl NoisePropagation {
     /// zeroed for the next [`NoisePropagation::reset`].
     pub fn covariance(&mut self, noise_sigma: f64) -> Option<Matrix2<f64>> {
         self.spread();
-        let (mut sq, mut sxy) = (V2::default(), 0.0);
-        let [x0, x1, y0, y1] = self.touched;
-        if self.dirty && x0 < x1 {
-            for row in self.d.chunks_exact_mut(self.width).take(y1).skip(y0) {
-                for cell in &mut row[x0..x1] {
-                    let V2([a, b]) = std::mem::take(cell);
-                    sq += V2([a * a, b * b]);
-                    sxy += a * b;
-                }
-            }
-        }
+        let [x0, x1, _, _] = self.touched;
+        let [sxx, sxy, syy] = if self.dirty && x0 < x1 {
+            sum_and_clear(&mut self.d, self.width, self.touched)
+        } else {
+            [0.0; 3]
+        };
         self.dirty = false;
         let v = noise_sigma * noise_sigma;
-        let cov = Matrix2::new(sq.0[0], sxy, sxy, sq.0[1]) * v;
+        let cov = Matrix2::new(sxx, sxy, sxy, syy) * v;
         cov.iter().all(|x| x.is_finite()).then_some(cov)
+    }
+}
+
+wide_fn! {
+    /// [Σ d_x², Σ d_x d_y, Σ d_y²] over the rectangle `[x0, x1, y0, y1]` of
+    /// the map `d` (row length `width`), which it zeroes; two cells at a
+    /// time (`lanes.rs`), the products d_x d_y from the lanes swapped in
+    /// pairs.
+    fn sum_and_clear<L>(d: &mut [V2], width: usize, rect: [usize; 4]) -> [f64; 3] {
+        let [x0, x1, y0, y1] = rect;
+        let (mut sq, mut cross) = (L::default(), L::default());
+        let mut rest = [0.0; 3];
+        for row in d.chunks_exact_mut(width).take(y1).skip(y0) {
+            let mut pairs = row[x0..x1].chunks_exact_mut(2);
+            for pair in &mut pairs {
+                let v = L::from_array([pair[0].0[0], pair[0].0[1], pair[1].0[0], pair[1].0[1]]);
+                sq += v * v;
+                cross += v * v.swap_pairs();
+                pair.fill(V2::default());
+            }
+            for cell in pairs.into_remainder() {
+                let V2([a, b]) = std::mem::take(cell);
+                rest = [rest[0] + a * a, rest[1] + a * b, rest[2] + b * b];
+            }
+        }
+        let ([sq0, sq1, sq2, sq3], [c0, _, c2, _]) = (sq.to_array(), cross.to_array());
+        [(sq0 + sq2) + rest[0], (c0 + c2) + rest[1], (sq1 + sq3) + rest[2]]
     }
 }
 
