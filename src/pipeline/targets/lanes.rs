@@ -250,8 +250,10 @@ impl Lanes4 for F4 {
     }
 }
 
+// Crate-visible only: an Avx4 made outside `wide_fn!`'s AVX2 function
+// could execute AVX instructions on a CPU without them.
 #[cfg(target_arch = "x86_64")]
-pub use x86::{Avx4, Sse4};
+pub(crate) use x86::{Avx4, Sse4};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {

@@ -28,8 +28,8 @@
 //! 3. A [`TargetReport`]: one [`Target`] per blob with centre, axes, angle,
 //!    area, 1-sigma centre uncertainty (residual-based for the point fits,
 //!    propagated from the pixel noise for the centroid and the gradient
-//!    methods, `uncertainty.rs`) and the partial flag; per-target failures become
-//!    warnings, not an aborted frame.
+//!    methods, `uncertainty.rs`, `noise_propagation.rs`) and the partial
+//!    flag; per-target failures become warnings, not an aborted frame.
 //!
 //! Conic ↔ ellipse conversions and the rejection of non-ellipses live in
 //! `conic.rs`.
@@ -44,14 +44,16 @@
 //!
 //! Detection looks at every fourth row once; everything else happens in
 //! the ROIs with buffers owned by a reusable [`TargetWorkspace`], so a frame
-//! allocates a handful of vectors, never one per target. The fits spend
-//! their time in the scatter matrices (`scatter.rs`, written out) and the
-//! noise propagation of the centre covariance (`uncertainty.rs`: eight
-//! neighbour updates per pixel, only the touched rectangle summed and
-//! cleared). Per 14 px target the point-line fit with its covariance costs
-//! 231k instructions (callgrind; 121k without the covariance, 404k before
-//! these changes); `cargo bench --bench targets` gives the times, and the
-//! README has the latest run.
+//! allocates a handful of vectors, never one per target. The gradient fits
+//! spend their time in per-pixel loops — the scatter matrices (`scatter.rs`,
+//! written out) and the noise propagation of the centre covariance
+//! (`noise_propagation.rs`: three map updates per pixel along runs, only the
+//! touched rectangle summed and cleared) — which run four pixels at a time
+//! in SSE2 or AVX2 registers (`lanes.rs`, chosen at run time, identical
+//! results). Per 14 px target the point-line fit with its covariance costs
+//! 165k instructions (callgrind; 90k without the covariance, 231k and 404k
+//! before the last two rounds of changes); `cargo bench --bench targets`
+//! gives the times, and the README has the latest run.
 //!
 //! # Accuracy (synthetic, `accuracy_tests.rs`)
 //!
@@ -65,7 +67,7 @@
 //! | point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0739 |
 //! | corrected-point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0734 |
 //! | line | 0.0025 | 0.0038 | 0.0062 | 0.0110 | 0.0236 |
-//! | point-line | 0.0019 | 0.0029 | 0.0050 | 0.0098 | 0.0213 |
+//! | point-line | 0.0019 | 0.0029 | 0.0049 | 0.0098 | 0.0213 |
 //!
 //! The predicted 1-sigma of line and point-line tracks the real error
 //! within 0.86–1.10, centroid 0.90–1.07, point 0.75–0.88.

@@ -64,7 +64,7 @@ use super::{EllipseFit, FitError};
 /// Fits the line ellipse to `pixels` (ROI-local, from
 /// [`GradientField::strong_pixels`]) of the ROI `roi`. If `noise_sigma` is
 /// given, the centre covariance is propagated from that pixel noise (gray
-/// levels) with `prop` (see `uncertainty.rs`).
+/// levels) with `prop` (see `noise_propagation.rs`).
 pub fn fit_line_ellipse(
     pixels: &StrongPixels,
     roi: Roi,
@@ -178,13 +178,13 @@ fn propagate(
     let gy: [f64; 5] = std::array::from_fn(|j| inv[(4, j)] * k);
     let (xs, ys) = pixel_ranges(pixels.cells());
     prop.reset(roi.width as usize, roi.height as usize, xs, ys);
-    spread(pixels, norm, &gx, &gy, theta, prop);
+    add_sensitivities(pixels, norm, &gx, &gy, theta, prop);
 }
 
 wide_fn! {
     /// The per-pixel part of [`propagate`], four pixels at a time, for the
     /// centre response rows `gx`, `gy`.
-    fn spread<L>(
+    fn add_sensitivities<L>(
         pixels: &StrongPixels,
         norm: &Normalisation,
         gx: &[f64; 5],

@@ -18,9 +18,9 @@
 //! # Four rows at a time
 //!
 //! Both accumulators are generic over the [`Lane`] type: `f64` adds one
-//! row per call, a [`Lanes4`] type four rows (four pixels) per call into four sets of
-//! partial sums, which [`Scatter::reduce`] and [`PointMoments::reduce`] add
-//! up in a fixed order (`lanes.rs`).
+//! row per call, a [`Lanes4`] type four rows (four pixels) per call into
+//! four sets of partial sums, which [`Scatter::reduce`] and
+//! [`PointMoments::reduce`] add up in a fixed order (`lanes.rs`).
 
 use nalgebra::Matrix6;
 
