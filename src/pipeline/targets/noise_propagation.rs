@@ -63,16 +63,21 @@ pub struct NoisePropagation {
     /// Set by `reset`, cleared by `covariance` (which zeroes what it reads).
     dirty: bool,
     /// The pixels added since `reset`, in the order given.
-    pixels: Vec<Sensitivity>,
+    groups: Vec<Group>,
 }
 
-/// One pixel handed to [`NoisePropagation::add`].
+/// Up to four pixels handed over together, as the fits compute them.
 #[derive(Debug, Clone, Copy)]
-struct Sensitivity {
-    col: u32,
-    row: u32,
-    ax: V2,
-    ay: V2,
+struct Group {
+    cols: [u32; 4],
+    rows: [u32; 4],
+    /// How many of the four are pixels.
+    len: usize,
+    /// Per pixel: a^x and a^y of the centre's x, then of its y.
+    ax_of_cx: [f64; 4],
+    ay_of_cx: [f64; 4],
+    ax_of_cy: [f64; 4],
+    ay_of_cy: [f64; 4],
 }
 
 /// The (p, q, u, v) of a pixel (see the module essay).
@@ -97,7 +102,7 @@ impl NoisePropagation {
         self.width = width;
         self.height = height;
         self.dirty = true;
-        self.pixels.clear();
+        self.groups.clear();
         // The 3x3 neighbourhoods of the pixels, clipped to the ROI.
         self.touched = [
             xs.0.saturating_sub(1),
@@ -112,17 +117,19 @@ impl NoisePropagation {
     /// ranges given to [`NoisePropagation::reset`] and have its full 3x3
     /// neighbourhood in the ROI (others are ignored). Any order is right;
     /// row-major order is fastest.
-    #[inline]
     pub fn add(&mut self, x: usize, y: usize, ax: V2, ay: V2) {
-        let [tx0, tx1, ty0, ty1] = self.touched;
-        if x <= tx0 || x + 1 >= tx1 || y <= ty0 || y + 1 >= ty1 {
-            return;
-        }
-        self.pixels.push(Sensitivity {
-            col: x as u32,
-            row: y as u32,
-            ax,
-            ay,
+        let (x, y) = (
+            x.min(u32::MAX as usize) as u32,
+            y.min(u32::MAX as usize) as u32,
+        );
+        self.groups.push(Group {
+            cols: [x, 0, 0, 0],
+            rows: [y, 0, 0, 0],
+            len: 1,
+            ax_of_cx: [ax.0[0], 0.0, 0.0, 0.0],
+            ay_of_cx: [ay.0[0], 0.0, 0.0, 0.0],
+            ax_of_cy: [ax.0[1], 0.0, 0.0, 0.0],
+            ay_of_cy: [ay.0[1], 0.0, 0.0, 0.0],
         });
     }
 
@@ -137,56 +144,54 @@ impl NoisePropagation {
         of_cx: (L, L),
         of_cy: (L, L),
     ) {
-        let [ax_of_cx, ay_of_cx, ax_of_cy, ay_of_cy] =
-            [of_cx.0, of_cx.1, of_cy.0, of_cy.1].map(L::to_array);
-        for (i, (col, row)) in pixels.positions(first) {
-            let ax = V2([ax_of_cx[i], ax_of_cy[i]]);
-            let ay = V2([ay_of_cx[i], ay_of_cy[i]]);
-            self.add(col, row, ax, ay);
-        }
+        let (cols, rows, len) = pixels.group_cells(first);
+        self.groups.push(Group {
+            cols,
+            rows,
+            len,
+            ax_of_cx: of_cx.0.to_array(),
+            ay_of_cx: of_cx.1.to_array(),
+            ax_of_cy: of_cy.0.to_array(),
+            ay_of_cy: of_cy.1.to_array(),
+        });
     }
 
     /// Spreads the added pixels over the map, run by run (module essay).
     fn spread(&mut self) {
         let zero: Pquv = [V2::default(); 4];
         let w = self.width;
-        let d = &mut self.d;
-        // Adds to column c of rows y − 1 ..= y + 1 what the run's pixels at
-        // columns c − 1 (`l`), c (`m`) and c + 1 (`r`) give it.
-        let mut column = |y: usize, c: usize, l: &Pquv, m: &Pquv, r: &Pquv| {
-            let k = (y - 1) * w + c;
-            d[k] += l[1] - m[3] - r[0];
-            d[k + w] += l[2] - r[2];
-            d[k + 2 * w] += l[0] + m[3] - r[1];
-        };
+        let d = &mut self.d[..];
         // The run: its row, the column its next pixel would have, the
         // (p, q, u, v) of its last two pixels (zero before its start).
         let (mut row, mut next_col) = (usize::MAX, usize::MAX);
         let (mut before_last, mut last) = (zero, zero);
-        for s in &self.pixels {
-            let (x, y) = (s.col as usize, s.row as usize);
-            if !(y == row && x == next_col) {
-                if row != usize::MAX {
-                    column(row, next_col - 1, &before_last, &last, &zero);
-                    column(row, next_col, &last, &zero, &zero);
+        let [tx0, tx1, ty0, ty1] = self.touched;
+        for g in &self.groups {
+            for i in 0..g.len {
+                let (x, y) = (g.cols[i] as usize, g.rows[i] as usize);
+                if x <= tx0 || x + 1 >= tx1 || y <= ty0 || y + 1 >= ty1 {
+                    continue;
                 }
-                (row, before_last, last) = (y, zero, zero);
+                if !(y == row && x == next_col) {
+                    if row != usize::MAX {
+                        add_column(d, w, row, next_col - 1, &before_last, &last, &zero);
+                        add_column(d, w, row, next_col, &last, &zero, &zero);
+                    }
+                    (row, before_last, last) = (y, zero, zero);
+                }
+                let ax = V2([g.ax_of_cx[i], g.ax_of_cy[i]]);
+                let ay = V2([g.ay_of_cx[i], g.ay_of_cy[i]]);
+                let pquv = [(ax + ay) * 0.125, (ax - ay) * 0.125, ax * 0.25, ay * 0.25];
+                // Column x − 1 has now received everything from this run.
+                add_column(d, w, y, x - 1, &before_last, &last, &pquv);
+                (before_last, last, next_col) = (last, pquv, x + 1);
             }
-            let pquv = [
-                (s.ax + s.ay) * 0.125,
-                (s.ax - s.ay) * 0.125,
-                s.ax * 0.25,
-                s.ay * 0.25,
-            ];
-            // Column x − 1 has now received everything from this run.
-            column(y, x - 1, &before_last, &last, &pquv);
-            (before_last, last, next_col) = (last, pquv, x + 1);
         }
         if row != usize::MAX {
-            column(row, next_col - 1, &before_last, &last, &zero);
-            column(row, next_col, &last, &zero, &zero);
+            add_column(d, w, row, next_col - 1, &before_last, &last, &zero);
+            add_column(d, w, row, next_col, &last, &zero, &zero);
         }
-        self.pixels.clear();
+        self.groups.clear();
     }
 
     /// Σc for noise `noise_sigma` per sample (gray levels); leaves the map
@@ -204,6 +209,17 @@ impl NoisePropagation {
         let cov = Matrix2::new(sxx, sxy, sxy, syy) * v;
         cov.iter().all(|x| x.is_finite()).then_some(cov)
     }
+}
+
+/// Adds to column `c` of rows `y − 1 ..= y + 1` of the map `d` (row length
+/// `w`) what a run's pixels at columns c − 1 (`l`), c (`m`) and c + 1
+/// (`r`) give it (module essay).
+#[inline(always)]
+fn add_column(d: &mut [V2], w: usize, y: usize, c: usize, l: &Pquv, m: &Pquv, r: &Pquv) {
+    let k = (y - 1) * w + c;
+    d[k] += l[1] - m[3] - r[0];
+    d[k + w] += l[2] - r[2];
+    d[k + 2 * w] += l[0] + m[3] - r[1];
 }
 
 wide_fn! {

@@ -174,12 +174,17 @@ impl StrongPixels {
         }
     }
 
-    /// The (column, row) of the real pixels among the group starting at
-    /// `first`, with their lane.
+    /// The columns and rows of the group of four starting at `first`, and
+    /// how many of the four are real pixels.
     #[inline(always)]
-    pub fn positions(&self, first: usize) -> impl Iterator<Item = (usize, (usize, usize))> + '_ {
-        let end = (first + 4).min(self.len);
-        (first..end).map(move |i| (i - first, (self.col[i] as usize, self.row[i] as usize)))
+    pub fn group_cells(&self, first: usize) -> ([u32; 4], [u32; 4], usize) {
+        let four =
+            |v: &[u32]| -> [u32; 4] { v[first..first + 4].try_into().expect("groups are whole") };
+        (
+            four(&self.col),
+            four(&self.row),
+            self.len.saturating_sub(first).min(4),
+        )
     }
 }
 
@@ -294,10 +299,11 @@ mod tests {
                     assert_eq!(g.ny.0[lane], want.ny);
                     assert_eq!(g.mag.0[lane], want.mag);
                 }
-                let positions: Vec<_> = strong.positions(g.first).collect();
-                assert_eq!(positions.len(), (n - g.first).min(4));
-                for (lane, (col, row)) in positions {
-                    assert_eq!((col, row), (g.first + lane, 2 * (g.first + lane)));
+                let (cols, rows, real) = strong.group_cells(g.first);
+                assert_eq!(real, (n - g.first).min(4));
+                for lane in 0..real {
+                    let i = g.first + lane;
+                    assert_eq!((cols[lane], rows[lane]), (i as u32, 2 * i as u32));
                 }
             }
         }
