@@ -48,6 +48,15 @@ fn per_target(c: &mut Criterion<ThreadCpuTime>) {
             b.iter(|| fit_blob(&img, blob, m, &fast, &mut ws).expect("fit"))
         });
     }
+    // The SSE2 versions of the gradient fits' loops, which CPUs without
+    // AVX2 run (`lanes.rs`).
+    poselab::pipeline::targets::lanes::force_baseline(true);
+    for m in [Method::Line, Method::PointLine] {
+        group.bench_function(format!("{}_sse2", m.name()), |b| {
+            b.iter(|| fit_blob(&img, blob, m, &p.fit, &mut ws).expect("fit"))
+        });
+    }
+    poselab::pipeline::targets::lanes::force_baseline(false);
     group.finish();
 }
 

@@ -90,26 +90,21 @@ macro_rules! wide_fn {
 }
 pub(crate) use wide_fn;
 
-/// Whether [`wide_fn!`] runs the AVX version: the CPU has AVX2 (and, in
-/// tests, [`force_baseline`] is off on this thread).
+/// Whether [`wide_fn!`] runs the AVX version: the CPU has AVX2 and
+/// [`force_baseline`] is off on this thread.
 #[cfg(target_arch = "x86_64")]
 #[inline]
 pub fn use_avx2() -> bool {
-    #[cfg(test)]
-    if BASELINE.with(|b| b.get()) {
-        return false;
-    }
-    std::arch::is_x86_feature_detected!("avx2")
+    !BASELINE.with(|b| b.get()) && std::arch::is_x86_feature_detected!("avx2")
 }
 
-#[cfg(test)]
 thread_local! {
     static BASELINE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Makes [`wide_fn!`] functions on this thread use the baseline lanes
-/// (tests compare both versions bit for bit).
-#[cfg(test)]
+/// Makes [`wide_fn!`] functions on this thread run their baseline (SSE2)
+/// version even on a CPU with AVX2: the tests compare both versions bit
+/// for bit, the benchmarks time both.
 pub fn force_baseline(on: bool) {
     BASELINE.with(|b| b.set(on));
 }

@@ -51,7 +51,7 @@
 //! touched rectangle summed and cleared) — which run four pixels at a time
 //! in SSE2 or AVX2 registers (`lanes.rs`, chosen at run time, identical
 //! results). Per 14 px target the point-line fit with its covariance costs
-//! 165k instructions (callgrind; 90k without the covariance, 231k and 404k
+//! 162k instructions (callgrind; 90k without the covariance, 231k and 404k
 //! before the last two rounds of changes); `cargo bench --bench targets`
 //! gives the times, and the README has the latest run.
 //!
