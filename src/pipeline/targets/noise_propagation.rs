@@ -58,7 +58,7 @@ pub struct NoisePropagation {
     height: usize,
     /// d_k = (∂c_x/∂I_k, ∂c_y/∂I_k), row-major; zero outside `touched`.
     d: Vec<V2>,
-    /// The rectangle [x0, x1) x [y0, y1) that `add` may write to.
+    /// The rectangle [x0, x1) x [y0, y1) the added pixels may write to.
     touched: [usize; 4],
     /// Set by `reset`, cleared by `covariance` (which zeroes what it reads).
     dirty: bool,

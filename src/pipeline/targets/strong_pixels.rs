@@ -5,7 +5,9 @@
 //! matrix, noise propagation) four pixels at a time (`lanes.rs`). Stored as
 //! one array per quantity, four pixels' x (or y, n_x, …) are one contiguous
 //! load; stored as a list of structs they would be four scattered loads and
-//! shuffles. The arrays are always a whole number of groups of four: the
+//! shuffles. (They are collected as structs and then copied, one plain loop
+//! per array: cheaper than pushing onto seven vectors per pixel.) The
+//! arrays are always a whole number of groups of four: the
 //! last group is filled with pixels of zero magnitude at the ROI origin,
 //! which add nothing to any of the fits' sums (every contribution is
 //! weighted by a power of the magnitude).
@@ -47,7 +49,7 @@ impl GradPixel {
 }
 
 /// Strong pixels, one array per quantity (see the module essay).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default)]
 pub struct StrongPixels {
     x: Vec<f64>,
     y: Vec<f64>,
