@@ -64,7 +64,9 @@ fn lasercross_panel_calibrates_the_screens_from_dot_grids() {
     h.run();
     let before = h.state().latest.clone().expect("a sample");
     h.get_by_label("Calibrate screens").click();
-    h.run();
+    // A running job repaints on every progress report, so the frames
+    // do not settle while it runs: step a fixed number instead.
+    h.run_steps(2);
     h.state_mut().finish_calibration_blocking();
     h.run();
     let p = h.state();

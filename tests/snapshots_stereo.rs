@@ -141,7 +141,9 @@ fn seed_experiments_run_in_a_job_and_show_their_tables() {
         e.poses = 6;
     }
     h.get_by_label("Run experiments").click();
-    h.run();
+    // A running job repaints on every progress report, so the frames
+    // do not settle while it runs: step a fixed number instead.
+    h.run_steps(2);
     assert_eq!(
         h.state().job_statuses().len(),
         1,
