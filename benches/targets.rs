@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use poselab::pipeline::targets::detection::otsu_threshold;
+use poselab::pipeline::targets::threshold::automatic_threshold;
 use poselab::pipeline::targets::{
     detect_targets, fit_blob, locate_targets_with, Method, Params, TargetWorkspace,
 };
@@ -69,7 +69,9 @@ fn whole_frame(c: &mut Criterion<ThreadCpuTime>) {
     group.bench_function("detection", |b| {
         b.iter(|| detect_targets(&img, &p.detection).expect("detect"))
     });
-    group.bench_function("otsu_threshold", |b| b.iter(|| otsu_threshold(&img)));
+    group.bench_function("automatic_threshold", |b| {
+        b.iter(|| automatic_threshold(&img, p.detection.otsu_floor_sigmas))
+    });
     let fixed = poselab::pipeline::targets::DetectionParams {
         threshold: poselab::pipeline::targets::Threshold::Fixed(100),
         ..p.detection.clone()

@@ -17,9 +17,11 @@
 //! # Threshold
 //!
 //! Otsu's threshold (maximal between-class variance) on a histogram of
-//! about 64k samples (every k-th sample of every k-th row), in 256 bins (16-bit images are binned by
-//! their top 8 bits), or a fixed user threshold. A flat image (all samples
-//! in one bin, e.g. fully saturated) has no threshold and no targets.
+//! about 64k samples, raised to at least `otsu_floor_sigmas` noise sigmas
+//! above the background where Otsu's lands inside the background's noise
+//! (dim targets on a noisy background; `threshold.rs`), or a fixed user
+//! threshold. A flat image (all samples in one bin, e.g. fully saturated)
+//! has no threshold and no targets.
 //!
 //! # Filters and partial targets
 //!
@@ -49,13 +51,15 @@
 //! Partial targets are reported, never fitted as if they were whole.
 
 use super::boundary::{check_boundary, BoundaryPoint};
+use super::threshold::automatic_threshold;
 use super::TargetError;
-use crate::pipeline::image::{BitDepth, GrayImage};
+use crate::pipeline::image::GrayImage;
 
 /// How the detection threshold is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Threshold {
-    /// Otsu's threshold on a subsampled histogram.
+    /// Otsu's threshold on a subsampled histogram, raised to the noise
+    /// floor [`DetectionParams::otsu_floor_sigmas`] (`threshold.rs`).
     Otsu,
     /// A fixed sample value: pixels strictly above it are foreground.
     Fixed(u16),
@@ -66,6 +70,9 @@ pub enum Threshold {
 pub struct DetectionParams {
     /// The threshold rule.
     pub threshold: Threshold,
+    /// [`Threshold::Otsu`] is raised to at least the background plus this
+    /// many pixel-noise sigmas (0: Otsu's alone).
+    pub otsu_floor_sigmas: f64,
     /// Smallest blob (pixels above threshold) kept.
     pub min_area_px: u32,
     /// Largest blob kept.
@@ -88,6 +95,7 @@ impl Default for DetectionParams {
     fn default() -> Self {
         Self {
             threshold: Threshold::Otsu,
+            otsu_floor_sigmas: 4.0,
             min_area_px: 12,
             max_area_px: 200_000,
             min_axis_ratio: 0.3,
@@ -119,6 +127,9 @@ impl DetectionParams {
         }
         if !(0.0..=1.0).contains(&self.min_fill_ratio) {
             return bad("min_fill_ratio", "must be in [0, 1]");
+        }
+        if !(0.0..=100.0).contains(&self.otsu_floor_sigmas) {
+            return bad("otsu_floor_sigmas", "must be in [0, 100]");
         }
         if !self.min_contrast.is_finite() || self.min_contrast < 0.0 {
             return bad("min_contrast", "must be finite and >= 0");
@@ -210,6 +221,11 @@ pub struct DetectionScratch {
     stack: Vec<(u32, u32)>,
     ring: Vec<u16>,
     boundary: Vec<BoundaryPoint>,
+    /// The background pixel beyond each boundary point.
+    beyond: Vec<(u32, u32)>,
+    /// Per window row and column, the first and last filled pixel.
+    row_spans: Vec<(u32, u32)>,
+    column_spans: Vec<(u32, u32)>,
     /// Group index of each run, and the run indices ordered by group.
     group_of: Vec<u32>,
     members: Vec<u32>,
@@ -242,8 +258,8 @@ pub fn detect_targets_with(
     params.validate()?;
     let threshold = match params.threshold {
         Threshold::Fixed(t) => t,
-        Threshold::Otsu => match otsu_threshold(image) {
-            Some(t) => t,
+        Threshold::Otsu => match automatic_threshold(image, params.otsu_floor_sigmas) {
+            Some(t) => t.threshold,
             None => return Ok(Vec::new()),
         },
     };
@@ -307,50 +323,6 @@ fn visited_in_last_flood(scratch: &DetectionScratch, x: u32, y: u32) -> bool {
     }
     let ww = (wx1 - wx0 + 1) as usize;
     scratch.visited[(y - wy0) as usize * ww + (x - wx0) as usize] != 0
-}
-
-/// Otsu's threshold on a subsampled 256-bin histogram, in sample units;
-/// `None` for a flat image.
-pub fn otsu_threshold(image: &GrayImage) -> Option<u16> {
-    let shift = match image.depth() {
-        BitDepth::Eight => 0,
-        BitDepth::Sixteen => 8,
-    };
-    let mut hist = [0u64; 256];
-    // About 64k samples whatever the image size (every sample of a small
-    // image, every 6th of every 6th row of a 2048x1536 frame).
-    let pixels = image.width() as f64 * image.height() as f64;
-    let step = ((pixels / 65536.0).sqrt().floor() as usize).clamp(1, 16);
-    for y in (0..image.height()).step_by(step) {
-        for &v in image.row(y).iter().step_by(step) {
-            hist[(v >> shift) as usize] += 1;
-        }
-    }
-    let total: u64 = hist.iter().sum();
-    let sum_all: f64 = hist
-        .iter()
-        .enumerate()
-        .map(|(i, &h)| i as f64 * h as f64)
-        .sum();
-    let (mut w0, mut sum0) = (0u64, 0.0f64);
-    let mut best: Option<(f64, usize)> = None;
-    for (t, &h) in hist.iter().enumerate() {
-        w0 += h;
-        sum0 += t as f64 * h as f64;
-        let w1 = total - w0;
-        if w0 == 0 || w1 == 0 {
-            continue;
-        }
-        let m0 = sum0 / w0 as f64;
-        let m1 = (sum_all - sum0) / w1 as f64;
-        let between = w0 as f64 * w1 as f64 * (m0 - m1) * (m0 - m1);
-        if best.is_none_or(|(b, _)| between > b) {
-            best = Some((between, t));
-        }
-    }
-    // Foreground is strictly above the threshold: bin t and below is
-    // background; for 16 bits that is every value up to the bin's top.
-    best.map(|(_, t)| (((t as u32 + 1) << shift) - 1) as u16)
 }
 
 fn scan_runs(image: &GrayImage, threshold: u16, stride: u32, scratch: &mut DetectionScratch) {
@@ -455,6 +427,8 @@ struct Fill {
     bbox: [u32; 4],
     peak: u16,
     hit_window: bool,
+    /// Background pixels enclosed by the blob (`drop_hole_boundaries`).
+    holes: u64,
 }
 
 fn fill_blob(
@@ -520,7 +494,8 @@ fn fill_blob(
     if elliptic && semi_minor / semi_major < params.min_axis_ratio {
         return None;
     }
-    let fill_ratio = n / (std::f64::consts::PI * semi_major * semi_minor);
+    // Noise holes inside a dim target are part of it (`drop_hole_boundaries`).
+    let fill_ratio = (n + fill.holes as f64) / (std::f64::consts::PI * semi_major * semi_minor);
     let partial = if clipped || fill.hit_window {
         Some(PartialReason::Border)
     } else if !elliptic || fill_ratio < params.min_fill_ratio {
@@ -582,6 +557,11 @@ fn flood(
     scratch.visited.resize(ww * wh, 0);
     scratch.stack.clear();
     scratch.boundary.clear();
+    scratch.beyond.clear();
+    scratch.row_spans.clear();
+    scratch.row_spans.resize(wh, (u32::MAX, 0));
+    scratch.column_spans.clear();
+    scratch.column_spans.resize(ww, (u32::MAX, 0));
     scratch.window = win;
     let mut fill = Fill {
         bbox: [u32::MAX, u32::MAX, 0, 0],
@@ -609,6 +589,10 @@ fn flood(
             fill.bbox[2].max(x),
             fill.bbox[3].max(y),
         ];
+        let row = &mut scratch.row_spans[(y as i64 - wy0) as usize];
+        *row = (row.0.min(x), row.1.max(x));
+        let column = &mut scratch.column_spans[(x as i64 - wx0) as usize];
+        *column = (column.0.min(y), column.1.max(y));
         for dy in -1i64..=1 {
             for dx in -1i64..=1 {
                 let (nx, ny) = (x as i64 + dx, y as i64 + dy);
@@ -627,6 +611,7 @@ fn flood(
                         y: fy + dy as f64 * t,
                         step,
                     });
+                    scratch.beyond.push((nx as u32, ny as u32));
                 }
                 if nx < wx0 || nx > wx1 || ny < wy0 || ny > wy1 {
                     if nv > threshold {
@@ -642,7 +627,65 @@ fn flood(
             }
         }
     }
+    drop_hole_boundaries(scratch);
+    fill.holes = count_holes(scratch, fill.bbox);
     fill
+}
+
+/// The unfilled pixels of the bounding box that lie within both their
+/// row's and their column's span of filled pixels.
+fn count_holes(scratch: &DetectionScratch, bbox: [u32; 4]) -> u64 {
+    let [wx0, wy0, _, _] = scratch.window;
+    let ww = scratch.column_spans.len();
+    let mut holes = 0;
+    for y in bbox[1]..=bbox[3] {
+        let ly = (y as i64 - wy0) as usize;
+        let (r0, r1) = scratch.row_spans[ly];
+        if r1 <= r0 {
+            continue;
+        }
+        for x in r0 + 1..r1 {
+            let lx = (x as i64 - wx0) as usize;
+            let (c0, c1) = scratch.column_spans[lx];
+            if scratch.visited[ly * ww + lx] == 0 && c0 < y && y < c1 {
+                holes += 1;
+            }
+        }
+    }
+    holes
+}
+
+/// Drops the boundary points of holes: background pixels enclosed by the
+/// blob, which noise punches into a dim target when the threshold is near
+/// its level (`threshold.rs` raises it there). Their crossings are far
+/// from the outer contour and would make a whole target look merged
+/// (`boundary.rs`). A background pixel counts as enclosed when it lies
+/// within both its row's and its column's span of filled pixels; a convex
+/// blob has no other such pixels, while the notch between two merged discs
+/// opens to the outside along at least one of the two directions, so its
+/// crossings stay.
+fn drop_hole_boundaries(scratch: &mut DetectionScratch) {
+    let [wx0, wy0, wx1, wy1] = scratch.window;
+    let (rows, columns) = (&scratch.row_spans, &scratch.column_spans);
+    let enclosed = |(x, y): (u32, u32)| {
+        let (xi, yi) = (x as i64, y as i64);
+        if xi < wx0 || xi > wx1 || yi < wy0 || yi > wy1 {
+            return false;
+        }
+        let row = rows[(yi - wy0) as usize];
+        let column = columns[(xi - wx0) as usize];
+        row.0 < x && x < row.1 && column.0 < y && y < column.1
+    };
+    let mut kept = 0;
+    for k in 0..scratch.boundary.len() {
+        if !enclosed(scratch.beyond[k]) {
+            scratch.boundary[kept] = scratch.boundary[k];
+            scratch.beyond[kept] = scratch.beyond[k];
+            kept += 1;
+        }
+    }
+    scratch.boundary.truncate(kept);
+    scratch.beyond.truncate(kept);
 }
 
 /// Median and MAD·1.4826 of the one-pixel border ring of `roi`.
@@ -674,6 +717,7 @@ fn ring_statistics(image: &GrayImage, roi: Roi, ring: &mut Vec<u16>) -> (f64, f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::image::BitDepth;
     use crate::sim::ellipse_render::{render_targets, EllipseSpec, RenderParams};
 
     fn spec(x: f64, y: f64, a: f64, b: f64) -> EllipseSpec {
@@ -807,20 +851,5 @@ mod tests {
                 Err(TargetError::InvalidParameter { .. })
             ));
         }
-    }
-
-    #[test]
-    fn otsu_splits_a_bimodal_histogram() {
-        let mut data = vec![20u16; 64 * 64];
-        for v in data.iter_mut().take(64 * 16) {
-            *v = 200;
-        }
-        let img = GrayImage::from_vec(64, 64, BitDepth::Eight, data).unwrap();
-        let t = otsu_threshold(&img).unwrap();
-        assert!((20..200).contains(&t), "{t}");
-        assert_eq!(
-            otsu_threshold(&GrayImage::filled(9, 9, BitDepth::Eight, 7).unwrap()),
-            None
-        );
     }
 }

@@ -26,7 +26,7 @@
 //! The thresholds are relative to the ROI's strongest gradient, so they need
 //! no tuning for contrast or bit depth.
 
-use super::gradient::GradientField;
+use super::gradient::{sobel_component_noise, GradientField};
 use super::ownership::Ownership;
 
 /// An edge point in image coordinates with its unit gradient direction.
@@ -44,13 +44,18 @@ pub struct EdgePoint {
     pub mag: f64,
 }
 
-/// Hysteresis thresholds as fractions of the ROI's maximal gradient.
+/// Hysteresis thresholds as fractions of the ROI's maximal gradient, each
+/// raised to a number of noise sigmas of one Sobel component.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EdgeParams {
     /// Candidates above this fraction start an edge.
     pub high: f32,
     /// Candidates above this fraction continue an edge.
     pub low: f32,
+    /// `high` is at least this many Sobel noise sigmas.
+    pub high_noise_sigmas: f32,
+    /// `low` is at least this many Sobel noise sigmas.
+    pub low_noise_sigmas: f32,
 }
 
 impl Default for EdgeParams {
@@ -58,6 +63,8 @@ impl Default for EdgeParams {
         Self {
             high: 0.3,
             low: 0.12,
+            high_noise_sigmas: 5.0,
+            low_noise_sigmas: 3.0,
         }
     }
 }
@@ -78,6 +85,7 @@ const EDGE: u8 = 2;
 pub fn canny_edges(
     field: &GradientField,
     params: &EdgeParams,
+    noise_sigma: f64,
     owner: &Ownership,
     scratch: &mut EdgeScratch,
     out: &mut Vec<EdgePoint>,
@@ -88,8 +96,9 @@ pub fn canny_edges(
     if w < 5 || h < 5 || field.max_mag <= 0.0 {
         return;
     }
-    let low = params.low * field.max_mag;
-    let high = params.high * field.max_mag;
+    let component_noise = sobel_component_noise(noise_sigma);
+    let low = (params.low * field.max_mag).max(params.low_noise_sigmas * component_noise);
+    let high = (params.high * field.max_mag).max(params.high_noise_sigmas * component_noise);
     scratch.state.clear();
     scratch.state.resize(w * h, 0);
     scratch.offset.clear();
@@ -201,6 +210,7 @@ mod tests {
         canny_edges(
             &field,
             &EdgeParams::default(),
+            0.0,
             &Ownership::alone_at(0.0, 0.0),
             &mut EdgeScratch::default(),
             &mut pts,
@@ -216,6 +226,65 @@ mod tests {
             let (rx, ry) = (p.x - 25.3, p.y - 24.6);
             assert!(rx * p.nx + ry * p.ny < 0.0);
         }
+    }
+
+    #[test]
+    fn noise_floors_keep_noise_out_of_a_dim_target_edge() {
+        // Contrast 50 over noise 8: the strongest gradient in the ROI is
+        // ~17 gray/px, so 0.12 of it (2 gray/px) is below the noise of one
+        // Sobel component (0.43·8 = 3.5); without the floors, noise pixels
+        // connected to the edge become edge points far from the circle.
+        let t = EllipseSpec {
+            x: 30.3,
+            y: 29.6,
+            semi_major: 12.0,
+            semi_minor: 12.0,
+            angle_deg: 0.0,
+        };
+        let params = RenderParams {
+            background: 40.0,
+            amplitude: 50.0,
+            noise_sigma: 8.0,
+            ..RenderParams::default()
+        };
+        let roi = Roi {
+            x0: 12,
+            y0: 11,
+            width: 37,
+            height: 37,
+        };
+        let far = |noise_sigma: f64, seed: u64| {
+            let img = render_targets(60, 60, &[t], &params, seed).unwrap();
+            let mut field = GradientField::default();
+            field.compute(&img, roi);
+            let mut pts = Vec::new();
+            canny_edges(
+                &field,
+                &EdgeParams::default(),
+                noise_sigma,
+                &Ownership::alone_at(0.0, 0.0),
+                &mut EdgeScratch::default(),
+                &mut pts,
+            );
+            let far = pts
+                .iter()
+                .filter(|p| ((p.x - t.x).hypot(p.y - t.y) - 12.0).abs() > 3.0)
+                .count();
+            (far, pts.len())
+        };
+        let (mut far_with, mut far_without, mut kept) = (0, 0, 0);
+        for seed in 0..10 {
+            let (f, n) = far(8.0, seed);
+            far_with += f;
+            kept += n;
+            far_without += far(0.0, seed).0;
+        }
+        println!("far points: {far_with} with, {far_without} without the floors; {kept} kept");
+        // 3 px off the circle is > 8 noise sigmas of an edge point here.
+        assert!(far_with <= 2, "{far_with} far points with the floors");
+        assert!(far_without >= 200, "{far_without} far points without");
+        // The edge itself stays: ~2π·12 = 75 points per target.
+        assert!(kept > 10 * 50, "{kept}");
     }
 
     #[test]
@@ -247,6 +316,7 @@ mod tests {
         canny_edges(
             &field,
             &EdgeParams::default(),
+            0.0,
             &Ownership::alone_at(0.0, 0.0),
             &mut EdgeScratch::default(),
             &mut pts,

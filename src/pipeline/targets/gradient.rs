@@ -17,6 +17,12 @@ use super::detection::Roi;
 use super::lanes::wide_fn;
 use crate::pipeline::image::GrayImage;
 
+/// The noise of one Sobel component (gray/px) for pixel noise `noise_sigma`
+/// (gray levels): σ·√(12/64), see the module essay.
+pub fn sobel_component_noise(noise_sigma: f64) -> f32 {
+    (noise_sigma * (12.0f64 / 64.0).sqrt()) as f32
+}
+
 /// Gradient components and magnitude of one ROI, row-major, local indices.
 #[derive(Debug, Clone, Default)]
 pub struct GradientField {

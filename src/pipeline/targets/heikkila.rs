@@ -133,6 +133,7 @@ mod tests {
         canny_edges(
             &field,
             &EdgeParams::default(),
+            0.0,
             &crate::pipeline::targets::ownership::Ownership::alone_at(0.0, 0.0),
             &mut EdgeScratch::default(),
             &mut pts,

@@ -88,6 +88,7 @@ pub mod ownership;
 pub mod patraucean;
 pub mod scatter;
 pub mod strong_pixels;
+pub mod threshold;
 pub mod uncertainty;
 
 use std::fmt;
@@ -203,9 +204,15 @@ impl FromStr for Method {
 pub struct FitParams {
     /// Canny hysteresis thresholds (point, corrected-point, point-line).
     pub edges: EdgeParams,
+    /// Centroid method: the window is the blob's moment ellipse grown by
+    /// this margin (px; ≥ 3 PSF sigmas, `centroid.rs`).
+    pub centroid_margin_px: f64,
     /// Line and point-line methods: pixels with |∇I| below this fraction of
     /// the ROI's maximum are left out.
     pub line_min_fraction: f32,
+    /// Line and point-line methods: pixels with |∇I| below this many noise
+    /// sigmas of one Sobel component are left out.
+    pub line_noise_sigmas: f32,
     /// Compute the line and point-line methods' centre covariance (noise
     /// propagation; about as costly as the fit itself).
     pub centre_uncertainty: bool,
@@ -215,7 +222,9 @@ impl Default for FitParams {
     fn default() -> Self {
         Self {
             edges: EdgeParams::default(),
+            centroid_margin_px: 5.0,
             line_min_fraction: 0.1,
+            line_noise_sigmas: 3.0,
             centre_uncertainty: true,
         }
     }
@@ -229,6 +238,24 @@ impl FitParams {
             return Err(TargetError::InvalidParameter {
                 name: "edges",
                 reason: "need 0 < low <= high <= 1".into(),
+            });
+        }
+        if !(self.centroid_margin_px.is_finite() && self.centroid_margin_px >= 0.0) {
+            return Err(TargetError::InvalidParameter {
+                name: "centroid_margin_px",
+                reason: "must be finite and >= 0".into(),
+            });
+        }
+        if !(self.edges.high_noise_sigmas >= 0.0
+            && self.edges.low_noise_sigmas >= 0.0
+            && self.edges.high_noise_sigmas.is_finite()
+            && self.edges.low_noise_sigmas.is_finite()
+            && self.line_noise_sigmas >= 0.0
+            && self.line_noise_sigmas.is_finite())
+        {
+            return Err(TargetError::InvalidParameter {
+                name: "noise_sigmas",
+                reason: "edge and line noise floors must be finite and >= 0".into(),
             });
         }
         if !(self.line_min_fraction >= 0.0 && self.line_min_fraction < 1.0) {
@@ -428,7 +455,22 @@ pub fn fit_blob_among(
     }
     let fit = match method {
         Method::Centroid => {
-            centroid::gray_centroid(image, blob.roi, blob.background, blob.noise_sigma, &owner)?
+            let margin = params.centroid_margin_px;
+            let window = Ellipse {
+                x: blob.x,
+                y: blob.y,
+                semi_major: blob.semi_major + margin,
+                semi_minor: blob.semi_minor + margin,
+                angle_deg: blob.angle_deg,
+            };
+            centroid::gray_centroid(
+                image,
+                blob.roi,
+                &window,
+                blob.background,
+                blob.noise_sigma,
+                &owner,
+            )?
         }
         Method::BinaryCentroid => binary_centroid::binary_centroid(
             image,
@@ -439,8 +481,12 @@ pub fn fit_blob_among(
         )?,
         Method::Line | Method::PointLine => {
             ws.field.compute(image, blob.roi);
-            ws.field
-                .strong_pixels(params.line_min_fraction, &owner, &mut ws.strong);
+            ws.field.strong_pixels(
+                params.line_min_fraction,
+                params.line_noise_sigmas * gradient::sobel_component_noise(blob.noise_sigma),
+                &owner,
+                &mut ws.strong,
+            );
             let noise = params.centre_uncertainty.then_some(blob.noise_sigma);
             if method == Method::Line {
                 ouellet::fit_line_ellipse(&ws.strong, blob.roi, noise, &mut ws.propagation)?
@@ -453,6 +499,7 @@ pub fn fit_blob_among(
             edges::canny_edges(
                 &ws.field,
                 &params.edges,
+                blob.noise_sigma,
                 &owner,
                 &mut ws.edge_scratch,
                 &mut ws.edges,
@@ -501,5 +548,7 @@ pub fn fit_blob_among(
 
 #[cfg(test)]
 mod accuracy_tests;
+#[cfg(test)]
+mod dim_target_tests;
 #[cfg(test)]
 mod merged_tests;

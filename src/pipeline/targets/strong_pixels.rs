@@ -214,12 +214,20 @@ impl GradientField {
     /// ROI's maximum (and non-zero) into `out` (cleared first), with their
     /// unit gradients, in row-major order. Pixels that `owner` gives to a
     /// neighbour are left out.
-    pub fn strong_pixels(&self, min_fraction: f32, owner: &Ownership, out: &mut StrongPixels) {
+    pub fn strong_pixels(
+        &self,
+        min_fraction: f32,
+        min_magnitude: f32,
+        owner: &Ownership,
+        out: &mut StrongPixels,
+    ) {
         let mut collected = std::mem::take(&mut out.collected);
         collected.clear();
         let w = self.width();
         let (x0, y0) = self.roi.map_or((0.0, 0.0), |r| (r.x0 as f64, r.y0 as f64));
-        let cut = (min_fraction * self.max_mag).max(f32::MIN_POSITIVE);
+        let cut = (min_fraction * self.max_mag)
+            .max(min_magnitude)
+            .max(f32::MIN_POSITIVE);
         if w == 0 {
             out.collected = collected;
             out.store_collected();
