@@ -4,12 +4,13 @@
 //!
 //! # Pipeline
 //!
-//! 1. [`detect_targets`] (`detection.rs`): threshold, strided scan, blob
-//!    fill, filters, ROI with margin, local background and noise; blobs at
-//!    the border or merged with a neighbour are flagged partial.
+//! 1. [`detect_targets`] (`detection.rs`): threshold (`threshold.rs`),
+//!    strided scan, blob fill, filters, ROI with margin, local background
+//!    and noise; blobs at the border or merged with a neighbour are flagged
+//!    partial.
 //! 2. For each whole blob, one [`Method`], working only inside its ROI:
-//!    * `centroid` — gray-weighted centroid, background subtracted (eq. 13,
-//!      `centroid.rs`);
+//!    * `centroid` — gray-weighted centroid, background subtracted, over
+//!      a window around the blob (eq. 13, `centroid.rs`);
 //!    * `binary-centroid` — mean of the pixels above half contrast
 //!      (`binary_centroid.rs`);
 //!    * `point` — Fitzgibbon's direct ellipse fit (eq. 4–7) in the
@@ -62,15 +63,21 @@
 //!
 //! | method | σ=0 | σ=1 | σ=2 | σ=4 | σ=8 |
 //! |---|---|---|---|---|---|
-//! | centroid | 0.0009 | 0.0058 | 0.0087 | 0.0190 | 0.0414 |
+//! | centroid | 0.0009 | 0.0046 | 0.0066 | 0.0171 | 0.0325 |
 //! | binary-centroid | 0.0398 | 0.0437 | 0.0434 | 0.0537 | 0.0523 |
-//! | point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0739 |
-//! | corrected-point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0734 |
-//! | line | 0.0025 | 0.0038 | 0.0062 | 0.0110 | 0.0236 |
-//! | point-line | 0.0019 | 0.0029 | 0.0049 | 0.0098 | 0.0213 |
+//! | point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0561 |
+//! | corrected-point | 0.0019 | 0.0051 | 0.0108 | 0.0205 | 0.0554 |
+//! | line | 0.0025 | 0.0038 | 0.0062 | 0.0110 | 0.0223 |
+//! | point-line | 0.0019 | 0.0029 | 0.0049 | 0.0098 | 0.0195 |
 //!
 //! The predicted 1-sigma of line and point-line tracks the real error
-//! within 0.86–1.10, centroid 0.90–1.07, point 0.75–0.88.
+//! within 0.86–1.08, centroid 0.91–1.07, point 0.75–0.88.
+//!
+//! Dim targets (contrast 50, noise up to 8, `dim_target_tests.rs`) need the
+//! noise floors: of the threshold (`threshold.rs`), of the Canny and
+//! gradient-pixel thresholds (in units of a Sobel component's noise,
+//! `gradient::sobel_component_noise`); the gradient methods stay within 3x
+//! of the Cramér–Rao bound there.
 
 pub mod binary_centroid;
 pub mod boundary;
