@@ -137,6 +137,7 @@ SCEN = {
     "close": dict(bg=30, fg=220, grad=0, ring=None, bits=8, amin=5, amax=15, gap=3),
     "dark-ring": dict(bg=90, fg=230, grad=0, ring=4, bits=8, amin=5, amax=20, gap=12),
     "big": dict(bg=30, fg=220, grad=0, ring=None, bits=8, amin=25, amax=60, gap=10),
+    "mid-contrast": dict(bg=30, fg=130, grad=0, ring=None, bits=8, amin=3, amax=25, gap=10),
     "saturated": dict(bg=30, fg=300, grad=0, ring=None, bits=8, amin=5, amax=25, gap=10),
 }
 

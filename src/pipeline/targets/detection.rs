@@ -37,7 +37,10 @@
 //! or any other bright structure. The tests (`merged_tests.rs`) flag none
 //! of 500 whole ellipses (semi-axes 3–25 px, eccentricity ≤ 0.9, blur
 //! 0.5–1.5, noise 0–8), 343 of 345 merged pairs and all 200 targets
-//! touching a bar or a clump of small blobs. A fill ratio below
+//! touching a bar or a clump of small blobs. Holes that noise punches into
+//! a dim target (background pixels within both their row's and their
+//! column's span of the blob) give no boundary points and count as the
+//! blob's area. A fill ratio below
 //! `min_fill_ratio` (pixel area over the moment ellipse's π·a·b) also marks
 //! a blob merged. Only a blob that *is* one ellipse is dropped for too
 //! small a minor/major axis ratio (`min_axis_ratio`): a target merged with

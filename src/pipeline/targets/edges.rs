@@ -14,7 +14,13 @@
 //!    the bias of bilinear interpolation on a curved edge (measured: up to
 //!    0.1 px at 45° on a 10 px disc).
 //! 3. Hysteresis: candidates above `high · max|∇I|` are edges, and so are
-//!    candidates above `low · max|∇I|` 8-connected to an edge.
+//!    candidates above `low · max|∇I|` 8-connected to an edge; each
+//!    threshold is at least `high_noise_sigmas` (5) or `low_noise_sigmas`
+//!    (3) noise sigmas of one Sobel component (`gradient.rs`), so that on a
+//!    dim target (contrast 50, noise 8: the strongest gradient is ~17
+//!    gray/px, 0.12 of it below the 3.5 gray/px of a component's noise)
+//!    noise is not taken for edge. A pure-noise magnitude is Rayleigh:
+//!    above 3 sigmas with probability e^(−4.5) = 1 %, above 5 with 4·10⁻⁶.
 //! 4. Sub-pixel position: the vertex of the parabola through
 //!    (−1, m−), (0, m0), (1, m+) *along that axis*,
 //!    t = (m− − m+)/(2(m− − 2m0 + m+)), |t| ≤ 0.5; the edge point is
@@ -23,8 +29,9 @@
 //!    keeps the gradient of its pixel. (The issue asked for the parabola
 //!    along the gradient; Devernay's axis form is the more accurate one.)
 //!
-//! The thresholds are relative to the ROI's strongest gradient, so they need
-//! no tuning for contrast or bit depth.
+//! The thresholds are relative to the ROI's strongest gradient and to the
+//! ROI's noise (from detection), so they need no tuning for contrast or bit
+//! depth.
 
 use super::gradient::{sobel_component_noise, GradientField};
 use super::ownership::Ownership;

@@ -211,7 +211,8 @@ impl FromIterator<GradPixel> for StrongPixels {
 
 impl GradientField {
     /// Collects the pixels whose magnitude is at least `min_fraction` of the
-    /// ROI's maximum (and non-zero) into `out` (cleared first), with their
+    /// ROI's maximum, at least `min_magnitude` (the noise floor, gray/px)
+    /// and non-zero into `out` (cleared first), with their
     /// unit gradients, in row-major order. Pixels that `owner` gives to a
     /// neighbour are left out.
     pub fn strong_pixels(
