@@ -457,8 +457,10 @@ impl Workbench {
                 self.save_current();
             }
             Command::OpenImageDialog => {
-                if let Some(path) = pick_file("Open image", &[("Images", &["png", "tif", "tiff"])])
-                {
+                if let Some(path) = pick_file(
+                    "Open image",
+                    &[("Images", &crate::pipeline::image::IMAGE_EXTENSIONS)],
+                ) {
                     self.execute(Command::OpenImage(path), ctx);
                 }
             }

@@ -49,7 +49,7 @@ impl From<MethodArg> for CenterMethod {
 /// Arguments of `poselab cross`.
 #[derive(Debug, Clone, Args)]
 pub struct CrossArgs {
-    /// The grayscale image (8- or 16-bit PNG or TIFF).
+    /// The grayscale image (8- or 16-bit PNG, TIFF or PGM; BMP; JPEG).
     pub image: PathBuf,
     /// Output format (only json).
     #[arg(long, value_enum, default_value = "json")]

@@ -6,8 +6,8 @@
 //! `center.x`, `center.y`, `h_line.angle_deg`, `v_line.angle_deg`; other
 //! keys are ignored), one per screen in the order k (X beam), p (Y beam),
 //! q (Z beam). A cross file without `center` (no cross found) is refused
-//! with the screen named. An input ending in `.png`, `.tif` or `.tiff` is
-//! a camera image instead: the cross is found in it as the image chain
+//! with the screen named. An input ending in `.png`, `.tif`, `.tiff`,
+//! `.bmp`, `.pgm`, `.pnm`, `.jpg` or `.jpeg` is a camera image instead: the cross is found in it as the image chain
 //! does ([`ChainOptions::cross_params_for`]: the `poselab cross` defaults
 //! with every second section and 32 scan lines), and an image without a
 //! cross is refused (exit 2) with the screen and the stripe module's
@@ -58,7 +58,7 @@ pub struct LaserCrossArgs {
     /// The rig description (RON, see `pipeline::lasercross::rig`).
     pub rig: PathBuf,
     /// Reference crosses of screens k, p, q: `poselab cross` JSON files or
-    /// camera images (PNG/TIFF).
+    /// camera images (PNG, TIFF, BMP, PGM or JPEG).
     #[arg(long, num_args = 3, value_names = ["K0", "P0", "Q0"], required = true)]
     pub reference: Vec<PathBuf>,
     /// Current crosses of screens k, p, q: JSON files or images.
@@ -170,7 +170,7 @@ pub fn is_image(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
-        .is_some_and(|e| e == "png" || e == "tif" || e == "tiff")
+        .is_some_and(|e| crate::pipeline::image::IMAGE_EXTENSIONS.contains(&e.as_str()))
 }
 
 /// The cross of one screen from a JSON file or an image, and the time of

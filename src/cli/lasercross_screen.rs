@@ -83,7 +83,8 @@ pub struct LaserCrossScreenArgs {
     /// The screen the image shows.
     #[arg(long, value_enum)]
     pub screen: ScreenArg,
-    /// The camera image of the dot grid (PNG/TIFF, 8 or 16 bit).
+    /// The camera image of the dot grid (PNG, TIFF or PGM, 8 or 16 bit;
+    /// BMP; JPEG).
     pub image: PathBuf,
     /// Grid pitch (mm).
     #[arg(long)]

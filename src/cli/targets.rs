@@ -25,8 +25,8 @@ use crate::pipeline::targets::{
 /// Arguments of `poselab targets`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct TargetsArgs {
-    /// The image: 8- or 16-bit grayscale PNG or TIFF (colour is converted
-    /// to luma).
+    /// The image: 8- or 16-bit grayscale PNG, TIFF or PGM, or BMP or JPEG
+    /// (colour is converted to luma).
     pub image: PathBuf,
     /// centroid, binary-centroid, point, corrected-point, line or point-line.
     #[arg(long, default_value = "point-line", value_parser = parse_method)]

@@ -25,6 +25,9 @@ use std::path::Path;
 use image::{DynamicImage, ImageDecoder, ImageReader};
 use thiserror::Error;
 
+/// The file extensions of the formats [`GrayImage::decode`] reads.
+pub const IMAGE_EXTENSIONS: [&str; 8] = ["png", "tif", "tiff", "bmp", "pgm", "pnm", "jpg", "jpeg"];
+
 /// Largest image accepted, in pixels (a decompression-bomb guard): 100 Mpx,
 /// well above any metrology camera (the virtual stereo cameras are 3.1 Mpx).
 pub const MAX_PIXELS: u64 = 100_000_000;
@@ -284,8 +287,9 @@ impl GrayImage {
         })
     }
 
-    /// Decodes an 8- or 16-bit PNG or TIFF (or any format the `image` crate
-    /// reads with those features) from memory. Colour is converted to luma,
+    /// Decodes an 8- or 16-bit PNG, TIFF or PNM (PGM), an 8-bit BMP or a
+    /// JPEG from memory (JPEG's compression artefacts cost sub-pixel
+    /// accuracy; industrial cameras' lossless formats do not). Colour is converted to luma,
     /// alpha dropped, floats refused; the declared size is checked against
     /// [`MAX_PIXELS`] before any pixel is decoded.
     pub fn decode(bytes: &[u8]) -> Result<Self, ImageError> {
@@ -466,6 +470,41 @@ mod tests {
         assert_eq!(img.depth(), BitDepth::Eight);
         // Rec. 709 luma of pure red: 0.2126 * 255 = 54.2.
         assert_eq!(img.get(0, 0), Some(54));
+    }
+
+    #[test]
+    fn bmp_pgm_and_jpeg_are_read_too() {
+        let img = ramp(37, 11, BitDepth::Eight);
+        let luma8 =
+            image::GrayImage::from_fn(37, 11, |x, y| image::Luma([img.get(x, y).unwrap() as u8]));
+        for format in [image::ImageFormat::Bmp, image::ImageFormat::Pnm] {
+            let mut bytes = Vec::new();
+            DynamicImage::ImageLuma8(luma8.clone())
+                .write_to(&mut Cursor::new(&mut bytes), format)
+                .unwrap();
+            assert_eq!(GrayImage::decode(&bytes).unwrap(), img, "{format:?}");
+        }
+        // A 16-bit PGM (maxval 65535) keeps its depth.
+        let wide = ramp(9, 5, BitDepth::Sixteen);
+        let luma16: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
+            image::ImageBuffer::from_fn(9, 5, |x, y| image::Luma([wide.get(x, y).unwrap()]));
+        let mut bytes = Vec::new();
+        DynamicImage::ImageLuma16(luma16)
+            .write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Pnm)
+            .unwrap();
+        assert_eq!(GrayImage::decode(&bytes).unwrap(), wide);
+        // JPEG is lossy: a flat gray survives within a level.
+        let flat = image::GrayImage::from_pixel(16, 16, image::Luma([120]));
+        let mut bytes = Vec::new();
+        DynamicImage::ImageLuma8(flat)
+            .write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Jpeg)
+            .unwrap();
+        let back = GrayImage::decode(&bytes).unwrap();
+        assert_eq!(
+            (back.width(), back.height(), back.depth()),
+            (16, 16, BitDepth::Eight)
+        );
+        assert!(back.data().iter().all(|&v| v.abs_diff(120) <= 1));
     }
 
     #[test]
