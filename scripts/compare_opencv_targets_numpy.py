@@ -13,6 +13,7 @@ Gaussian noise is added and the result rounded and clipped. Scenarios
 plain (contrast 190), gradient-bg (a 90-gray background ramp across the
 image), low-contrast (contrast 50), 16-bit, close (edges 3 px apart),
 dark-ring (a dark annulus around each target), big (semi-axes 25-60 px),
+mid-contrast (contrast 100), black-bg (background 0, its noise clipped),
 saturated (clipped at 255).
 
 Prints, per scenario and noise level, the per-axis centre RMS (px) of every
@@ -138,6 +139,7 @@ SCEN = {
     "dark-ring": dict(bg=90, fg=230, grad=0, ring=4, bits=8, amin=5, amax=20, gap=12),
     "big": dict(bg=30, fg=220, grad=0, ring=None, bits=8, amin=25, amax=60, gap=10),
     "mid-contrast": dict(bg=30, fg=130, grad=0, ring=None, bits=8, amin=3, amax=25, gap=10),
+    "black-bg": dict(bg=0, fg=200, grad=0, ring=None, bits=8, amin=3, amax=25, gap=10),
     "saturated": dict(bg=30, fg=300, grad=0, ring=None, bits=8, amin=5, amax=25, gap=10),
 }
 
