@@ -336,6 +336,17 @@ fn targets_panel_compares_all_methods() {
         outcome.reports[0].targets.len() >= 25,
         "the demo frame has about 30 targets"
     );
+    // The threshold is shown under the table's title; the demo frame's
+    // background is quiet, so it is Otsu's own.
+    let threshold = outcome.reports[0].threshold.expect("a detection threshold");
+    let poselab::pipeline::targets::ThresholdUsed::Automatic(auto) = threshold else {
+        panic!("Otsu by default: {threshold:?}");
+    };
+    assert!(
+        !auto.raised() && auto.noise_sigma > 1.5 && auto.noise_sigma < 2.5,
+        "{auto:?}"
+    );
+    h.get_by_label(&poselab::app::targets_panel::threshold_text(&threshold));
     snapshot(&mut h, "targets");
 }
 

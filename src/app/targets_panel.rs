@@ -16,7 +16,9 @@ use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::{OverlayLayer, Shape};
 use crate::jobs::JobError;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::targets::{locate_all_methods, locate_targets, Method, Params, TargetReport};
+use crate::pipeline::targets::{
+    locate_all_methods, locate_targets, Method, Params, TargetReport, ThresholdUsed,
+};
 use crate::sim::ellipse_render::{demo_target_frame, EllipseSpec};
 
 /// What a finished job hands back.
@@ -192,6 +194,9 @@ impl TargetsPanel {
                     main.targets.len(),
                     main.method.name()
                 ));
+                if let Some(t) = &main.threshold {
+                    ui.weak(threshold_text(t));
+                }
                 egui::Grid::new("targets-grid")
                     .striped(true)
                     .show(ui, |ui| {
@@ -319,4 +324,20 @@ fn overlays(report: Option<&TargetReport>) -> OverlayLayer {
         );
     }
     layer
+}
+
+/// How the detection threshold came about, for the engineer reading the
+/// table (a raised threshold means a noisy background next to the targets).
+pub fn threshold_text(t: &ThresholdUsed) -> String {
+    match t {
+        ThresholdUsed::Fixed(v) => format!("threshold {v} (fixed)"),
+        ThresholdUsed::Automatic(a) if a.raised() => format!(
+            "threshold {}: Otsu's {} raised to background {:.1} + {} × noise {:.2}",
+            a.threshold, a.otsu, a.background, a.floor_sigmas, a.noise_sigma
+        ),
+        ThresholdUsed::Automatic(a) => format!(
+            "threshold {} (Otsu; background {:.1}, noise {:.2})",
+            a.threshold, a.background, a.noise_sigma
+        ),
+    }
 }

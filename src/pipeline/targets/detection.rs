@@ -54,9 +54,28 @@
 //! Partial targets are reported, never fitted as if they were whole.
 
 use super::boundary::{check_boundary, BoundaryPoint};
-use super::threshold::automatic_threshold;
+use super::threshold::{automatic_threshold, AutomaticThreshold};
 use super::TargetError;
 use crate::pipeline::image::GrayImage;
+
+/// The threshold a detection used.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum ThresholdUsed {
+    /// The user's fixed threshold.
+    Fixed(u16),
+    /// Otsu's with its noise floor (`threshold.rs`).
+    Automatic(AutomaticThreshold),
+}
+
+impl ThresholdUsed {
+    /// The threshold (sample units): foreground is strictly above it.
+    pub fn value(&self) -> u16 {
+        match self {
+            ThresholdUsed::Fixed(t) => *t,
+            ThresholdUsed::Automatic(a) => a.threshold,
+        }
+    }
+}
 
 /// How the detection threshold is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -234,6 +253,16 @@ pub struct DetectionScratch {
     members: Vec<u32>,
     /// The window [x0, y0, x1, y1] of the last flood.
     window: [i64; 4],
+    /// The threshold of the last detection (`None` for a flat image).
+    threshold: Option<ThresholdUsed>,
+}
+
+impl DetectionScratch {
+    /// The threshold the last detection with this scratch used; `None`
+    /// before any or after a flat image (no threshold, no targets).
+    pub fn last_threshold(&self) -> Option<ThresholdUsed> {
+        self.threshold
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -259,13 +288,16 @@ pub fn detect_targets_with(
     scratch: &mut DetectionScratch,
 ) -> Result<Vec<Blob>, TargetError> {
     params.validate()?;
-    let threshold = match params.threshold {
-        Threshold::Fixed(t) => t,
+    scratch.threshold = None;
+    let used = match params.threshold {
+        Threshold::Fixed(t) => ThresholdUsed::Fixed(t),
         Threshold::Otsu => match automatic_threshold(image, params.otsu_floor_sigmas) {
-            Some(t) => t.threshold,
+            Some(t) => ThresholdUsed::Automatic(t),
             None => return Ok(Vec::new()),
         },
     };
+    scratch.threshold = Some(used);
+    let threshold = used.value();
     if threshold >= image.saturation() {
         return Ok(Vec::new());
     }

@@ -88,6 +88,15 @@ fn dim_targets_are_found_whole_and_located_near_the_bound() {
         for _ in 0..3 {
             let (img, specs, blur) = frame(&mut rng, noise);
             let reports = locate_all_methods(&img, &params).expect("valid params");
+            // The reported threshold is at least the noise floor (Otsu's
+            // may be higher, never lower).
+            let Some(ThresholdUsed::Automatic(t)) = reports[0].threshold else {
+                panic!("an automatic threshold: {:?}", reports[0].threshold);
+            };
+            assert!(
+                t.threshold as f64 >= (BACKGROUND + 4.0 * noise) * 0.97 && t.threshold >= t.otsu,
+                "{t:?}"
+            );
             truths += specs.len();
             for s in &specs {
                 let r = (s.semi_major * s.semi_minor).sqrt();

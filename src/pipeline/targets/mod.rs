@@ -105,7 +105,9 @@ use nalgebra::Matrix2;
 use thiserror::Error;
 
 pub use conic::{ConicError, Ellipse};
-pub use detection::{detect_targets, Blob, DetectionParams, PartialReason, Roi, Threshold};
+pub use detection::{
+    detect_targets, Blob, DetectionParams, PartialReason, Roi, Threshold, ThresholdUsed,
+};
 pub use edges::{EdgeParams, EdgePoint};
 
 use crate::pipeline::image::GrayImage;
@@ -336,6 +338,9 @@ pub struct TargetReport {
     pub targets: Vec<Target>,
     /// Targets that could not be fitted, one line each.
     pub warnings: Vec<String>,
+    /// The detection threshold (`None` when the blobs were given, see
+    /// [`locate_blobs`], or the image was flat).
+    pub threshold: Option<ThresholdUsed>,
 }
 
 /// Reusable scratch buffers for [`locate_targets_with`].
@@ -370,7 +375,10 @@ pub fn locate_targets_with(
 ) -> Result<TargetReport, TargetError> {
     params.fit.validate()?;
     let blobs = detection::detect_targets_with(image, &params.detection, &mut ws.detection)?;
-    Ok(locate_blobs(image, &blobs, method, &params.fit, ws))
+    Ok(TargetReport {
+        threshold: ws.detection.last_threshold(),
+        ..locate_blobs(image, &blobs, method, &params.fit, ws)
+    })
 }
 
 /// Every method on the same detected blobs (the method comparison of the
@@ -382,9 +390,13 @@ pub fn locate_all_methods(
     params.fit.validate()?;
     let mut ws = TargetWorkspace::default();
     let blobs = detection::detect_targets_with(image, &params.detection, &mut ws.detection)?;
+    let threshold = ws.detection.last_threshold();
     Ok(Method::ALL
         .iter()
-        .map(|&m| locate_blobs(image, &blobs, m, &params.fit, &mut ws))
+        .map(|&m| TargetReport {
+            threshold,
+            ..locate_blobs(image, &blobs, m, &params.fit, &mut ws)
+        })
         .collect())
 }
 
@@ -416,6 +428,7 @@ pub fn locate_blobs(
         height: image.height(),
         targets,
         warnings,
+        threshold: None,
     }
 }
 

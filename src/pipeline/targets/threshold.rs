@@ -35,7 +35,7 @@ use crate::pipeline::image::{BitDepth, GrayImage};
 
 /// Otsu's threshold, the noise floor, and what they were computed from
 /// (sample units).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AutomaticThreshold {
     /// The threshold used: foreground is strictly above it.
     pub threshold: u16,
@@ -45,6 +45,15 @@ pub struct AutomaticThreshold {
     pub background: f64,
     /// The pixel noise σ_n (median absolute neighbour difference / 0.954).
     pub noise_sigma: f64,
+    /// k of the floor b + k·σ_n.
+    pub floor_sigmas: f64,
+}
+
+impl AutomaticThreshold {
+    /// Whether the noise floor, not Otsu's threshold, set the threshold.
+    pub fn raised(&self) -> bool {
+        self.threshold > self.otsu
+    }
 }
 
 /// Otsu's threshold raised to `background + floor_sigmas·σ_n` (never above
@@ -98,6 +107,7 @@ pub fn automatic_threshold(image: &GrayImage, floor_sigmas: f64) -> Option<Autom
         otsu,
         background,
         noise_sigma,
+        floor_sigmas,
     })
 }
 
