@@ -34,6 +34,23 @@
 //! falloff change the profile, so they are indicative only, as FORMATS.md
 //! says).
 //!
+//! # How wide a margin
+//!
+//! The margin trades two errors. Too narrow, and the window cuts the
+//! blurred edge's tail, unevenly when its centre is off: a 3 px margin
+//! (2 PSF sigmas at blur 1.5) left a noise-free RMS of 0.0014 px where
+//! 5 px leaves 0.0009. Too wide, and background noise enters with a long
+//! lever: σ(x_c) ∝ √Σ(x − x_c)² ∝ (a + m)² — at a contrast C of 6–12 noise
+//! sigmas, 3 px instead of 5 took the dim numpy set from 0.093 to 0.071 px
+//! (contrast 50, σ_n 8) and from 0.050 to 0.038 (contrast 100, σ_n 8).
+//! So the margin follows the target's peak-to-noise ratio
+//! s = (peak − b)/σ_n ([`window_margin_px`]; the brightest sample of a
+//! noisy target lies 2–3 σ_n above its level, so s is the contrast-to-noise
+//! ratio plus about 2.5): the full margin from s = 25 up (the truncation is
+//! then the larger error), the narrow one at s ≤ 15, linear between. The
+//! seed's comparison (contrast 180 at noise ≤ 8, s ≥ 25) uses the full
+//! margin throughout.
+//!
 //! # Uncertainty
 //!
 //! With independent pixel noise σ_n (the ring's MAD·1.4826),
@@ -49,6 +66,18 @@ use super::lanes::wide_fn;
 use super::ownership::Ownership;
 use super::{EllipseFit, FitError};
 use crate::pipeline::image::{BitDepth, GrayImage};
+
+/// The window margin (px) for a target whose peak is `snr` =
+/// (peak − background)/σ_n noise sigmas above its background: `narrow_px`
+/// at 15 or less, `full_px` at 25 or more (and for an undefined ratio: no
+/// noise measured means a clean image), linear between (module essay).
+pub fn window_margin_px(snr: f64, narrow_px: f64, full_px: f64) -> f64 {
+    if !snr.is_finite() {
+        return full_px;
+    }
+    let t = ((snr - 15.0) / 10.0).clamp(0.0, 1.0);
+    narrow_px + t * (full_px - narrow_px)
+}
 
 /// The background-subtracted gray-weighted centroid over the pixels of
 /// `roi` inside `window` (see the module essay) that `owner` assigns to the
@@ -472,6 +501,18 @@ mod tests {
         // 400 axis samples: the RMS ratio is known to ~±7 %.
         assert!((0.4..0.7).contains(&ratio), "{ratio}");
         assert!((0.8..1.25).contains(&predicted), "{predicted}");
+    }
+
+    #[test]
+    fn the_margin_narrows_with_the_contrast_to_noise_ratio() {
+        assert_eq!(window_margin_px(30.0, 3.0, 5.0), 5.0);
+        assert_eq!(window_margin_px(25.0, 3.0, 5.0), 5.0);
+        assert_eq!(window_margin_px(20.0, 3.0, 5.0), 4.0);
+        assert_eq!(window_margin_px(15.0, 3.0, 5.0), 3.0);
+        assert_eq!(window_margin_px(6.0, 3.0, 5.0), 3.0);
+        // No noise measured (a synthetic clean image): σ_n = 0 gives ∞.
+        assert_eq!(window_margin_px(f64::INFINITY, 3.0, 5.0), 5.0);
+        assert_eq!(window_margin_px(f64::NAN, 3.0, 5.0), 5.0);
     }
 
     #[test]

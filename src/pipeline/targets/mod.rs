@@ -214,8 +214,13 @@ pub struct FitParams {
     /// Canny hysteresis thresholds (point, corrected-point, point-line).
     pub edges: EdgeParams,
     /// Centroid method: the window is the blob's moment ellipse grown by
-    /// this margin (px; ≥ 3 PSF sigmas, `centroid.rs`).
+    /// this margin (px; ≥ 3 PSF sigmas, `centroid.rs`) on targets whose
+    /// peak is 25 noise sigmas or more above the background.
     pub centroid_margin_px: f64,
+    /// Centroid method: the margin at a peak of 15 noise sigmas or less,
+    /// where the background noise in the window outweighs the cut
+    /// edge signal (`centroid::window_margin_px`).
+    pub centroid_low_snr_margin_px: f64,
     /// Line and point-line methods: pixels with |∇I| below this fraction of
     /// the ROI's maximum are left out.
     pub line_min_fraction: f32,
@@ -232,6 +237,7 @@ impl Default for FitParams {
         Self {
             edges: EdgeParams::default(),
             centroid_margin_px: 5.0,
+            centroid_low_snr_margin_px: 3.0,
             line_min_fraction: 0.1,
             line_noise_sigmas: 3.0,
             centre_uncertainty: true,
@@ -249,10 +255,13 @@ impl FitParams {
                 reason: "need 0 < low <= high <= 1".into(),
             });
         }
-        if !(self.centroid_margin_px.is_finite() && self.centroid_margin_px >= 0.0) {
+        if !(self.centroid_margin_px.is_finite()
+            && self.centroid_low_snr_margin_px >= 0.0
+            && self.centroid_low_snr_margin_px <= self.centroid_margin_px)
+        {
             return Err(TargetError::InvalidParameter {
                 name: "centroid_margin_px",
-                reason: "must be finite and >= 0".into(),
+                reason: "need 0 <= centroid_low_snr_margin_px <= centroid_margin_px, finite".into(),
             });
         }
         if !(self.edges.high_noise_sigmas >= 0.0
@@ -475,7 +484,11 @@ pub fn fit_blob_among(
     }
     let fit = match method {
         Method::Centroid => {
-            let margin = params.centroid_margin_px;
+            let margin = centroid::window_margin_px(
+                (blob.peak as f64 - blob.background) / blob.noise_sigma,
+                params.centroid_low_snr_margin_px,
+                params.centroid_margin_px,
+            );
             let window = Ellipse {
                 x: blob.x,
                 y: blob.y,
