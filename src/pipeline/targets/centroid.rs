@@ -5,8 +5,8 @@
 //!
 //! x_c = Σ w_ij x_j / Σ w_ij, y_c likewise, with w_ij = I_ij − b and b the
 //! median of the ROI's border ring (from detection), over the pixels of a
-//! *window*: the blob's moment ellipse grown by a margin (≥ 3 PSF sigmas,
-//! so it holds the whole blurred edge), clipped to the ROI. Eq. (13) as printed uses the raw intensity; without the
+//! *window*: the blob's moment ellipse grown by a margin (below), clipped
+//! to the ROI. Eq. (13) as printed uses the raw intensity; without the
 //! subtraction the background's constant weight pulls the estimate towards
 //! the ROI's centre by (b·N_roi/W)·(roi centre − target centre), which for a
 //! 20-gray background is tenths of a pixel — the reason the seed's
@@ -25,9 +25,10 @@
 //! centroid was at 0.124 px, OpenCV's moments of the contour's interior
 //! at 0.073. The window is centred on the detection's centre, which is off
 //! by the detection's error (tenths of a pixel on dim targets); with the
-//! margin at ≥ 3 PSF sigmas the edge signal it cuts is < 0.2 % of the edge
-//! and the cut's asymmetry negligible: re-centring the window on a first
-//! centroid changed no RMS of the accuracy tables at their fourth digit.
+//! full margin (≥ 3 PSF sigmas) the edge signal it cuts is < 0.2 % of the
+//! edge and the cut's asymmetry negligible: re-centring the window on a
+//! first centroid changed no RMS of the accuracy tables at their fourth
+//! digit.
 //!
 //! Semi-axes come from the weighted second moments, 2√λ (exact for a flat
 //! ellipse without blur; the PSF adds σ² to each λ, saturation and rim
@@ -284,42 +285,42 @@ wide_fn! {
         const CHUNK: u32 = 64;
         let mut spans = [(0u32, 0u32); CHUNK as usize];
         for chunk_start in (0..roi.height).step_by(CHUNK as usize) {
-        let chunk_end = (chunk_start + CHUNK).min(roi.height);
-        for r in chunk_start..chunk_end {
-            spans[(r - chunk_start) as usize] = rows.span(r);
-        }
-        for r in chunk_start..chunk_end {
-            let (c0, c1) = spans[(r - chunk_start) as usize];
-            if c1 == c0 {
-                continue;
+            let chunk_end = (chunk_start + CHUNK).min(roi.height);
+            for r in chunk_start..chunk_end {
+                spans[(r - chunk_start) as usize] = rows.span(r);
             }
-            let y = r as u64;
-            let x0 = roi.x0 as usize;
-            let row = &image.row(roi.y0 + r)[x0 + c0 as usize..x0 + c1 as usize];
-            let (r0, r1, r2) = if narrow {
-                row_sums_u32(row, c0)
-            } else {
-                row_sums_u64(row, c0)
-            };
-            s0 += r0;
-            s1 += r1;
-            s2 += r2;
-            sy += r0 * y;
-            sxy += r1 * y;
-            syy += r0 * y * y;
-            // Σ over c0..c1 of 1, c, c² from the sums over 0..c.
-            let (k, cx, cx2) = (
-                (c1 - c0) as u64,
-                power_sum_1(c1) - power_sum_1(c0),
-                power_sum_2(c1) - power_sum_2(c0),
-            );
-            n += k;
-            px += cx;
-            px2 += cx2;
-            py += k * y;
-            py2 += k * y * y;
-            pxy += cx * y;
-        }
+            for r in chunk_start..chunk_end {
+                let (c0, c1) = spans[(r - chunk_start) as usize];
+                if c1 == c0 {
+                    continue;
+                }
+                let y = r as u64;
+                let x0 = roi.x0 as usize;
+                let row = &image.row(roi.y0 + r)[x0 + c0 as usize..x0 + c1 as usize];
+                let (r0, r1, r2) = if narrow {
+                    row_sums_u32(row, c0)
+                } else {
+                    row_sums_u64(row, c0)
+                };
+                s0 += r0;
+                s1 += r1;
+                s2 += r2;
+                sy += r0 * y;
+                sxy += r1 * y;
+                syy += r0 * y * y;
+                // Σ over c0..c1 of 1, c, c² from the sums over 0..c.
+                let (k, cx, cx2) = (
+                    (c1 - c0) as u64,
+                    power_sum_1(c1) - power_sum_1(c0),
+                    power_sum_2(c1) - power_sum_2(c0),
+                );
+                n += k;
+                px += cx;
+                px2 += cx2;
+                py += k * y;
+                py2 += k * y * y;
+                pxy += cx * y;
+            }
         }
         let [s0, s1, s2, sy, sxy, syy] = [s0, s1, s2, sy, sxy, syy].map(|v| v as f64);
         let [n, px, px2, py, py2, pxy] = [n, px, px2, py, py2, pxy].map(|v| v as f64);

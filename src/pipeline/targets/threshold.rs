@@ -28,8 +28,8 @@
 //! (illumination gradients, vignetting) that would inflate a plain MAD.
 //! With k = 4 a background pixel is above t_floor with probability
 //! 3·10⁻⁵ (about a hundred isolated single pixels in a 2048x1536 frame,
-//! all far below the minimum blob area). When the background is quiet, t_floor is
-//! below Otsu's t and changes nothing.
+//! all far below the minimum blob area). When the background is quiet,
+//! t_floor is below Otsu's t and changes nothing.
 
 use crate::pipeline::image::{BitDepth, GrayImage};
 
@@ -92,7 +92,9 @@ pub fn automatic_threshold(image: &GrayImage, floor_sigmas: f64) -> Option<Autom
     // Foreground is strictly above the threshold: bin t and below is
     // background; for 16 bits that is every value up to the bin's top.
     let otsu = (((otsu_bin as u32 + 1) << shift) - 1) as u16;
-    let background = histogram_median(&hist) * bin_width;
+    // Bin k holds the values [k·w, k·w + w − 1]: the interpolated median
+    // in bin units maps to (p + ½)·w − ½ (p itself for 8 bits).
+    let background = (histogram_median(&hist) + 0.5) * bin_width - 0.5;
     let noise_sigma = histogram_median(&diffs) / MEDIAN_ABS_DIFF_PER_SIGMA;
     let floor = background + floor_sigmas * noise_sigma;
     // The brightest bin's lowest value − 1 keeps that bin in the foreground.
