@@ -283,6 +283,12 @@ mod tests {
             "{}",
             auto.noise_sigma
         );
+        // The median within a 256-wide bin: a few units of the 16-bit scale.
+        assert!(
+            (auto.background / 257.0 - 40.0).abs() < 0.3,
+            "{}",
+            auto.background
+        );
         let t = auto.threshold as f64 / 257.0;
         assert!((70.0..76.0).contains(&t), "{t}");
     }
