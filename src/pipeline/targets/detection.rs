@@ -26,7 +26,12 @@
 //! # Filters and partial targets
 //!
 //! Blobs outside [`DetectionParams::min_area_px`]..=`max_area_px` or with a
-//! peak less than `min_contrast` above the local background are dropped.
+//! peak less than `min_contrast` gray levels or `min_contrast_sigmas` (5)
+//! local noise sigmas above the local background are dropped: where a
+//! background ramp rises above a global threshold, its noise breaks up
+//! into blobs that peak 3–4 sigmas above their surroundings (on a numpy
+//! image with a 90-gray ramp at noise 8: 123 such blobs reported as
+//! merged targets before, none after).
 //! The local background and noise are the median and the MAD·1.4826 of the
 //! ROI's one-pixel border ring. Blobs touching the image border, or whose
 //! ROI would leave the image, are kept with [`PartialReason::Border`].
@@ -106,6 +111,8 @@ pub struct DetectionParams {
     pub min_fill_ratio: f64,
     /// Smallest peak above the local background (gray levels).
     pub min_contrast: f64,
+    /// Smallest peak above the local background in local noise sigmas.
+    pub min_contrast_sigmas: f64,
     /// Margin added around the blob's bounding box to form the ROI (px);
     /// it must hold the blurred edge (≥ 3 PSF sigmas).
     pub margin_px: u32,
@@ -123,6 +130,7 @@ impl Default for DetectionParams {
             min_axis_ratio: 0.3,
             min_fill_ratio: 0.95,
             min_contrast: 10.0,
+            min_contrast_sigmas: 5.0,
             margin_px: 5,
             scan_stride: 4,
         }
@@ -155,6 +163,9 @@ impl DetectionParams {
         }
         if !self.min_contrast.is_finite() || self.min_contrast < 0.0 {
             return bad("min_contrast", "must be finite and >= 0");
+        }
+        if !(0.0..=100.0).contains(&self.min_contrast_sigmas) {
+            return bad("min_contrast_sigmas", "must be in [0, 100]");
         }
         if self.margin_px < 2 || self.margin_px > 64 {
             return bad(
@@ -519,7 +530,12 @@ fn fill_blob(
         height: (ry1.min(h - 1) - ry0.max(0) + 1) as u32,
     };
     let (background, noise_sigma) = ring_statistics(image, roi, &mut scratch.ring);
-    if (fill.peak as f64) - background < params.min_contrast {
+    // A blob of background noise (where a background ramp crosses the
+    // threshold) peaks a few local noise sigmas above its surroundings.
+    let min_contrast = params
+        .min_contrast
+        .max(params.min_contrast_sigmas * noise_sigma);
+    if (fill.peak as f64) - background < min_contrast {
         return None;
     }
     let boundary = check_boundary(&scratch.boundary, (mx, my), [cxx, cxy, cyy], noise_sigma);
@@ -877,6 +893,14 @@ mod tests {
                 ..DetectionParams::default()
             },
             DetectionParams {
+                min_contrast_sigmas: f64::NAN,
+                ..DetectionParams::default()
+            },
+            DetectionParams {
+                otsu_floor_sigmas: -1.0,
+                ..DetectionParams::default()
+            },
+            DetectionParams {
                 margin_px: 1,
                 ..DetectionParams::default()
             },
@@ -886,5 +910,52 @@ mod tests {
                 Err(TargetError::InvalidParameter { .. })
             ));
         }
+    }
+
+    #[test]
+    fn background_noise_above_the_threshold_is_not_a_target() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        // A quiet background of 40 with one target (contrast 60), and a
+        // band of background at 88 — half a sigma under the fixed
+        // threshold 92, where an illumination ramp crosses it — both with
+        // noise 8.
+        let (w, h) = (240usize, 160usize);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let noise = Normal::new(0.0, 8.0).unwrap();
+        let mut data = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                let (dx, dy) = (x as f64 - 60.3, y as f64 - 80.6);
+                let level: f64 = if x >= 150 {
+                    88.0
+                } else if dx * dx + dy * dy <= 100.0 {
+                    100.0
+                } else {
+                    40.0
+                };
+                let v: f64 = noise.sample(&mut rng);
+                data.push((level + v).round().clamp(0.0, 255.0) as u16);
+            }
+        }
+        let img = GrayImage::from_vec(w as u32, h as u32, BitDepth::Eight, data).unwrap();
+        let fixed = DetectionParams {
+            threshold: Threshold::Fixed(92),
+            ..DetectionParams::default()
+        };
+        let blobs = detect_targets(&img, &fixed).unwrap();
+        let noise_blobs = |blobs: &[Blob]| blobs.iter().filter(|b| b.x > 140.0).count();
+        assert_eq!(noise_blobs(&blobs), 0, "{blobs:?}");
+        let target: Vec<&Blob> = blobs.iter().filter(|b| b.x < 140.0).collect();
+        assert_eq!(target.len(), 1);
+        assert!((target[0].x - 60.3).hypot(target[0].y - 80.6) < 0.5);
+        // Without the noise-relative contrast the band breaks up into blobs.
+        let loose = DetectionParams {
+            min_contrast_sigmas: 0.0,
+            ..fixed
+        };
+        let blobs = detect_targets(&img, &loose).unwrap();
+        println!("noise blobs without the floor: {}", noise_blobs(&blobs));
+        assert!(noise_blobs(&blobs) >= 20, "{}", noise_blobs(&blobs));
     }
 }
