@@ -260,6 +260,38 @@ fn bad_input_gives_clear_results() {
         locate_targets(&img, Method::Line, &bad),
         Err(TargetError::InvalidParameter { .. })
     ));
+    // The noise floors and the centroid's window margins.
+    let fit = FitParams::default();
+    for bad_fit in [
+        FitParams {
+            line_noise_sigmas: f32::NAN,
+            ..fit.clone()
+        },
+        FitParams {
+            edges: edges::EdgeParams {
+                low_noise_sigmas: -1.0,
+                ..fit.edges
+            },
+            ..fit.clone()
+        },
+        FitParams {
+            centroid_low_snr_margin_px: 6.0,
+            ..fit.clone()
+        },
+        FitParams {
+            centroid_margin_px: f64::INFINITY,
+            ..fit.clone()
+        },
+    ] {
+        let p = Params {
+            fit: bad_fit,
+            ..Params::default()
+        };
+        assert!(matches!(
+            locate_targets(&img, Method::Centroid, &p),
+            Err(TargetError::InvalidParameter { .. })
+        ));
+    }
     assert!(matches!(
         "nope".parse::<Method>(),
         Err(TargetError::UnknownMethod(_))
