@@ -18,7 +18,8 @@ saturated (clipped at 255).
 
 Prints, per scenario and noise level, the per-axis centre RMS (px) of every
 method on the targets it located within 2 px (and "(-k)" for the k true
-targets it missed or reported partial), best first. OpenCV as a user would
+targets it missed or reported partial), best first, and how many targets
+poselab reported partial (merged or at the border) in the 4 images. OpenCV as a user would
 run it: Otsu threshold, findContours (RETR_EXTERNAL, CHAIN_APPROX_NONE),
 then per contour the gray moments of its interior and fitEllipse,
 fitEllipseAMS, fitEllipseDirect. Seeded: the same command prints the same
@@ -164,13 +165,14 @@ def main():
                 images.append((img, truth))
             if name not in only:
                 continue
-            acc, missing = {}, {}
+            acc, missing, partial = {}, {}, 0
             for k, (img, truth) in enumerate(images):
                 path = os.path.join(tmp, f"{name}_{noise:.0f}_{k}.png")
                 cv2.imwrite(path, img)
                 found = {}
                 for t in poselab(path).get("targets", []):
                     if t.get("partial"):
+                        partial += 1
                         continue
                     for c in t["centres"]:
                         if c.get("x") is not None:
@@ -187,7 +189,8 @@ def main():
                     rows.append((rms, mname, missing[mname]))
             rows.sort()
             cells = [f"{m}={r:.4f}" + (f"(-{mi})" if mi else "") for r, m, mi in rows]
-            print(f"{name:13s} noise {noise:.0f}: " + "  ".join(cells))
+            print(f"{name:13s} noise {noise:.0f}: " + "  ".join(cells)
+                  + f"  [poselab: {partial} reported partial]")
             sys.stdout.flush()
 
 
