@@ -52,6 +52,17 @@ impl Stats {
 
 /// Per-axis RMS centre error of every method over `trials` random cases.
 fn study(seed: u64, trials: usize, a_range: (f64, f64), noise: f64) -> Vec<Stats> {
+    study_with(seed, trials, a_range, noise, &Params::default())
+}
+
+/// [`study`] with other parameters.
+fn study_with(
+    seed: u64,
+    trials: usize,
+    a_range: (f64, f64),
+    noise: f64,
+    params: &Params,
+) -> Vec<Stats> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut stats: Vec<Stats> = Method::ALL
         .iter()
@@ -63,7 +74,6 @@ fn study(seed: u64, trials: usize, a_range: (f64, f64), noise: f64) -> Vec<Stats
             failures: 0,
         })
         .collect();
-    let params = Params::default();
     let mut ws = TargetWorkspace::default();
     for _ in 0..trials {
         let (img, truth) = case(&mut rng, a_range, noise);
@@ -159,6 +169,28 @@ fn accuracy_table_per_method_and_noise() {
             );
         }
     }
+}
+
+#[test]
+fn the_full_centroid_margin_avoids_truncation_bias() {
+    // Noise-free, the only centroid error is the edge tail the window cuts
+    // (`centroid.rs`, "How wide a margin"): the full 5 px margin against
+    // the 3 px one that dim targets get.
+    let narrow = Params {
+        fit: FitParams {
+            centroid_margin_px: 3.0,
+            ..FitParams::default()
+        },
+        ..Params::default()
+    };
+    let idx = Method::ALL
+        .iter()
+        .position(|&m| m == Method::Centroid)
+        .unwrap();
+    let full = study(100, 60, (5.0, 25.0), 0.0)[idx].rms();
+    let cut = study_with(100, 60, (5.0, 25.0), 0.0, &narrow)[idx].rms();
+    println!("\nnoise-free centroid RMS: margin 5 px {full:.4}, 3 px {cut:.4}");
+    assert!(full < 0.75 * cut, "{full} vs {cut}");
 }
 
 #[test]

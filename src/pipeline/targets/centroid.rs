@@ -499,9 +499,10 @@ mod tests {
         let ratio = (sq_window / sq_whole).sqrt();
         let predicted = (sq_sigma / sq_window).sqrt();
         println!("window / whole-ROI error {ratio:.2}, predicted / real {predicted:.2}");
-        // 400 axis samples: the RMS ratio is known to ~±7 %.
-        assert!((0.4..0.7).contains(&ratio), "{ratio}");
-        assert!((0.8..1.25).contains(&predicted), "{predicted}");
+        // 400 axis samples: each RMS ratio is known to ~±7 % (1σ); the
+        // bounds are ±2.3σ about the prediction.
+        assert!((0.45..0.62).contains(&ratio), "{ratio}");
+        assert!((0.85..1.17).contains(&predicted), "{predicted}");
     }
 
     #[test]

@@ -113,12 +113,6 @@ pub fn automatic_threshold(image: &GrayImage, floor_sigmas: f64) -> Option<Autom
     })
 }
 
-/// Otsu's threshold on a subsampled 256-bin histogram, in sample units,
-/// without the noise floor; `None` for a flat image.
-pub fn otsu_threshold(image: &GrayImage) -> Option<u16> {
-    automatic_threshold(image, 0.0).map(|t| t.otsu)
-}
-
 const DIFF_BINS: usize = 4096;
 
 /// median|d| of d ~ N(0, 2σ²) is 0.6745·√2·σ.
@@ -213,7 +207,7 @@ mod tests {
             *v = 200;
         }
         let img = GrayImage::from_vec(64, 64, BitDepth::Eight, data).unwrap();
-        let t = otsu_threshold(&img).unwrap();
+        let t = automatic_threshold(&img, 0.0).unwrap().otsu;
         assert!((20..200).contains(&t), "{t}");
         // No noise: σ_n is what the interpolated median makes of all-zero
         // differences (a quarter level), the floor one level above the
@@ -227,7 +221,7 @@ mod tests {
             auto.threshold
         );
         assert_eq!(
-            otsu_threshold(&GrayImage::filled(9, 9, BitDepth::Eight, 7).unwrap()),
+            automatic_threshold(&GrayImage::filled(9, 9, BitDepth::Eight, 7).unwrap(), 4.0),
             None
         );
     }
@@ -237,8 +231,8 @@ mod tests {
         for sigma in [1.0, 2.0, 5.0, 8.0] {
             let img = noisy(40.0, 90.0, sigma, BitDepth::Eight, 3);
             let auto = automatic_threshold(&img, 4.0).unwrap();
-            // 60k differences: the MAD's relative standard error is
-            // 1.17/√n ≈ 0.5 %; rounding to whole gray levels adds
+            // 30k differences (every 4th row): the MAD's relative standard
+            // error is 1.17/√n ≈ 0.7 %; rounding to whole gray levels adds
             // 1/12 gray² to the variance (≈ 2 % at σ 2).
             let expected = (sigma * sigma + 1.0 / 12.0).sqrt();
             assert!(
