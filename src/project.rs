@@ -4,6 +4,10 @@
 //! - Versioned: `format` is [`PROJECT_FORMAT_VERSION`]; a file from a newer
 //!   poselab is refused with a clear message, never half-read and
 //!   re-saved (which would silently drop what this version does not know).
+//!   A format-1 file is migrated in memory (ids assigned, kinds typed) and
+//!   saved as format 2 on the next save, the original kept as `.bak`.
+//! - Records ([`records`]) have stable ids (`run-N`, `cal-N`), a kind, and
+//!   their settings and results as typed data.
 //! - Errors name the position in the file (line:column, 1-based).
 //! - Saving is atomic: the new contents go to a temporary file in the same
 //!   folder, are flushed to disk, the previous file is copied to
@@ -16,8 +20,18 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// The project format this poselab writes and reads.
-pub const PROJECT_FORMAT_VERSION: u32 = 1;
+mod format1;
+pub mod records;
+
+pub use records::{
+    CalibrationRecord, CalibrationResult, CommandedPose, HandEyeResult, Iso9283Conditions,
+    Iso9283PointResult, Iso9283Results, MeasurementRun, PoseResult, PoseSample, RecordKind,
+    RecordRef,
+};
+
+/// The project format this poselab writes; format 1 is read and migrated
+/// ([`format1`]).
+pub const PROJECT_FORMAT_VERSION: u32 = 2;
 
 /// Errors of loading and saving projects.
 #[derive(Debug, Error)]
@@ -122,53 +136,6 @@ impl Default for RigDescription {
     }
 }
 
-/// One calibration done in the project.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CalibrationRecord {
-    /// Unique name within the project.
-    pub name: String,
-    /// What was calibrated ("stereo camera", "hand-eye", "laser-cross rig").
-    pub kind: String,
-    /// When (ISO 8601).
-    pub date: String,
-    /// The result as key/value lines for display and the certificate.
-    pub summary: Vec<(String, String)>,
-}
-
-/// One attained pose of a measurement run (ISO 9283 layout).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PoseSample {
-    /// Pose point index (1 = P1).
-    pub point: u32,
-    /// Cycle, from 1.
-    pub cycle: u32,
-    /// Position x (mm).
-    pub x_mm: f64,
-    /// Position y (mm).
-    pub y_mm: f64,
-    /// Position z (mm).
-    pub z_mm: f64,
-    /// Orientation a about X (deg).
-    pub a_deg: f64,
-    /// Orientation b about Y (deg).
-    pub b_deg: f64,
-    /// Orientation c about Z (deg).
-    pub c_deg: f64,
-}
-
-/// A measurement run: its raw data, saved as it comes.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MeasurementRun {
-    /// Unique name within the project.
-    pub name: String,
-    /// What was measured ("ISO 9283 repeatability").
-    pub kind: String,
-    /// When it started (ISO 8601).
-    pub started: String,
-    /// The attained poses, in measurement order.
-    pub samples: Vec<PoseSample>,
-}
-
 /// A poselab project.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Project {
@@ -223,7 +190,77 @@ impl Project {
                 found: probe.format,
             });
         }
-        ron::from_str(text).map_err(parse_error)
+        if probe.format <= 1 {
+            let v1: format1::ProjectV1 = ron::from_str(text).map_err(parse_error)?;
+            return Ok(v1.migrate());
+        }
+        let project: Project = ron::from_str(text).map_err(parse_error)?;
+        project.check_ids(path)?;
+        Ok(project)
+    }
+
+    /// Refuses a file whose record ids are missing or repeated (an id must
+    /// name one record).
+    fn check_ids(&self, path: &str) -> Result<(), ProjectError> {
+        let mut seen = std::collections::HashSet::new();
+        let ids = self
+            .runs
+            .iter()
+            .map(|r| r.id.as_str())
+            .chain(self.calibrations.iter().map(|c| c.id.as_str()));
+        for id in ids {
+            if id.trim().is_empty() || !seen.insert(id) {
+                return Err(ProjectError::Parse {
+                    path: path.to_string(),
+                    line: 1,
+                    column: 1,
+                    message: if id.trim().is_empty() {
+                        "a record has an empty id".into()
+                    } else {
+                        format!("record id \"{id}\" is used twice")
+                    },
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// A new record id `PREFIX-N` (`run`, `cal`), N one more than the
+    /// largest such id in the project.
+    pub fn new_record_id(&self, prefix: &str) -> String {
+        let largest = self
+            .runs
+            .iter()
+            .map(|r| r.id.as_str())
+            .chain(self.calibrations.iter().map(|c| c.id.as_str()))
+            .filter_map(|id| {
+                id.strip_prefix(prefix)?
+                    .strip_prefix('-')?
+                    .parse::<u64>()
+                    .ok()
+            })
+            .max()
+            .unwrap_or(0);
+        format!("{prefix}-{}", largest + 1)
+    }
+
+    /// The record with `id`.
+    pub fn record(&self, id: &str) -> Option<RecordRef<'_>> {
+        self.runs
+            .iter()
+            .find(|r| r.id == id)
+            .map(RecordRef::Run)
+            .or_else(|| {
+                self.calibrations
+                    .iter()
+                    .find(|c| c.id == id)
+                    .map(RecordRef::Calibration)
+            })
+    }
+
+    /// The measurement run with `id`, to append to.
+    pub fn run_mut(&mut self, id: &str) -> Option<&mut MeasurementRun> {
+        self.runs.iter_mut().find(|r| r.id == id)
     }
 
     /// The project as RON text.
@@ -347,15 +384,39 @@ mod tests {
                 measuring_systems: vec!["laser-cross fixture".into()],
             },
             calibrations: vec![CalibrationRecord {
+                id: "cal-1".into(),
                 name: "stereo-1".into(),
-                kind: "stereo camera".into(),
+                kind: RecordKind::StereoCalibration,
                 date: "2026-12-01".into(),
+                settings: vec![("cameras".into(), "2".into())],
+                result: None,
                 summary: vec![("rms_px".into(), "0.031".into())],
             }],
             runs: vec![MeasurementRun {
+                id: "run-1".into(),
                 name: "run-1".into(),
-                kind: "ISO 9283 repeatability".into(),
+                kind: RecordKind::Iso9283PoseTest,
+                description: "ISO 9283 repeatability".into(),
                 started: "2026-12-02T10:00:00Z".into(),
+                conditions: Some(Iso9283Conditions {
+                    robot: "ABB IRB 2600".into(),
+                    measuring_system: "laser-cross fixture".into(),
+                    cycles: 30,
+                    cube_edge_mm: 630.5,
+                    speed_mm_s: 1000.0,
+                    load_kg: 12.0,
+                    virtual_rig_seed: Some(42),
+                }),
+                commanded: vec![CommandedPose {
+                    label: "P1".into(),
+                    x_mm: 1200.0,
+                    y_mm: 0.0,
+                    z_mm: 900.0,
+                    a_deg: 180.0,
+                    b_deg: 0.0,
+                    c_deg: 0.0,
+                }],
+                results: None,
                 samples: vec![PoseSample {
                     point: 1,
                     cycle: 1,
@@ -365,6 +426,7 @@ mod tests {
                     a_deg: 179.99999999,
                     b_deg: 0.0,
                     c_deg: -90.0,
+                    t_s: 12.5,
                 }],
             }],
             certificate: CertificateMeta {
@@ -422,7 +484,7 @@ mod tests {
         let text = sample_project()
             .to_ron()
             .unwrap()
-            .replace("format: 1", "format: 7");
+            .replace("format: 2", "format: 7");
         std::fs::write(&path, &text).unwrap();
         match Project::load(&path) {
             Err(ProjectError::NewerFormat { found: 7, .. }) => {}
@@ -473,6 +535,79 @@ mod tests {
         let p = Project::load(&path).unwrap();
         assert_eq!(p.format, PROJECT_FORMAT_VERSION);
         assert!(matches!(p.rig.connection, RigConnection::Virtual { .. }));
+    }
+
+    #[test]
+    fn a_format_1_project_is_migrated_and_saved_as_format_2_keeping_the_original() {
+        let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/project_format1.ron");
+        let original = std::fs::read(&fixture).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.ron");
+        std::fs::write(&path, &original).unwrap();
+
+        let p = Project::load(&path).unwrap();
+        assert_eq!(p.format, 2);
+        assert_eq!(p.runs.len(), 1);
+        let run = &p.runs[0];
+        assert_eq!(
+            (run.id.as_str(), run.kind),
+            ("run-1", RecordKind::Iso9283PoseTest)
+        );
+        assert!(run.description.contains("pose meter"));
+        assert_eq!(run.samples.len(), 2);
+        assert_eq!(run.samples[1].x_mm, 1200.0101);
+        assert_eq!(run.samples[1].t_s, 0.0, "format 1 had no timestamps");
+        assert!(run.conditions.is_none() && run.commanded.is_empty() && run.results.is_none());
+        let kinds: Vec<_> = p
+            .calibrations
+            .iter()
+            .map(|c| (c.id.as_str(), c.kind))
+            .collect();
+        assert_eq!(
+            kinds,
+            vec![
+                ("cal-1", RecordKind::HandEyeCalibration),
+                ("cal-2", RecordKind::StereoCalibration)
+            ]
+        );
+        assert_eq!(
+            p.calibrations[0].summary[0],
+            ("method".into(), "refined".into())
+        );
+        assert!(
+            matches!(p.record("cal-2"), Some(RecordRef::Calibration(c)) if c.name == "stereo-1")
+        );
+        assert!(matches!(p.record("run-1"), Some(RecordRef::Run(r)) if r.samples.len() == 2));
+        assert_eq!(p.record("run-9"), None);
+        assert_eq!(p.new_record_id("run"), "run-2");
+        assert_eq!(p.new_record_id("cal"), "cal-3");
+
+        // Loading writes nothing; saving writes format 2 and keeps the
+        // format-1 original byte for byte.
+        assert_eq!(std::fs::read(&path).unwrap(), original);
+        p.save(&path).unwrap();
+        assert_eq!(std::fs::read(sibling(&path, ".bak")).unwrap(), original);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("format: 2") && text.contains("id: \"run-1\""));
+        assert_eq!(Project::load(&path).unwrap(), p);
+    }
+
+    #[test]
+    fn record_ids_must_be_unique_and_present() {
+        let mut p = sample_project();
+        p.calibrations[0].id = "run-1".into();
+        let text = p.to_ron().unwrap();
+        match Project::from_ron(&text, "p.ron") {
+            Err(ProjectError::Parse { message, .. }) => {
+                assert!(message.contains("\"run-1\" is used twice"), "{message}")
+            }
+            other => panic!("expected a duplicate-id error, got {other:?}"),
+        }
+        p.calibrations[0].id = " ".into();
+        assert!(matches!(
+            Project::from_ron(&p.to_ron().unwrap(), "p.ron"),
+            Err(ProjectError::Parse { message, .. }) if message.contains("empty id")
+        ));
     }
 
     proptest! {

@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use super::camera_view::CameraView;
 use super::overlay::OverlayLayer;
-use crate::jobs::{Job, JobContext, JobError, JobStatus};
 use crate::pipeline::image::GrayImage;
+use crate::workflows::job::{Job, JobContext, JobError, JobStatus};
 
 /// One image measured in the background, shown in a camera view.
 pub struct ImageMeasurement<T> {
@@ -69,7 +69,7 @@ impl<T: Presented + Send + 'static> ImageMeasurement<T> {
 
     /// Applies a finished job, if there is one (each frame).
     pub fn poll(&mut self) {
-        if let Some(result) = crate::jobs::take_finished(&mut self.job) {
+        if let Some(result) = crate::workflows::job::take_finished(&mut self.job) {
             self.apply(result);
         }
     }

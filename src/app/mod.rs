@@ -1,6 +1,6 @@
 //! The egui/eframe workbench (feature `gui`): the only module that draws.
 //! It holds state in plain structs, draws it each frame and sends long work
-//! to [`crate::jobs`]; it never computes geometry itself.
+//! to [`crate::workflows::job`]; it never computes geometry itself.
 
 pub mod camera_view;
 pub mod command;

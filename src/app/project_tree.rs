@@ -35,7 +35,13 @@ pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
                     ui.weak("none yet");
                 }
                 for c in &project.calibrations {
-                    ui.label(format!("{} — {} ({})", c.name, c.kind, c.date));
+                    ui.label(format!(
+                        "{}  {} — {} ({})",
+                        c.id,
+                        c.name,
+                        c.kind.label(),
+                        c.date
+                    ));
                 }
             });
         egui::CollapsingHeader::new(format!("Measurement runs ({})", project.runs.len()))
@@ -45,7 +51,13 @@ pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
                     ui.weak("none yet");
                 }
                 for r in &project.runs {
-                    ui.label(format!("{} — {} samples", r.name, r.samples.len()));
+                    ui.label(format!(
+                        "{}  {} — {} samples",
+                        r.id,
+                        r.name,
+                        r.samples.len()
+                    ))
+                    .on_hover_text(&r.description);
                 }
             });
         ui.separator();

@@ -15,10 +15,10 @@ use egui_plot::{Legend, Plot, PlotPoints, Points};
 use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::Shape;
-use crate::jobs::JobError;
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult, LineResult};
 use crate::sim::stripe_render::{render_cross, CrossScene, CrossTruth};
+use crate::workflows::job::JobError;
 
 /// What a finished job hands back.
 pub struct CrossOutcome {
@@ -104,7 +104,7 @@ impl StripePanel {
     }
 
     /// The running job, for the status bar.
-    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
+    pub fn job_status(&self) -> Option<crate::workflows::job::JobStatus> {
         self.measurement.job_status()
     }
 

@@ -14,12 +14,12 @@ use egui::Color32;
 use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::{OverlayLayer, Shape};
-use crate::jobs::JobError;
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::targets::{
     locate_all_methods, locate_targets, Method, Params, TargetReport, ThresholdUsed,
 };
 use crate::sim::ellipse_render::{demo_target_frame, EllipseSpec};
+use crate::workflows::job::JobError;
 
 /// What a finished job hands back.
 pub struct TargetsOutcome {
@@ -117,7 +117,7 @@ impl TargetsPanel {
     }
 
     /// The running job, for the status bar.
-    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
+    pub fn job_status(&self) -> Option<crate::workflows::job::JobStatus> {
         self.measurement.job_status()
     }
 

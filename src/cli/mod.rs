@@ -7,6 +7,7 @@
 pub mod calibrate_camera;
 pub mod cross;
 pub mod handeye;
+pub mod iso9283_run;
 pub mod lasercross;
 pub mod lasercross_screen;
 pub mod repeatability;
@@ -116,6 +117,9 @@ pub enum Command {
     /// Hand-eye calibration: X = flange_from_target and Y = meas_from_base
     /// from a station table (FORMATS.md).
     Handeye(handeye::HandeyeArgs),
+    /// Plan and run an ISO 9283 pose test on the project's virtual rig
+    /// (FORMATS.md `iso9283-run`); --save stores it in the project.
+    Iso9283Run(iso9283_run::Iso9283RunArgs),
     /// Seed 001 §3.2–3.4 on the virtual stereo rig: calibration, 3D
     /// distance and 6D accuracy tables (README "seed-experiments").
     SeedExperiments(seed_experiments::SeedExperimentsArgs),
@@ -141,6 +145,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::LasercrossScreen(args) => lasercross_screen::run(args),
         Command::Handeye(args) => handeye::run(args),
         Command::SeedExperiments(args) => seed_experiments::run(args),
+        Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }

@@ -275,6 +275,7 @@ pub fn samples_from_csv(text: &str, file: &str) -> Result<Vec<PoseSample>, Forma
             a_deg: s.abc_deg.x,
             b_deg: s.abc_deg.y,
             c_deg: s.abc_deg.z,
+            t_s: 0.0,
         }));
     }
     Ok(out)
@@ -379,6 +380,7 @@ mod tests {
                     a_deg: 179.99999999,
                     b_deg: -0.3,
                     c_deg: -90.0 / f64::from(c),
+                    t_s: 0.0,
                 })
             })
             .collect();

@@ -58,6 +58,7 @@ use thiserror::Error;
 
 pub use cell::{plate_layout, HandEyeCell, MeasuringSystem, ToolTargets};
 
+use crate::devices::{Robot, RobotError};
 use crate::pipeline::geometry::target_set_pose::target_set_pose;
 use crate::pipeline::geometry::triangulation::triangulate_point;
 use crate::pipeline::handeye::Station;
@@ -65,7 +66,6 @@ use crate::sim::handeye_stations::{simulate_stations, StationPlan};
 use crate::sim::robot::virtual_robot::{
     ThermalDrift, TwinErrors, VirtualRobot, VirtualRobotConfig,
 };
-use crate::sim::robot::{Robot, RobotError};
 use crate::sim::stereo_rig::{
     CentreModel, CircularTarget, LaserTracker, SimError, StereoRigConfig, VirtualStereoRig,
 };

@@ -10,6 +10,7 @@ pub mod lasercross_images;
 pub mod lasercross_meter;
 pub mod lasercross_rig;
 pub mod pose_meter;
+pub mod rig;
 pub mod robot;
 pub mod screen_dot_grid;
 pub mod seed_experiments;

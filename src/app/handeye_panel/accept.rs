@@ -6,7 +6,7 @@ use nalgebra::Isometry3;
 use super::{warn_color, warnings_ui, HandEyePanel};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::handeye::PoseUncertainty;
-use crate::project::CalibrationRecord;
+use crate::project::{CalibrationRecord, CalibrationResult, HandEyeResult, PoseResult, RecordKind};
 
 /// Today's UTC date (ISO 8601): the date part of the project's time stamp.
 fn today_iso() -> String {
@@ -27,6 +27,17 @@ fn pose_error(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
         (estimate.translation.vector - truth.translation.vector).norm(),
         estimate.rotation.angle_to(&truth.rotation).to_degrees(),
     )
+}
+
+/// A pose and its 1σ as the record's typed result.
+fn pose_result(p: &Isometry3<f64>, u: Option<&PoseUncertainty>) -> PoseResult {
+    let q = p.rotation.quaternion();
+    PoseResult {
+        translation_mm: p.translation.vector.into(),
+        quaternion_wxyz: [q.w, q.i, q.j, q.k],
+        sigma_mm: u.map(|u| u.sigma_mm),
+        sigma_deg: u.map(|u| u.sigma_deg),
+    }
 }
 
 /// The record lines of one pose and its 1σ.
@@ -72,7 +83,7 @@ impl HandEyePanel {
     /// The record "Accept" adds to the project.
     pub fn record(&self) -> Option<CalibrationRecord> {
         let s = self.solution.as_ref()?;
-        let mut summary = vec![
+        let settings = vec![
             ("robot".to_string(), self.robot_name()),
             (
                 "measuring system".to_string(),
@@ -82,6 +93,7 @@ impl HandEyePanel {
             ("method".to_string(), s.method.name().to_string()),
             ("stations".to_string(), s.stations.len().to_string()),
         ];
+        let mut summary = settings.clone();
         if !self.skipped.is_empty() {
             let rows: Vec<String> = self.skipped.iter().map(|k| k.row.to_string()).collect();
             summary.push(("skipped stations".to_string(), rows.join(", ")));
@@ -107,10 +119,25 @@ impl HandEyePanel {
         for w in &s.warnings {
             summary.push(("warning".to_string(), w.to_string()));
         }
+        let result = HandEyeResult {
+            method: s.method.name().to_string(),
+            stations: s.stations.len(),
+            flange_from_target: pose_result(
+                &s.flange_from_target,
+                u.map(|u| &u.flange_from_target),
+            ),
+            meas_from_base: pose_result(&s.meas_from_base, u.map(|u| &u.meas_from_base)),
+            e_m: s.residual.e_m,
+            rms_mm: s.residual.rms_mm,
+            rms_deg: s.residual.rms_deg,
+        };
         Some(CalibrationRecord {
+            id: String::new(),
             name: "hand-eye".to_string(),
-            kind: "hand-eye".to_string(),
+            kind: RecordKind::HandEyeCalibration,
             date: today_iso(),
+            settings,
+            result: Some(CalibrationResult::HandEye(result)),
             summary,
         })
     }

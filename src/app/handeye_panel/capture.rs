@@ -6,9 +6,9 @@
 use std::sync::mpsc::{self, Sender};
 
 use super::{warn_color, warnings_ui, HandEyePanel, JobOutput, Source};
-use crate::jobs::{Job, JobContext, JobError, Progress};
 use crate::pipeline::handeye::{calibrate, HandEyeOptions, HandEyeSolution, Method, Station};
 use crate::sim::handeye_capture::{CapturePlan, HandEyeCapture, HandEyeCell};
+use crate::workflows::job::{Job, JobContext, JobError, Progress};
 
 /// One captured station with its residual under the latest solution.
 #[derive(Debug, Clone, PartialEq)]

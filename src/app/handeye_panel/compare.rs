@@ -4,10 +4,10 @@
 use std::sync::mpsc;
 
 use super::{HandEyePanel, JobOutput};
-use crate::jobs::{Job, JobError, Progress};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::handeye::convergence::{convergence_study, ConvergencePoint};
 use crate::pipeline::handeye::{calibrate_all, HandEyeOptions, Method, MethodResults};
+use crate::workflows::job::{Job, JobError, Progress};
 
 /// The result of the compare job.
 #[derive(Debug, Clone)]

@@ -20,9 +20,9 @@ use std::sync::mpsc::Receiver;
 
 use nalgebra::Isometry3;
 
-use crate::jobs::{Job, JobError, JobState, Progress};
 use crate::pipeline::handeye::{HandEyeSolution, Station, Warning};
 use crate::project::CalibrationRecord;
+use crate::workflows::job::{Job, JobError, JobState, Progress};
 
 pub use capture::{CaptureRow, SkippedStation};
 pub use compare::Comparison;
@@ -176,7 +176,7 @@ impl HandEyePanel {
     /// The running job (capture, method comparison with the e_m study),
     /// for the workbench's status bar; its cancel handle stops the job as
     /// the panel's own Cancel button does.
-    pub fn job_status(&self) -> Option<crate::jobs::JobStatus> {
+    pub fn job_status(&self) -> Option<crate::workflows::job::JobStatus> {
         self.job.as_ref().and_then(|(j, _)| j.status())
     }
 

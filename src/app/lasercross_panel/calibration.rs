@@ -16,7 +16,6 @@ use super::views::{binned, display_bin, to_display};
 use super::{LaserCrossPanel, ViewMode, SEED};
 use crate::app::camera_view::CameraView;
 use crate::app::overlay::Shape;
-use crate::jobs::{Job, JobError, JobState};
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::dot_grid::{
     calibrate_screen_from_image, DotGridCalibration, DotGridOptions, DotGridSpec,
@@ -25,6 +24,7 @@ use crate::pipeline::lasercross::image_from_screen::ImageFromScreen;
 use crate::pipeline::lasercross::ScreenId;
 use crate::sim::lasercross_rig::VirtualLaserCrossRig;
 use crate::sim::screen_dot_grid::{default_look, render_screen_dot_grid};
+use crate::workflows::job::{Job, JobError, JobState};
 
 /// The magnification of the residual vectors: the largest 1-2-5 number
 /// that draws the RMS residual at most 0.4 pitches long.
@@ -85,7 +85,7 @@ fn map_difference_um(
 fn calibrate_screens(
     rig: &VirtualLaserCrossRig,
     max_side: usize,
-    ctx: &crate::jobs::JobContext,
+    ctx: &crate::workflows::job::JobContext,
 ) -> Result<[CalibratedScreen; 3], JobError> {
     let spec = DotGridSpec::default();
     let mut out = Vec::with_capacity(3);

@@ -10,11 +10,11 @@ use egui::Color32;
 
 use super::views::{binned, display_bin, push_cross_overlays, to_display};
 use super::{Frame, LaserCrossPanel, Sample, Stream, HISTORY_LEN, SEED};
-use crate::jobs::{Job, JobError, JobState};
 use crate::pipeline::lasercross::chain::{deviation_from_found, find_crosses, ChainOptions};
 use crate::pipeline::lasercross::ScreenId;
 use crate::sim::lasercross_images::{render_rig_images, true_deviation, CrossLook, PoseScatter};
 use crate::sim::lasercross_rig::VirtualLaserCrossRig;
+use crate::workflows::job::{Job, JobError, JobState};
 
 /// Renders and searches one visit of the trajectory.
 fn capture_frame(

@@ -32,11 +32,11 @@ use egui::Color32;
 use nalgebra::Isometry3;
 
 use super::camera_view::CameraView;
-use crate::jobs::Job;
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::chain::{ChainMeasurement, ChainOptions, FoundCrosses};
 use crate::sim::lasercross_images::{CrossLook, PoseScatter};
 use crate::sim::lasercross_rig::VirtualLaserCrossRig;
+use crate::workflows::job::Job;
 
 pub use calibration::CalibratedScreen;
 
@@ -171,7 +171,7 @@ impl LaserCrossPanel {
 
     /// The running jobs (capture, screen calibration, stream), for the
     /// status bar.
-    pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
+    pub fn job_statuses(&self) -> Vec<crate::workflows::job::JobStatus> {
         [
             self.capture.as_ref().and_then(|j| j.status()),
             self.calibration.as_ref().and_then(|j| j.status()),

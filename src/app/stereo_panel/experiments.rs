@@ -4,12 +4,12 @@
 //! and their tables: the calibration summary, §3.3 distance accuracy per
 //! method and target count, §3.4 6D accuracy per target set.
 
-use crate::jobs::{take_finished_tracking, Job, JobError, JobStatus, Progress};
 use crate::pipeline::targets::Method;
 use crate::sim::seed_experiments::{
     run_seed_experiments, DistanceReport, SeedExperimentError, SeedExperimentOptions,
     SeedExperimentReport, SixDReport,
 };
+use crate::workflows::job::{take_finished_tracking, Job, JobError, JobStatus, Progress};
 
 /// The experiments' state: options of the next run, the running job and
 /// the last report.

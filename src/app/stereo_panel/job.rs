@@ -7,7 +7,6 @@ use std::sync::Arc;
 
 use nalgebra::{Point2, Point3};
 
-use crate::jobs::{JobContext, JobError};
 use crate::pipeline::geometry::bias_corrected_targets::triangulate_bias_corrected;
 use crate::pipeline::geometry::calibration::{
     calibrate_camera, CalibrationOptions, CalibrationView, CameraCalibration,
@@ -18,6 +17,7 @@ use crate::pipeline::image::GrayImage;
 use crate::pipeline::targets::{locate_targets, Method, Params, TargetReport};
 use crate::sim::stereo_images::{demo_target_set, ir_render_params, render_camera_image};
 use crate::sim::stereo_rig::{calibration_grid, LaserTracker, StereoRigConfig, VirtualStereoRig};
+use crate::workflows::job::{JobContext, JobError};
 
 /// A pair is the same target when its triangulation reprojects within this
 /// (px RMS): ~20x the localisation noise, far below the ~100 px spacing

@@ -30,8 +30,8 @@ mod views;
 use egui::Color32;
 
 use super::camera_view::CameraView;
-use crate::jobs::{take_finished_tracking, Job, Progress};
 use crate::pipeline::targets::Method;
+use crate::workflows::job::{take_finished_tracking, Job, Progress};
 
 pub use experiments::SeedExperiments;
 pub use job::{run_capture, CorrectedPoint, StereoCapture, StereoPoint, StereoSettings};
@@ -113,7 +113,7 @@ impl StereoPanel {
     }
 
     /// The running capture and experiments, for the status bar.
-    pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
+    pub fn job_statuses(&self) -> Vec<crate::workflows::job::JobStatus> {
         [
             self.job.as_ref().and_then(|j| j.status()),
             self.experiments.job_status(),

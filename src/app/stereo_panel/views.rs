@@ -9,7 +9,7 @@ use super::plots::top_and_side_views;
 use super::tables::{bias_summary, points_table};
 use super::{StereoPanel, MATCHED, UNMATCHED};
 use crate::app::overlay::Shape;
-use crate::jobs::JobError;
+use crate::workflows::job::JobError;
 
 impl StereoPanel {
     pub(super) fn apply(&mut self, result: Result<StereoCapture, JobError>) {

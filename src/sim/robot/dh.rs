@@ -31,7 +31,7 @@
 use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
-use super::RobotError;
+use crate::devices::RobotError;
 
 /// Scale of rotation errors against position errors in the inverse
 /// kinematics (mm per rad): one milliradian weighs like one millimetre.

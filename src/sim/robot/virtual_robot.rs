@@ -40,7 +40,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dh::{DhModel, Joints};
 use super::models::{irb2600, ur5e, RobotSpec};
-use super::{Robot, RobotError};
+use crate::devices::{Robot, RobotDataSheet, RobotError};
 use crate::pipeline::iso9283::ReachCheck;
 
 /// Standard deviations of the actual twin's geometric errors.
@@ -152,6 +152,7 @@ pub struct VirtualRobot {
     joints_commanded: Joints,
     joints_attained: Joints,
     clock_s: f64,
+    last_motion_s: f64,
     rng: ChaCha8Rng,
 }
 
@@ -220,6 +221,7 @@ impl VirtualRobot {
             joints_commanded: home,
             joints_attained: home,
             clock_s: 0.0,
+            last_motion_s: 0.0,
             rng,
         })
     }
@@ -311,7 +313,8 @@ impl Robot for VirtualRobot {
         let q = self.solve(base_from_flange)?;
         let from = self.flange_pose().translation.vector;
         let distance_mm = (base_from_flange.translation.vector - from).norm();
-        self.clock_s += distance_mm / speed_mm_s + self.config.settle_s;
+        self.last_motion_s = distance_mm / speed_mm_s + self.config.settle_s;
+        self.clock_s += self.last_motion_s;
         let dq = self.scatter_factor * normal6(&mut self.rng);
         self.joints_commanded = q;
         self.joints_attained = std::array::from_fn(|i| q[i] + dq[i]);
@@ -320,6 +323,34 @@ impl Robot for VirtualRobot {
 
     fn flange_pose(&self) -> Isometry3<f64> {
         self.config.spec.model.forward(&self.joints_commanded)
+    }
+
+    fn data_sheet(&self) -> RobotDataSheet {
+        let s = &self.config.spec;
+        RobotDataSheet {
+            model: s.name.clone(),
+            working_centre_mm: s.working_centre_mm,
+            test_orientation_abc_deg: s.test_orientation_abc_deg,
+            rated_payload_kg: s.rated_payload_kg,
+            max_speed_mm_s: s.max_speed_mm_s,
+            datasheet_rp_mm: s.datasheet_rp_mm,
+        }
+    }
+
+    fn reachable(&self, base_from_flange: &Isometry3<f64>) -> bool {
+        self.config.spec.reachable(base_from_flange)
+    }
+
+    fn joint_positions_rad(&self) -> Vec<f64> {
+        self.joints_commanded.to_vec()
+    }
+
+    fn last_motion_time_s(&self) -> f64 {
+        self.last_motion_s
+    }
+
+    fn clock_s(&self) -> f64 {
+        self.clock_s
     }
 }
 

@@ -1,5 +1,8 @@
 //! Background jobs: the one way long work (calibration fits, PPSO, a
-//! 150-move repeatability run, PDF export) runs off the UI thread.
+//! 150-move repeatability run, PDF export) runs off the UI thread, and the
+//! context every workflow reports through (progress, cancel, warnings),
+//! whether it runs in a job of the workbench or in the foreground of a
+//! subcommand ([`JobContext::foreground`]).
 //!
 //! A job is a closure run on a named worker thread. It reports progress
 //! (fraction + text) through a [`JobContext`], checks the cancel flag in its
@@ -46,9 +49,40 @@ pub struct JobContext {
     progress: Arc<Mutex<Progress>>,
     cancel: Arc<AtomicBool>,
     notify: Notify,
+    warnings: Arc<Mutex<Vec<String>>>,
 }
 
 impl JobContext {
+    /// A context for a workflow run on the caller's own thread (a
+    /// subcommand): progress goes nowhere, nothing cancels it, warnings are
+    /// kept for [`Self::take_warnings`].
+    pub fn foreground() -> Self {
+        Self {
+            progress: Arc::default(),
+            cancel: Arc::default(),
+            notify: Arc::new(|| {}),
+            warnings: Arc::default(),
+        }
+    }
+
+    /// Records a warning for the owner (shown in the panel, printed on
+    /// stderr by a subcommand): something the user should know that does
+    /// not stop the work.
+    pub fn warn(&self, message: impl Into<String>) {
+        if let Ok(mut w) = self.warnings.lock() {
+            w.push(message.into());
+        }
+        (self.notify)();
+    }
+
+    /// The warnings recorded so far, emptying the list.
+    pub fn take_warnings(&self) -> Vec<String> {
+        self.warnings
+            .lock()
+            .map(|mut w| std::mem::take(&mut *w))
+            .unwrap_or_default()
+    }
+
     /// Reports progress; `fraction` is clamped to [0, 1].
     pub fn progress(&self, fraction: f32, text: impl Into<String>) {
         if let Ok(mut p) = self.progress.lock() {
@@ -121,6 +155,7 @@ pub struct Job<T> {
     name: String,
     progress: Arc<Mutex<Progress>>,
     cancel: Arc<AtomicBool>,
+    warnings: Arc<Mutex<Vec<String>>>,
     result: Receiver<Result<T, JobError>>,
     thread: Option<JoinHandle<()>>,
     done: bool,
@@ -137,10 +172,12 @@ impl<T: Send + 'static> Job<T> {
         let cancel = Arc::new(AtomicBool::new(false));
         let (tx, rx) = mpsc::channel();
         let notify: Notify = Arc::new(notify);
+        let warnings = Arc::new(Mutex::new(Vec::new()));
         let ctx = JobContext {
             progress: progress.clone(),
             cancel: cancel.clone(),
             notify: notify.clone(),
+            warnings: warnings.clone(),
         };
         let spawned = std::thread::Builder::new()
             .name(format!("job: {name}"))
@@ -170,6 +207,7 @@ impl<T: Send + 'static> Job<T> {
             name: name.to_string(),
             progress,
             cancel,
+            warnings,
             result,
             thread,
             done: false,
@@ -189,6 +227,14 @@ impl<T: Send + 'static> Job<T> {
     /// Whether cancel was asked.
     pub fn is_cancelling(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// The warnings the worker recorded so far, emptying the list.
+    pub fn take_warnings(&self) -> Vec<String> {
+        self.warnings
+            .lock()
+            .map(|mut w| std::mem::take(&mut *w))
+            .unwrap_or_default()
     }
 
     /// The job's name, latest progress and a cancel handle, while it runs;
@@ -276,6 +322,36 @@ mod tests {
     use super::*;
     use std::sync::atomic::AtomicUsize;
     use std::time::Duration;
+
+    #[test]
+    fn warnings_reach_the_owner_once() {
+        let job = Job::spawn(
+            "warn",
+            || {},
+            |ctx| {
+                ctx.warn("station 3 skipped");
+                ctx.warn("station 9 skipped");
+                Ok(())
+            },
+        );
+        let mut job = job;
+        while matches!(job.poll(), JobState::Running(_)) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert_eq!(
+            job.take_warnings(),
+            vec![
+                "station 3 skipped".to_string(),
+                "station 9 skipped".to_string()
+            ]
+        );
+        assert!(job.take_warnings().is_empty());
+        let ctx = JobContext::foreground();
+        assert!(!ctx.is_cancelled());
+        ctx.progress(0.5, "half");
+        ctx.warn("w");
+        assert_eq!(ctx.take_warnings(), vec!["w".to_string()]);
+    }
 
     #[test]
     fn result_and_progress_come_back() {

@@ -1,6 +1,9 @@
 //! The workbench shell: menu bar, project tree, dockable tabs, status bar,
 //! dialogs. It holds state in plain structs, draws it each frame, executes
-//! the frame's [`Command`]s, and hands long work to [`crate::jobs`].
+//! the frame's [`Command`]s, and hands long work to [`crate::workflows::job`].
+
+mod dialogs;
+mod execute;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -11,9 +14,9 @@ use super::camera_view::CameraView;
 use super::command::Command;
 use super::recent::RecentProjects;
 use super::tabs::{Tab, Viewer};
-use crate::jobs::{Job, JobError, JobState, Progress};
 use crate::pipeline::image::GrayImage;
 use crate::project::Project;
+use crate::workflows::job::{Job, JobError, JobState, Progress};
 
 /// The project opened when none is named.
 pub const DEMO_PROJECT: &str = "projects/demo.ron";
@@ -39,7 +42,7 @@ pub struct Panels {
 
 impl Panels {
     /// Every job a panel is running, for the status bar.
-    pub fn job_statuses(&self) -> Vec<crate::jobs::JobStatus> {
+    pub fn job_statuses(&self) -> Vec<crate::workflows::job::JobStatus> {
         let mut jobs: Vec<_> = [
             self.repeatability.job_status(),
             self.stripe.job_status(),
@@ -110,16 +113,7 @@ impl Workbench {
     pub fn new(project: Project, path: Option<PathBuf>, recent: RecentProjects) -> Self {
         // What a new user sees first: the virtual rig's laser cross measured,
         // the other measurements one click away.
-        let dock = DockState::new(vec![
-            Tab::LaserCross,
-            Tab::Targets,
-            Tab::Repeatability,
-            Tab::HandEye,
-            Tab::Stereo,
-            Tab::LaserCrossRig,
-            Tab::Camera,
-            Tab::Project,
-        ]);
+        let dock = DockState::new(Tab::ALL.to_vec());
         Self {
             saved: project.clone(),
             project,
@@ -294,233 +288,10 @@ impl Workbench {
         });
     }
 
-    fn dialogs_ui(&mut self, ctx: &egui::Context) {
-        if self.about_open {
-            let mut open = true;
-            egui::Window::new("About poselab")
-                .open(&mut open)
-                .collapsible(false)
-                .resizable(false)
-                .show(ctx, |ui| {
-                    ui.heading(format!("poselab {}", crate::VERSION));
-                    ui.label("Metrology workbench for industrial-robot pose measurement:");
-                    ui.label("laser-cross 6-DoF repeatability (ISO 9283), IR stereo targets,");
-                    ui.label("camera and hand-eye calibration, online pose correction.");
-                    ui.add_space(4.0);
-                    ui.label("Units: mm and degrees in files; µm and arc-seconds on screen.");
-                });
-            self.about_open = open;
-        }
-        if let Some(mut text) = self.open_path_window.take() {
-            let mut keep = true;
-            egui::Window::new("Open file by path")
-                .collapsible(false)
-                .show(ctx, |ui| {
-                    ui.label("A project (.ron) or an image (.png, .tif):");
-                    ui.text_edit_singleline(&mut text);
-                    ui.horizontal(|ui| {
-                        if ui.button("Open").clicked() {
-                            let path = PathBuf::from(text.trim());
-                            self.commands.push(if is_project_file(&path) {
-                                Command::OpenProject(path)
-                            } else {
-                                Command::OpenImage(path)
-                            });
-                            keep = false;
-                        }
-                        if ui.button("Cancel").clicked() {
-                            keep = false;
-                        }
-                    });
-                });
-            if keep {
-                self.open_path_window = Some(text);
-            }
-        }
-        if let Some(pending) = self.pending.clone() {
-            let name = self.project.name.clone();
-            egui::Modal::new(egui::Id::unique("save-changes")).show(ctx, |ui| {
-                ui.heading("Unsaved changes");
-                ui.label(format!("Save the changes to \"{name}\" first?"));
-                ui.horizontal(|ui| {
-                    if ui.button("Save").clicked() {
-                        self.pending = None;
-                        if self.save_current() {
-                            self.resume(pending.clone(), ctx);
-                        }
-                    }
-                    if ui.button("Discard").clicked() {
-                        self.pending = None;
-                        self.saved = self.project.clone();
-                        self.resume(pending.clone(), ctx);
-                    }
-                    if ui.button("Cancel").clicked() {
-                        self.pending = None;
-                    }
-                });
-            });
-        }
-    }
-
-    fn resume(&mut self, pending: Pending, ctx: &egui::Context) {
-        match pending {
-            Pending::Command(c) => self.execute(c, ctx),
-            Pending::Close => {
-                self.close_confirmed = true;
-                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            }
-        }
-    }
-
-    fn handle_close_request(&mut self, ctx: &egui::Context) {
-        if ctx.input(|i| i.viewport().close_requested())
-            && !self.close_confirmed
-            && self.has_unsaved_changes()
-        {
-            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
-            self.pending = Some(Pending::Close);
-        }
-    }
-
-    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| {
-            i.raw
-                .dropped_files
-                .iter()
-                .map(|f| f.path().to_path_buf())
-                .filter(|p| !p.as_os_str().is_empty())
-                .collect()
-        });
-        for path in dropped {
-            self.commands.push(if is_project_file(&path) {
-                Command::OpenProject(path)
-            } else {
-                Command::OpenImage(path)
-            });
-        }
-    }
-
-    /// Executes one command (also the test entry point).
-    pub fn execute(&mut self, command: Command, ctx: &egui::Context) {
-        let guarded = matches!(
-            command,
-            Command::NewProject | Command::OpenProject(_) | Command::OpenProjectDialog
-        );
-        if guarded && self.has_unsaved_changes() {
-            self.pending = Some(Pending::Command(command));
-            return;
-        }
-        match command {
-            Command::NewProject => {
-                self.project = Project::default();
-                self.saved = self.project.clone();
-                self.project_path = None;
-                self.info("New project");
-            }
-            Command::OpenProjectDialog => {
-                if let Some(path) = pick_file("Open project", &[("poselab project", &["ron"])]) {
-                    self.execute(Command::OpenProject(path), ctx);
-                }
-            }
-            Command::OpenProject(path) => match Project::load(&path) {
-                Ok(project) => {
-                    self.saved = project.clone();
-                    self.project = project;
-                    self.recent.add(&path);
-                    self.info(format!("Opened {}", shown_path(&path)));
-                    self.project_path = Some(path);
-                }
-                Err(e) => self.error(e.to_string()),
-            },
-            Command::Save => {
-                self.save_current();
-            }
-            Command::SaveQuietly => {
-                if let Some(path) = self.project_path.clone() {
-                    match self.project.save(&path) {
-                        Ok(()) => self.saved = self.project.clone(),
-                        Err(e) => self.error(e.to_string()),
-                    }
-                }
-            }
-            Command::SaveAsDialog => {
-                if let Some(path) = save_file(
-                    "Save project as",
-                    "project.ron",
-                    &[("poselab project", &["ron"])],
-                ) {
-                    self.execute(Command::SaveAs(path), ctx);
-                }
-            }
-            Command::SaveAs(path) => {
-                self.project_path = Some(path);
-                self.save_current();
-            }
-            Command::OpenImageDialog => {
-                if let Some(path) = pick_file(
-                    "Open image",
-                    &[("Images", &crate::pipeline::image::IMAGE_EXTENSIONS)],
-                ) {
-                    self.execute(Command::OpenImage(path), ctx);
-                }
-            }
-            Command::OpenImage(path) => {
-                let repaint = ctx.clone();
-                let name = format!("Loading {}", file_name(&path));
-                let job = Job::spawn(
-                    &name,
-                    move || repaint.request_repaint(),
-                    move |job| {
-                        job.progress(0.0, "decoding");
-                        GrayImage::load(&path)
-                            .map(|img| JobOutput::Image(path.clone(), img))
-                            .map_err(|e| JobError::Failed(format!("{e}: {}", shown_path(&path))))
-                    },
-                );
-                self.start_job(name, job);
-            }
-            Command::ExportRunsDialog => {
-                if let Some(path) =
-                    save_file("Export measurement runs", "runs.csv", &[("CSV", &["csv"])])
-                {
-                    self.execute(Command::ExportRuns(path), ctx);
-                }
-            }
-            Command::ExportRuns(path) => {
-                let samples: Vec<_> = self
-                    .project
-                    .runs
-                    .iter()
-                    .flat_map(|r| r.samples.iter().copied())
-                    .collect();
-                let text = crate::cli::repeatability::samples_to_csv(&samples);
-                match std::fs::write(&path, text) {
-                    Ok(()) => self.info(format!("Exported runs to {}", shown_path(&path))),
-                    Err(e) => self.error(format!("cannot write {}: {e}", shown_path(&path))),
-                }
-            }
-            Command::ShowTab(tab) => {
-                if let Some(found) = self.dock.find_tab(&tab) {
-                    // The tab was just found, so activating it cannot fail.
-                    let _ = self.dock.set_active_tab(found);
-                } else {
-                    self.dock.push_to_focused_leaf(tab);
-                }
-            }
-            Command::SetDarkTheme(dark) => self.dark_theme = dark,
-            Command::ShowAbout => self.about_open = true,
-            Command::ShowOpenPath => self.open_path_window = Some(String::new()),
-            Command::CancelJob => {
-                if let Some((_, job)) = &self.job {
-                    job.cancel();
-                }
-            }
-            Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
-        }
-    }
-
-    /// Adds a calibration, numbering its name if the project has it already.
+    /// Adds a calibration with a new record id, numbering its name if the
+    /// project has it already.
     pub fn add_calibration(&mut self, mut record: crate::project::CalibrationRecord) {
+        record.id = self.project.new_record_id("cal");
         let base = record.name.clone();
         let mut n = 1;
         while self
@@ -541,7 +312,7 @@ impl Workbench {
     fn save_current(&mut self) -> bool {
         let path = match self.project_path.clone() {
             Some(p) => p,
-            None => match save_file(
+            None => match dialogs::save_file(
                 "Save project as",
                 "project.ron",
                 &[("poselab project", &["ron"])],
@@ -640,25 +411,4 @@ fn file_name(path: &Path) -> String {
     path.file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default()
-}
-
-/// A native open dialog; `None` if cancelled or no dialog backend exists
-/// (then the "Open file by path" window and drag-and-drop still work).
-fn pick_file(title: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
-    let mut dialog = rfd::FileDialog::new().set_title(title);
-    for (name, ext) in filters {
-        dialog = dialog.add_filter(*name, ext);
-    }
-    dialog.pick_file()
-}
-
-/// A native save dialog; `None` if cancelled or unavailable.
-fn save_file(title: &str, default_name: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
-    let mut dialog = rfd::FileDialog::new()
-        .set_title(title)
-        .set_file_name(default_name);
-    for (name, ext) in filters {
-        dialog = dialog.add_filter(*name, ext);
-    }
-    dialog.save_file()
 }

@@ -2,12 +2,14 @@
 //! simulator's true repeatability, sample delivery, cancel, jobs, drift.
 
 use super::*;
-use crate::jobs::Job;
+use crate::devices::{InstrumentInfo, InstrumentKind};
 use crate::pipeline::iso9283::{plan_test, point_repeatability, TestPlanRequest};
 use crate::project::{MeasurementRun, Project};
 use crate::sim::pose_meter::VirtualPoseMeter;
+use crate::sim::rig::{VirtualArm, VirtualRig};
 use crate::sim::robot::models::RobotSpec;
 use crate::sim::robot::virtual_robot::{ThermalDrift, VirtualRobot, VirtualRobotConfig};
+use crate::workflows::job::Job;
 
 fn seed_plan(spec: &RobotSpec) -> TestPlan {
     let request = TestPlanRequest::seed_layout(
@@ -20,19 +22,27 @@ fn seed_plan(spec: &RobotSpec) -> TestPlan {
     plan_test(&request, spec).unwrap()
 }
 
-/// Runs `plan` with `meter` observing the true flange pose.
+/// A test instrument on `arm` that reads the robot's truth through `observe`.
+fn instrument<F>(arm: &VirtualArm, observe: F) -> impl ReferenceInstrument
+where
+    F: FnMut(&VirtualRobot) -> Result<Isometry3<f64>, String> + Send,
+{
+    let info = InstrumentInfo {
+        kind: InstrumentKind::LaserTracker,
+        name: "test meter".into(),
+    };
+    arm.observer(info, 0.0, 0.0, observe)
+}
+
+/// Runs `plan` on `arm` with `meter` observing its true flange pose.
 fn metered_run(
     plan: &TestPlan,
-    robot: &mut VirtualRobot,
-    meter: &mut VirtualPoseMeter,
+    arm: &VirtualArm,
+    mut meter: VirtualPoseMeter,
     observer: &mut dyn RunObserver,
 ) -> Result<Vec<PoseSample>, RunError> {
-    execute_run(
-        plan,
-        robot,
-        &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-        observer,
-    )
+    let mut meter = instrument(arm, move |r| Ok(meter.measure(&r.actual_flange_pose())));
+    execute_run(plan, &mut arm.clone(), &mut meter, observer)
 }
 
 /// Collects samples, optionally cancelling after `cancel_after` of them.
@@ -70,7 +80,7 @@ fn to_attained(poses: &[Isometry3<f64>]) -> Vec<Attained> {
         .iter()
         .enumerate()
         .map(|(j, p)| {
-            let s = sample_from_pose(1, j as u32 + 1, p);
+            let s = sample_from_pose(1, j as u32 + 1, p, 0.0);
             Attained {
                 cycle: s.cycle,
                 position_mm: Vector3::new(s.x_mm, s.y_mm, s.z_mm),
@@ -99,12 +109,12 @@ fn a_5x30_run_on_the_irb2600_recovers_the_true_repeatability() {
     // drift test below turns it on).
     let mut config = VirtualRobotConfig::irb2600(2026);
     config.thermal = ThermalDrift::none();
-    let mut robot = VirtualRobot::new(config).unwrap();
-    let reference_robot = robot.clone();
-    let plan = seed_plan(&robot.config().spec);
-    let mut meter = VirtualPoseMeter::seed_000(77);
+    let reference_robot = VirtualRobot::new(config).unwrap();
+    let arm = VirtualArm::new(reference_robot.clone());
+    let plan = seed_plan(&reference_robot.config().spec);
+    let meter = VirtualPoseMeter::seed_000(77);
     let mut observer = Collect::new(None);
-    let samples = metered_run(&plan, &mut robot, &mut meter, &mut observer).unwrap();
+    let samples = metered_run(&plan, &arm, meter, &mut observer).unwrap();
     assert_eq!(samples.len(), 150);
     let results = evaluate_run(&plan, &samples, 10).unwrap();
 
@@ -126,7 +136,7 @@ fn a_5x30_run_on_the_irb2600_recovers_the_true_repeatability() {
     // value by the small-n bias, also printed).
     let mut mc_meter = VirtualPoseMeter::seed_000(78);
     println!("\nISO 9283 repeatability, virtual {} (5 × 30, seed 000 layout, cube edge {:.0} mm, {:.0} mm/s, {:.0} kg)",
-        robot.model_name(), plan.cube_edge_mm, plan.speed_mm_s, plan.load_kg);
+        reference_robot.model_name(), plan.cube_edge_mm, plan.speed_mm_s, plan.load_kg);
     println!("| Point | RPl meas (mm) | RPl ref (mm) | n=30: mean ± sd (mm) | RPa meas | RPa ref | RPb meas | RPb ref | RPc meas | RPc ref | AP meas (mm) | AP ref (mm) | seed's 95 % sphere (mm, not ISO) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut ratios = Vec::new();
@@ -211,16 +221,16 @@ fn a_5x30_run_on_the_irb2600_recovers_the_true_repeatability() {
 
 #[test]
 fn samples_arrive_one_by_one_and_go_into_the_project() {
-    let mut robot = VirtualRobot::new(VirtualRobotConfig::ur5e(3)).unwrap();
+    let robot = VirtualRobot::new(VirtualRobotConfig::ur5e(3)).unwrap();
     let plan = seed_plan(&robot.config().spec);
-    let mut meter = VirtualPoseMeter::seed_000(1);
+    let arm = VirtualArm::new(robot);
+    let meter = VirtualPoseMeter::seed_000(1);
     let mut project = Project::default();
-    project.runs.push(MeasurementRun {
-        name: "run 1".into(),
-        kind: "ISO 9283 repeatability".into(),
-        started: "2026-12-12T19:00:00Z".into(),
-        samples: Vec::new(),
-    });
+    project.runs.push(MeasurementRun::new(
+        "run-1",
+        "run 1",
+        "2026-12-12T19:00:00Z",
+    ));
     struct IntoProject<'a> {
         project: &'a mut Project,
         saves: usize,
@@ -242,7 +252,7 @@ fn samples_arrive_one_by_one_and_go_into_the_project() {
         project: &mut project,
         saves: 0,
     };
-    let samples = metered_run(&plan, &mut robot, &mut meter, &mut observer).unwrap();
+    let samples = metered_run(&plan, &arm, meter, &mut observer).unwrap();
     assert_eq!(observer.saves, 150);
     assert_eq!(project.runs[0].samples, samples);
     let ron = project.to_ron().unwrap();
@@ -262,11 +272,11 @@ fn samples_arrive_one_by_one_and_go_into_the_project() {
 
 #[test]
 fn cancel_keeps_the_samples_already_delivered() {
-    let mut robot = VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap();
+    let robot = VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap();
     let plan = seed_plan(&robot.config().spec);
-    let mut meter = VirtualPoseMeter::perfect();
+    let arm = VirtualArm::new(robot);
     let mut observer = Collect::new(Some(7));
-    let e = metered_run(&plan, &mut robot, &mut meter, &mut observer).unwrap_err();
+    let e = metered_run(&plan, &arm, VirtualPoseMeter::perfect(), &mut observer).unwrap_err();
     assert_eq!(
         e,
         RunError::Cancelled {
@@ -282,29 +292,22 @@ fn cancel_keeps_the_samples_already_delivered() {
 fn failures_stop_the_run_with_the_move_named() {
     let spec = VirtualRobotConfig::irb2600(5).spec;
     let mut plan = seed_plan(&spec);
-    let mut robot = VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap();
-    let e = execute_run(
-        &plan,
-        &mut robot,
-        &mut |_: &VirtualRobot| Err("no cross on screen 2".to_string()),
-        &mut Collect::new(None),
-    )
-    .unwrap_err();
+    let arm = VirtualArm::new(VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap());
+    let mut blind = instrument(&arm, |_| Err("no cross on screen 2".to_string()));
+    let e = execute_run(&plan, &mut arm.clone(), &mut blind, &mut Collect::new(None)).unwrap_err();
     assert_eq!(
         e,
         RunError::Measure {
             move_number: 1,
-            message: "no cross on screen 2".into()
+            source: InstrumentError::NoReading {
+                instrument: "test meter".into(),
+                message: "no cross on screen 2".into()
+            }
         }
     );
+    let mut truth = instrument(&arm, |r| Ok(r.actual_flange_pose()));
     plan.points[2].position_mm = Vector3::new(9000.0, 0.0, 0.0);
-    let e = execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| Ok(r.actual_flange_pose()),
-        &mut Collect::new(None),
-    )
-    .unwrap_err();
+    let e = execute_run(&plan, &mut arm.clone(), &mut truth, &mut Collect::new(None)).unwrap_err();
     assert!(
         matches!(
             e,
@@ -318,39 +321,46 @@ fn failures_stop_the_run_with_the_move_named() {
         "{e}"
     );
     plan.moves[0].point_index = 9;
-    let e = execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| Ok(r.actual_flange_pose()),
-        &mut Collect::new(None),
-    );
+    let e = execute_run(&plan, &mut arm.clone(), &mut truth, &mut Collect::new(None));
     assert!(matches!(e, Err(RunError::BadPlan(_))));
 }
 
 #[test]
 fn a_run_in_a_background_job_reports_progress_and_results() {
-    let mut robot = VirtualRobot::new(VirtualRobotConfig::irb2600(8)).unwrap();
-    let plan = seed_plan(&robot.config().spec);
+    let rig = VirtualRig::new(8);
+    let robot = rig.robot("ABB IRB 2600").unwrap();
+    let plan = plan_for_robot(&*robot, 30, None).unwrap();
+    let commanded: Vec<_> = plan.points.iter().map(|p| p.base_from_flange()).collect();
+    let mut devices = rig
+        .iso9283_devices(
+            "ABB IRB 2600",
+            crate::sim::rig::PoseMeterKind::PoseMeter,
+            &commanded,
+        )
+        .unwrap();
     let job = Job::spawn(
         "repeatability",
         || {},
         move |ctx| {
-            let mut meter = VirtualPoseMeter::seed_000(8);
-            let mut stored = 0usize;
-            let samples = execute_run_in_job(
-                ctx,
-                &plan,
-                &mut robot,
-                &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-                |_| {
-                    stored += 1;
-                    Ok(())
-                },
-            )?;
-            Ok((samples.len(), stored))
+            let mut stored = Vec::new();
+            let results = run_iso9283(ctx, &plan, &mut *devices.robot, &mut *devices.meter, |s| {
+                stored.push(*s);
+                Ok(())
+            })?;
+            Ok((results, stored))
         },
     );
-    assert_eq!(job.wait(), Ok((150, 150)));
+    let (results, stored) = job.wait().unwrap();
+    assert_eq!(stored.len(), 150);
+    assert_eq!(results.repeatability.points.len(), 5);
+    // The controller's clock stamps every sample, strictly increasing.
+    assert!(stored.windows(2).all(|w| w[1].t_s > w[0].t_s));
+    // Same as evaluating the stored samples afterwards.
+    let plan = plan_for_robot(&*rig.robot("ABB IRB 2600").unwrap(), 30, None).unwrap();
+    assert_eq!(
+        evaluate_run(&plan, &stored, DRIFT_WINDOW_CYCLES).unwrap(),
+        results
+    );
 }
 
 #[test]
@@ -363,21 +373,13 @@ fn thermal_drift_shows_in_the_drift_statistics() {
         time_constant_s: 300.0,
         expansion_per_k: 12e-6,
     };
-    let mut robot = VirtualRobot::new(config).unwrap();
+    let robot = VirtualRobot::new(config).unwrap();
     let plan = seed_plan(&robot.config().spec);
-    let mut meter = VirtualPoseMeter::seed_000(12);
-    let mut times = Vec::new();
+    let arm = VirtualArm::new(robot);
     let mut observer = Collect::new(None);
-    let samples = execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| {
-            times.push(r.clock_s());
-            Ok(meter.measure(&r.actual_flange_pose()))
-        },
-        &mut observer,
-    )
-    .unwrap();
+    let samples = metered_run(&plan, &arm, VirtualPoseMeter::seed_000(12), &mut observer).unwrap();
+    let times: Vec<f64> = samples.iter().map(|s| s.t_s).collect();
+    let robot = arm.with(|r| r.clone());
     let results = evaluate_run(&plan, &samples, 10).unwrap();
     // Truth: P1's noiseless attained position moves with the link growth
     // between its first and last visit (same commanded joints).
@@ -418,6 +420,7 @@ fn samples_group_by_point_in_point_order() {
         a_deg: 0.0,
         b_deg: 0.0,
         c_deg: 0.0,
+        t_s: 0.0,
     };
     let g = samples_by_point(&[s(2, 1), s(1, 1), s(2, 2), s(1, 2)]);
     assert_eq!(g.len(), 2);
@@ -439,27 +442,24 @@ fn the_laser_cross_fixture_measures_a_run_as_the_truth_within_its_noise() {
     plan.cycles = 4;
     let commanded: Vec<_> = plan.points.iter().map(|p| p.base_from_flange()).collect();
     let mut meter = LaserCrossPoseMeter::typical(&commanded, 11).unwrap();
-    let mut robot = VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap();
-    let mut truth = Vec::new();
+    let arm = VirtualArm::new(VirtualRobot::new(VirtualRobotConfig::irb2600(5)).unwrap());
+    let truth = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let seen = truth.clone();
+    let mut fixture = instrument(&arm, move |r| {
+        seen.lock().unwrap().push(r.actual_flange_pose());
+        meter
+            .measure(&r.actual_flange_pose())
+            .map_err(|e| e.to_string())
+    });
     let mut collect = Collect::new(None);
-    execute_run(
-        &plan,
-        &mut robot,
-        &mut |r: &VirtualRobot| {
-            truth.push(r.actual_flange_pose());
-            meter
-                .measure(&r.actual_flange_pose())
-                .map_err(|e| e.to_string())
-        },
-        &mut collect,
-    )
-    .unwrap();
+    execute_run(&plan, &mut arm.clone(), &mut fixture, &mut collect).unwrap();
+    let truth = truth.lock().unwrap().clone();
     let measured = collect.samples;
     assert_eq!(measured.len(), 20);
     let true_samples: Vec<PoseSample> = measured
         .iter()
         .zip(&truth)
-        .map(|(s, pose)| sample_from_pose(s.point, s.cycle, pose))
+        .map(|(s, pose)| sample_from_pose(s.point, s.cycle, pose, s.t_s))
         .collect();
     let rp = |samples: &[PoseSample]| -> Vec<_> {
         samples_by_point(samples)

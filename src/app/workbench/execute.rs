@@ -1,0 +1,156 @@
+//! What the workbench does with a [`Command`]: project files, images and
+//! exports, and the shell's own state (tabs, theme, windows).
+
+use super::dialogs::{pick_file, save_file};
+use super::{file_name, shown_path, JobOutput, Pending, Workbench};
+use crate::app::command::Command;
+use crate::pipeline::image::GrayImage;
+use crate::project::Project;
+use crate::workflows::job::{Job, JobError};
+
+impl Workbench {
+    /// Executes one command (also the test entry point). Commands that
+    /// would replace the project ask about unsaved changes first.
+    pub fn execute(&mut self, command: Command, ctx: &egui::Context) {
+        let guarded = matches!(
+            command,
+            Command::NewProject | Command::OpenProject(_) | Command::OpenProjectDialog
+        );
+        if guarded && self.has_unsaved_changes() {
+            self.pending = Some(Pending::Command(command));
+            return;
+        }
+        match command {
+            Command::NewProject
+            | Command::OpenProjectDialog
+            | Command::OpenProject(_)
+            | Command::Save
+            | Command::SaveQuietly
+            | Command::SaveAsDialog
+            | Command::SaveAs(_) => self.execute_project(command, ctx),
+            Command::OpenImageDialog
+            | Command::OpenImage(_)
+            | Command::ExportRunsDialog
+            | Command::ExportRuns(_) => self.execute_file(command, ctx),
+            Command::ShowTab(tab) => {
+                if let Some(found) = self.dock.find_tab(&tab) {
+                    // The tab was just found, so activating it cannot fail.
+                    let _ = self.dock.set_active_tab(found);
+                } else {
+                    self.dock.push_to_focused_leaf(tab);
+                }
+            }
+            Command::SetDarkTheme(dark) => self.dark_theme = dark,
+            Command::ShowAbout => self.about_open = true,
+            Command::ShowOpenPath => self.open_path_window = Some(String::new()),
+            Command::CancelJob => {
+                if let Some((_, job)) = &self.job {
+                    job.cancel();
+                }
+            }
+            Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+        }
+    }
+
+    /// New, open and save.
+    fn execute_project(&mut self, command: Command, ctx: &egui::Context) {
+        match command {
+            Command::NewProject => {
+                self.project = Project::default();
+                self.saved = self.project.clone();
+                self.project_path = None;
+                self.info("New project");
+            }
+            Command::OpenProjectDialog => {
+                if let Some(path) = pick_file("Open project", &[("poselab project", &["ron"])]) {
+                    self.execute(Command::OpenProject(path), ctx);
+                }
+            }
+            Command::OpenProject(path) => match Project::load(&path) {
+                Ok(project) => {
+                    self.saved = project.clone();
+                    self.project = project;
+                    self.recent.add(&path);
+                    self.info(format!("Opened {}", shown_path(&path)));
+                    self.project_path = Some(path);
+                }
+                Err(e) => self.error(e.to_string()),
+            },
+            Command::Save => {
+                self.save_current();
+            }
+            Command::SaveQuietly => {
+                if let Some(path) = self.project_path.clone() {
+                    match self.project.save(&path) {
+                        Ok(()) => self.saved = self.project.clone(),
+                        Err(e) => self.error(e.to_string()),
+                    }
+                }
+            }
+            Command::SaveAsDialog => {
+                if let Some(path) = save_file(
+                    "Save project as",
+                    "project.ron",
+                    &[("poselab project", &["ron"])],
+                ) {
+                    self.execute(Command::SaveAs(path), ctx);
+                }
+            }
+            Command::SaveAs(path) => {
+                self.project_path = Some(path);
+                self.save_current();
+            }
+            _ => {}
+        }
+    }
+
+    /// Images in, measurement runs out.
+    fn execute_file(&mut self, command: Command, ctx: &egui::Context) {
+        match command {
+            Command::OpenImageDialog => {
+                if let Some(path) = pick_file(
+                    "Open image",
+                    &[("Images", &crate::pipeline::image::IMAGE_EXTENSIONS)],
+                ) {
+                    self.execute(Command::OpenImage(path), ctx);
+                }
+            }
+            Command::OpenImage(path) => {
+                let repaint = ctx.clone();
+                let name = format!("Loading {}", file_name(&path));
+                let job = Job::spawn(
+                    &name,
+                    move || repaint.request_repaint(),
+                    move |job| {
+                        job.progress(0.0, "decoding");
+                        GrayImage::load(&path)
+                            .map(|img| JobOutput::Image(path.clone(), img))
+                            .map_err(|e| JobError::Failed(format!("{e}: {}", shown_path(&path))))
+                    },
+                );
+                self.start_job(name, job);
+            }
+            Command::ExportRunsDialog => {
+                if let Some(path) =
+                    save_file("Export measurement runs", "runs.csv", &[("CSV", &["csv"])])
+                {
+                    self.execute(Command::ExportRuns(path), ctx);
+                }
+            }
+            Command::ExportRuns(path) => {
+                let samples: Vec<_> = self
+                    .project
+                    .runs
+                    .iter()
+                    .flat_map(|r| r.samples.iter().copied())
+                    .collect();
+                let text = crate::cli::repeatability::samples_to_csv(&samples);
+                match std::fs::write(&path, text) {
+                    Ok(()) => self.info(format!("Exported runs to {}", shown_path(&path))),
+                    Err(e) => self.error(format!("cannot write {}: {e}", shown_path(&path))),
+                }
+            }
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,91 @@
+//! A reference instrument: the traceable measurement a calibration is made
+//! against — a laser interferometer (displacement), a theodolite (angle), a
+//! laser tracker with a 6D probe (pose). Every reading carries its standard
+//! uncertainty, which the certificate's budget needs.
+
+use nalgebra::Isometry3;
+use thiserror::Error;
+
+/// Errors of reference instruments.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum InstrumentError {
+    /// The instrument lost its target (beam interrupted, probe not seen).
+    #[error("{instrument}: no reading: {message}")]
+    NoReading {
+        /// The instrument.
+        instrument: String,
+        /// Why.
+        message: String,
+    },
+    /// The instrument cannot be reached (real drivers).
+    #[error("{instrument}: {message}")]
+    Connection {
+        /// The instrument.
+        instrument: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// What an instrument measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InstrumentKind {
+    /// Displacement along its beam (mm): a laser interferometer.
+    Interferometer,
+    /// Angle about one axis (deg): a theodolite or autocollimator.
+    Theodolite,
+    /// The pose of a 6D probe (mm, deg): a laser tracker.
+    LaserTracker,
+    /// The pose of the laser-cross fixture (mm, deg) from its three
+    /// cameras and the image chain (seed 000): poselab's own measuring
+    /// system, read through the same trait as a tracker.
+    LaserCrossFixture,
+}
+
+/// What an instrument is, for the traceability chain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstrumentInfo {
+    /// What it measures.
+    pub kind: InstrumentKind,
+    /// Maker, model and serial.
+    pub name: String,
+}
+
+/// One reading with its standard (1σ) uncertainty.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    /// A displacement (mm) relative to the instrument's zero.
+    DisplacementMm {
+        /// The displacement (mm).
+        value_mm: f64,
+        /// Its standard uncertainty (mm).
+        sigma_mm: f64,
+    },
+    /// An angle (deg) relative to the instrument's zero.
+    AngleDeg {
+        /// The angle (deg).
+        value_deg: f64,
+        /// Its standard uncertainty (deg).
+        sigma_deg: f64,
+    },
+    /// The pose of the probe in the instrument's frame.
+    Pose {
+        /// `T_meas<-probe`.
+        meas_from_probe: Isometry3<f64>,
+        /// Standard uncertainty of each position coordinate (mm).
+        sigma_mm: f64,
+        /// Standard uncertainty of each rotation component (deg).
+        sigma_deg: f64,
+    },
+}
+
+/// A reference instrument.
+///
+/// `Send` so that a session can run on a worker thread.
+pub trait ReferenceInstrument: Send {
+    /// Kind and name.
+    fn info(&self) -> InstrumentInfo;
+
+    /// Takes one reading now.
+    fn read(&mut self) -> Result<Reading, InstrumentError>;
+}

@@ -1,0 +1,238 @@
+//! The records of a project (format 2): every measurement run and
+//! calibration has a stable id, a kind, its settings and its results as
+//! typed data, so that a certificate can be written from the record alone
+//! and `--record ID` can name it.
+//!
+//! Ids are `run-N` for measurement runs and `cal-N` for calibrations, N one
+//! more than the largest in use ([`super::Project::new_record_id`]); an id
+//! is never reused within a project, even after a record is deleted, as
+//! long as a higher one remains.
+
+use serde::{Deserialize, Serialize};
+
+/// What a record holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RecordKind {
+    /// An ISO 9283 pose test (repeatability, accuracy, drift).
+    Iso9283PoseTest,
+    /// A hand-eye (AX = YB) calibration.
+    HandEyeCalibration,
+    /// A stereo camera calibration.
+    StereoCalibration,
+    /// A laser-cross screen (camera map) calibration.
+    LaserCrossScreenCalibration,
+    /// Anything else, described by the record's text.
+    Other,
+}
+
+impl RecordKind {
+    /// The kind as shown in the project tree and on certificates.
+    pub fn label(self) -> &'static str {
+        match self {
+            RecordKind::Iso9283PoseTest => "ISO 9283 pose test",
+            RecordKind::HandEyeCalibration => "hand-eye calibration",
+            RecordKind::StereoCalibration => "stereo camera calibration",
+            RecordKind::LaserCrossScreenCalibration => "laser-cross screen calibration",
+            RecordKind::Other => "other",
+        }
+    }
+}
+
+/// One attained pose of a measurement run (ISO 9283 layout).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseSample {
+    /// Pose point index (1 = P1).
+    pub point: u32,
+    /// Cycle, from 1.
+    pub cycle: u32,
+    /// Position x (mm).
+    pub x_mm: f64,
+    /// Position y (mm).
+    pub y_mm: f64,
+    /// Position z (mm).
+    pub z_mm: f64,
+    /// Orientation a about X (deg).
+    pub a_deg: f64,
+    /// Orientation b about Y (deg).
+    pub b_deg: f64,
+    /// Orientation c about Z (deg).
+    pub c_deg: f64,
+    /// When the pose was read, on the robot controller's clock (s since
+    /// the session's robot was opened); 0 in records migrated from format
+    /// 1, which had no timestamps.
+    #[serde(default)]
+    pub t_s: f64,
+}
+
+/// A commanded pose of an ISO 9283 test (ISO 9283 §6.2: P1–P5 in the cube).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CommandedPose {
+    /// "P1" … "P5".
+    pub label: String,
+    /// Position x (mm, robot base frame).
+    pub x_mm: f64,
+    /// Position y (mm).
+    pub y_mm: f64,
+    /// Position z (mm).
+    pub z_mm: f64,
+    /// Orientation a about X (deg).
+    pub a_deg: f64,
+    /// Orientation b about Y (deg).
+    pub b_deg: f64,
+    /// Orientation c about Z (deg).
+    pub c_deg: f64,
+}
+
+/// The test conditions of an ISO 9283 run (ISO 9283 §6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Iso9283Conditions {
+    /// The robot under test (maker and model).
+    pub robot: String,
+    /// The measuring system that read the attained poses.
+    pub measuring_system: String,
+    /// Cycles per point.
+    pub cycles: u32,
+    /// Edge of the test cube (mm).
+    pub cube_edge_mm: f64,
+    /// Path speed of the moves (mm/s).
+    pub speed_mm_s: f64,
+    /// Load on the flange (kg).
+    pub load_kg: f64,
+    /// Seed of the virtual rig, where the run was made on it.
+    pub virtual_rig_seed: Option<u64>,
+}
+
+/// The ISO 9283 results of one point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Iso9283PointResult {
+    /// "P1" … "P5".
+    pub point: String,
+    /// Attained poses.
+    pub n: usize,
+    /// Pose repeatability RP (mm).
+    pub rp_mm: f64,
+    /// RPa (deg).
+    pub rpa_deg: f64,
+    /// RPb (deg).
+    pub rpb_deg: f64,
+    /// RPc (deg).
+    pub rpc_deg: f64,
+    /// Pose accuracy AP (mm), where commanded poses are known.
+    pub ap_mm: Option<f64>,
+}
+
+/// The ISO 9283 results of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Iso9283Results {
+    /// Per point.
+    pub points: Vec<Iso9283PointResult>,
+    /// The largest RP (mm).
+    pub rp_max_mm: f64,
+}
+
+/// A measurement run: its raw data, saved as it comes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementRun {
+    /// Stable id within the project (`run-N`).
+    pub id: String,
+    /// Display name.
+    pub name: String,
+    /// What was measured.
+    pub kind: RecordKind,
+    /// Free text: how it was measured ("virtual ABB IRB 2600, laser cross").
+    pub description: String,
+    /// When it started (ISO 8601).
+    pub started: String,
+    /// Test conditions, where the run was made by poselab.
+    pub conditions: Option<Iso9283Conditions>,
+    /// The commanded poses, where known (not for an imported table).
+    pub commanded: Vec<CommandedPose>,
+    /// The attained poses, in measurement order.
+    pub samples: Vec<PoseSample>,
+    /// The results, once the run is complete.
+    pub results: Option<Iso9283Results>,
+}
+
+impl MeasurementRun {
+    /// An empty ISO 9283 run record.
+    pub fn new(id: &str, name: &str, started: &str) -> Self {
+        Self {
+            id: id.to_string(),
+            name: name.to_string(),
+            kind: RecordKind::Iso9283PoseTest,
+            description: String::new(),
+            started: started.to_string(),
+            conditions: None,
+            commanded: Vec::new(),
+            samples: Vec::new(),
+            results: None,
+        }
+    }
+}
+
+/// A pose with its standard uncertainties, as a calibration result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoseResult {
+    /// Translation x, y, z (mm).
+    pub translation_mm: [f64; 3],
+    /// Unit quaternion w, x, y, z.
+    pub quaternion_wxyz: [f64; 4],
+    /// 1σ of x, y, z (mm), where known.
+    pub sigma_mm: Option<[f64; 3]>,
+    /// 1σ of the rotation about x, y, z (deg), where known.
+    pub sigma_deg: Option<[f64; 3]>,
+}
+
+/// The typed result of a hand-eye calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HandEyeResult {
+    /// The solver.
+    pub method: String,
+    /// Stations used.
+    pub stations: usize,
+    /// X = `T_flange<-target`.
+    pub flange_from_target: PoseResult,
+    /// Y = `T_meas<-base`.
+    pub meas_from_base: PoseResult,
+    /// The seed's e_m (mean relative-motion error norm).
+    pub e_m: f64,
+    /// RMS position residual (mm).
+    pub rms_mm: f64,
+    /// RMS rotation residual (deg).
+    pub rms_deg: f64,
+}
+
+/// A calibration's typed result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum CalibrationResult {
+    /// Hand-eye X and Y.
+    HandEye(HandEyeResult),
+}
+
+/// One calibration done in the project.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationRecord {
+    /// Stable id within the project (`cal-N`).
+    pub id: String,
+    /// Display name, unique within the project.
+    pub name: String,
+    /// What was calibrated.
+    pub kind: RecordKind,
+    /// When (ISO 8601).
+    pub date: String,
+    /// The settings it was made with (robot, measuring system, method, …).
+    pub settings: Vec<(String, String)>,
+    /// The typed result, where the kind has one.
+    pub result: Option<CalibrationResult>,
+    /// The result as key/value lines for display.
+    pub summary: Vec<(String, String)>,
+}
+
+/// A record of either list, found by id.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RecordRef<'a> {
+    /// A measurement run.
+    Run(&'a MeasurementRun),
+    /// A calibration.
+    Calibration(&'a CalibrationRecord),
+}

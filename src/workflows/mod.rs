@@ -1,0 +1,22 @@
+//! Measurement sessions: one file per session, shared by the workbench and
+//! the command line.
+//!
+//! A workflow takes plain data (a plan, settings), its devices as
+//! `crate::devices` trait objects (the virtual rig's from
+//! `crate::sim::rig`, or real drivers) and a [`job::JobContext`] for
+//! progress, cancel and warnings; it streams what it measures to the
+//! caller's store as it arrives (the caller appends it to the project
+//! record and saves, so a crash loses at most the move in flight) and
+//! returns a plain result. The panels draw state and start a workflow in a
+//! [`job::Job`]; the subcommands parse arguments, call the same workflow
+//! and print. Nothing here imports `app` or `cli`.
+//!
+//! - [`job`]: background jobs and their context (progress, cancel,
+//!   warnings);
+//! - [`repeatability_run`]: the ISO 9283 pose test;
+//! - [`project_store`]: a record of a project file, appended and saved
+//!   atomically as samples arrive.
+
+pub mod job;
+pub mod project_store;
+pub mod repeatability_run;
