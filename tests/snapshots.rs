@@ -294,6 +294,37 @@ fn repeatability_run_on_the_virtual_irb2600() {
         );
     }
     snapshot(&mut h, "repeatability_results");
+
+    // Parity: `poselab iso9283-run` runs the same session with the same
+    // settings (the panel's defaults: seed 1, 30 cycles, the largest cube,
+    // the pose meter) and prints the same numbers, digit for digit.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poselab"))
+        .args(["iso9283-run", path.to_str().unwrap(), "--meter", "pose-meter"])
+        .args(["--robot", "ABB IRB 2600", "--seed", "1", "--cycles", "30"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let wb = h.state();
+    let outcome = wb.panels.repeatability.outcome.as_ref().unwrap();
+    for (k, p) in outcome.results.repeatability.points.iter().enumerate() {
+        let c = &cli["points"][k];
+        assert_eq!(c["point"], p.point.as_str());
+        assert_eq!(c["rp_mm"].as_f64().unwrap(), p.rp_mm, "{}", p.point);
+        assert_eq!(c["rpa_deg"].as_f64().unwrap(), p.rp_abc_deg.x, "{}", p.point);
+        assert_eq!(
+            c["ap_mm"].as_f64().unwrap(),
+            outcome.results.accuracy[k].ap_mm,
+            "{}",
+            p.point
+        );
+    }
+    // The panel's record keeps the conditions, commands and results.
+    let run = wb.project.runs.last().unwrap();
+    assert_eq!(run.conditions.as_ref().unwrap().cycles, 30);
+    assert_eq!(run.commanded.len(), 5);
+    let results = run.results.as_ref().expect("results stored in the record");
+    assert_eq!(results.points[0].rp_mm, outcome.results.repeatability.points[0].rp_mm);
 }
 
 #[test]

@@ -280,7 +280,16 @@ fn step5_accept_adds_a_record() {
     let mut h = harness(p);
     snapshot(&mut h, "handeye_step5_accept");
     let record = h.state().record().unwrap();
-    assert_eq!(record.kind, "hand-eye");
+    assert_eq!(record.kind, poselab::project::RecordKind::HandEyeCalibration);
+    // The typed result holds X and Y with their 1σ, as the summary does.
+    let Some(poselab::project::CalibrationResult::HandEye(typed)) = &record.result else {
+        panic!("a hand-eye record has a typed result: {:?}", record.result);
+    };
+    assert_eq!(typed.stations, s.stations.len());
+    assert_eq!(
+        typed.flange_from_target.translation_mm,
+        <[f64; 3]>::from(s.flange_from_target.translation.vector)
+    );
     // X and Y go into the record with their 1σ, as the panel shows them.
     let u = s.uncertainty.unwrap();
     for (name, sigma_mm) in [
@@ -371,5 +380,6 @@ fn accepted_record_goes_into_the_project() {
     let cals = &h.state().project.calibrations;
     assert_eq!(cals.len(), 1);
     assert_eq!(cals[0].summary, expected.summary);
+    assert_eq!(cals[0].id, "cal-1", "the workbench gives the record its id");
     assert!(h.state().has_unsaved_changes());
 }

@@ -40,6 +40,9 @@ pub enum InstrumentKind {
     /// cameras and the image chain (seed 000): poselab's own measuring
     /// system, read through the same trait as a tracker.
     LaserCrossFixture,
+    /// The pose of a target set (mm, deg) from an IR stereo system:
+    /// targets located, triangulated and fitted to their layout.
+    StereoSystem,
 }
 
 /// What an instrument is, for the traceability chain.
@@ -72,10 +75,15 @@ pub enum Reading {
     Pose {
         /// `T_meas<-probe`.
         meas_from_probe: Isometry3<f64>,
-        /// Standard uncertainty of each position coordinate (mm).
-        sigma_mm: f64,
-        /// Standard uncertainty of each rotation component (deg).
-        sigma_deg: f64,
+        /// Standard uncertainty of each position coordinate (mm); `None`
+        /// where the instrument states none per reading (a stereo system's
+        /// fit depends on the pose and the targets seen).
+        sigma_mm: Option<f64>,
+        /// Standard uncertainty of each rotation component (deg), likewise.
+        sigma_deg: Option<f64>,
+        /// Targets the pose was fitted to (a stereo system), `None` for a
+        /// single probe.
+        targets_used: Option<usize>,
     },
 }
 

@@ -220,27 +220,16 @@ pub struct StationOutcome {
     pub result: Result<CapturedStation, SkipReason>,
 }
 
-enum Meter {
+/// The cell's measuring system, switched on.
+pub(crate) enum Meter {
     Stereo(VirtualStereoRig, CentreModel),
     Tracker(LaserTracker),
 }
 
-/// A capture in progress: an iterator over the planned stations' outcomes.
-pub struct HandEyeCapture {
-    cell: HandEyeCell,
-    robot: VirtualRobot,
-    meter: Meter,
-    planned: Vec<PlannedStation>,
-    next: usize,
-}
-
-impl HandEyeCapture {
-    /// Plans the stations and switches the robot and measuring system on.
-    pub fn new(cell: HandEyeCell, plan: &CapturePlan) -> Result<Self, CaptureError> {
-        cell.check()?;
-        let planned = plan_stations(&cell, plan)?;
-        let robot = VirtualRobot::new(cell.robot.clone()).map_err(CaptureError::Robot)?;
-        let meter = match cell.system {
+impl Meter {
+    /// Switches the cell's measuring system on.
+    pub(crate) fn new(cell: &HandEyeCell) -> Result<Self, CaptureError> {
+        Ok(match cell.system {
             MeasuringSystem::Stereo {
                 config,
                 centre_model,
@@ -263,7 +252,53 @@ impl HandEyeCapture {
                 }
                 Meter::Tracker(LaserTracker::new(sigma_mm, sigma_deg, seed))
             }
-        };
+        })
+    }
+
+    /// Measures the target frame at its true pose `truth` (measuring
+    /// frame): (measured pose, targets used, fit RMS mm).
+    pub(crate) fn measure(
+        &mut self,
+        cell: &HandEyeCell,
+        truth: &Isometry3<f64>,
+    ) -> Result<(Isometry3<f64>, Option<usize>, Option<f64>), SkipReason> {
+        match self {
+            Meter::Stereo(rig, model) => {
+                let (pose, n, rms) = measure_target_set(cell, rig, *model, truth)?;
+                Ok((pose, Some(n), Some(rms)))
+            }
+            Meter::Tracker(tracker) => {
+                let to_tracker = -truth.translation.vector;
+                let axis = truth.rotation * Vector3::z();
+                let angle_deg = axis.angle(&to_tracker).to_degrees();
+                if angle_deg > cell.max_view_angle_deg {
+                    return Err(SkipReason::ProbeTurnedAway {
+                        angle_deg,
+                        limit_deg: cell.max_view_angle_deg,
+                    });
+                }
+                Ok((tracker.measure_pose(truth), None, None))
+            }
+        }
+    }
+}
+
+/// A capture in progress: an iterator over the planned stations' outcomes.
+pub struct HandEyeCapture {
+    cell: HandEyeCell,
+    robot: VirtualRobot,
+    meter: Meter,
+    planned: Vec<PlannedStation>,
+    next: usize,
+}
+
+impl HandEyeCapture {
+    /// Plans the stations and switches the robot and measuring system on.
+    pub fn new(cell: HandEyeCell, plan: &CapturePlan) -> Result<Self, CaptureError> {
+        cell.check()?;
+        let planned = plan_stations(&cell, plan)?;
+        let robot = VirtualRobot::new(cell.robot.clone()).map_err(CaptureError::Robot)?;
+        let meter = Meter::new(&cell)?;
         Ok(Self {
             cell,
             robot,
@@ -290,24 +325,7 @@ impl HandEyeCapture {
         let reported = self.robot.flange_pose();
         let actual = self.robot.actual_flange_pose();
         let truth = self.cell.meas_from_base * actual * self.cell.tool.flange_from_target;
-        let (measured, visible, rms) = match &mut self.meter {
-            Meter::Stereo(rig, model) => {
-                let (pose, n, rms) = measure_target_set(&self.cell, rig, *model, &truth)?;
-                (pose, Some(n), Some(rms))
-            }
-            Meter::Tracker(tracker) => {
-                let to_tracker = -truth.translation.vector;
-                let axis = truth.rotation * Vector3::z();
-                let angle_deg = axis.angle(&to_tracker).to_degrees();
-                if angle_deg > self.cell.max_view_angle_deg {
-                    return Err(SkipReason::ProbeTurnedAway {
-                        angle_deg,
-                        limit_deg: self.cell.max_view_angle_deg,
-                    });
-                }
-                (tracker.measure_pose(&truth), None, None)
-            }
-        };
+        let (measured, visible, rms) = self.meter.measure(&self.cell, &truth)?;
         Ok(CapturedStation {
             station: Station {
                 row: planned.row,

@@ -14,9 +14,11 @@
 //! - [`job`]: background jobs and their context (progress, cancel,
 //!   warnings);
 //! - [`repeatability_run`]: the ISO 9283 pose test;
+//! - [`handeye_capture`]: the hand-eye capture, station by station;
 //! - [`project_store`]: a record of a project file, appended and saved
 //!   atomically as samples arrive.
 
+pub mod handeye_capture;
 pub mod job;
 pub mod project_store;
 pub mod repeatability_run;

@@ -6,6 +6,7 @@ use nalgebra::Isometry3;
 use super::{warn_color, warnings_ui, HandEyePanel};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::handeye::PoseUncertainty;
+use crate::workflows::handeye_capture::pose_error;
 use crate::project::{CalibrationRecord, CalibrationResult, HandEyeResult, PoseResult, RecordKind};
 
 /// Today's UTC date (ISO 8601): the date part of the project's time stamp.
@@ -18,14 +19,6 @@ fn sigma_um_arcsec(u: &PoseUncertainty) -> ([f64; 3], [f64; 3]) {
     (
         u.sigma_mm.map(|s| s * 1000.0),
         u.sigma_deg.map(|s| s * 3600.0),
-    )
-}
-
-/// |Δt| (mm) and the rotation angle (deg) between an estimate and the truth.
-fn pose_error(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
-    (
-        (estimate.translation.vector - truth.translation.vector).norm(),
-        estimate.rotation.angle_to(&truth.rotation).to_degrees(),
     )
 }
 

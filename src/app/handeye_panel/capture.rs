@@ -1,71 +1,18 @@
-//! Step 3: the capture. A job runs the virtual rig station by station
-//! (`sim::handeye_capture`: the robot moves, the stereo system or tracker
-//! measures) or reads a CSV, streams every station — or why it was skipped
-//! — and re-solves `refined` as the stations come in.
+//! Step 3: the capture. A job runs the hand-eye session
+//! (`workflows::handeye_capture`: the robot moves through the device
+//! traits, the stereo system or tracker measures) on the virtual cell's
+//! devices or on a CSV's stations, streams every station — or why it was
+//! skipped — and re-solves `refined` as the stations come in.
 
-use std::sync::mpsc::{self, Sender};
+use std::sync::mpsc;
 
 use super::{warn_color, warnings_ui, HandEyePanel, JobOutput, Source};
-use crate::pipeline::handeye::{calibrate, HandEyeOptions, HandEyeSolution, Method, Station};
-use crate::sim::handeye_capture::{CapturePlan, HandEyeCapture, HandEyeCell};
-use crate::workflows::job::{Job, JobContext, JobError, Progress};
-
-/// One captured station with its residual under the latest solution.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CaptureRow {
-    /// The station.
-    pub station: Station,
-    /// Targets the stereo system used (`None` for a tracker or a CSV).
-    pub visible_targets: Option<usize>,
-    /// Translation residual (mm) under the latest solution.
-    pub distance_mm: Option<f64>,
-    /// Rotation residual (deg) under the latest solution.
-    pub angle_deg: Option<f64>,
-    /// Flagged as an outlier.
-    pub outlier: bool,
-}
-
-impl CaptureRow {
-    fn new(station: Station, visible_targets: Option<usize>) -> Self {
-        Self {
-            station,
-            visible_targets,
-            distance_mm: None,
-            angle_deg: None,
-            outlier: false,
-        }
-    }
-}
-
-/// A planned station that gave no measurement.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SkippedStation {
-    /// The planned station's row.
-    pub row: u64,
-    /// Why (unreachable, too few targets seen, …).
-    pub reason: String,
-}
-
-/// One station of the capture: measured or skipped.
-#[derive(Debug, Clone, PartialEq)]
-enum Outcome {
-    Captured(CaptureRow),
-    Skipped(SkippedStation),
-}
-
-/// What the capture job streams after each station.
-pub(super) struct CaptureUpdate {
-    outcome: Outcome,
-    total: usize,
-    solution: Option<Result<HandEyeSolution, String>>,
-}
-
-/// The whole capture: rows, skips and the last solve.
-pub(super) type Captured = (
-    Vec<CaptureRow>,
-    Vec<SkippedStation>,
-    Option<Result<HandEyeSolution, String>>,
-);
+use crate::pipeline::handeye::HandEyeSolution;
+use crate::workflows::handeye_capture::{
+    run_capture, CaptureRow, CaptureSettings, CaptureUpdate, Captured, Outcome, PlannedMove,
+    StationSource,
+};
+use crate::workflows::job::{Job, JobError, Progress};
 
 impl HandEyePanel {
     /// Starts the capture job (virtual rig or CSV import).
@@ -77,15 +24,52 @@ impl HandEyePanel {
         self.comparison = None;
         self.error = None;
         let cell = self.cell();
-        self.truth = matches!(self.source, Source::Virtual)
-            .then(|| (cell.tool.flange_from_target, cell.meas_from_base));
+        self.truth = match (&self.source, &cell) {
+            (Source::Virtual, Ok(c)) => Some((c.flange_from_target(), c.meas_from_base())),
+            _ => None,
+        };
         let plan = self.capture_plan();
         let source = self.source.clone();
-        let every = self.resolve_every.max(1);
-        let pause_ms = self.move_time_ms;
+        let settings = CaptureSettings {
+            resolve_every: self.resolve_every.max(1),
+            pause_ms: self.move_time_ms,
+        };
         let (tx, rx) = mpsc::channel();
-        let job = Job::spawn("Hand-eye capture", notify, move |job| {
-            capture(job, cell, &plan, &source, every, pause_ms, &tx)
+        let job = Job::spawn("Hand-eye capture", notify, move |ctx| {
+            let send = |u: CaptureUpdate| {
+                // The owner may be gone (panel dropped); then nobody needs updates.
+                let _ = tx.send(u);
+            };
+            let captured = match source {
+                Source::Virtual => {
+                    let cell = cell.map_err(|e| JobError::Failed(e.to_string()))?;
+                    let planned: Vec<PlannedMove> = cell
+                        .plan(&plan)
+                        .map_err(|e| JobError::Failed(e.to_string()))?
+                        .iter()
+                        .map(|p| PlannedMove {
+                            row: p.row,
+                            base_from_flange: p.base_from_flange,
+                        })
+                        .collect();
+                    let mut devices = cell.devices().map_err(|e| JobError::Failed(e.to_string()))?;
+                    let source = StationSource::Devices {
+                        robot: &mut *devices.robot,
+                        meter: &mut *devices.meter,
+                        planned: &planned,
+                        speed_mm_s: cell.speed_mm_s(),
+                    };
+                    run_capture(ctx, source, settings, send)?
+                }
+                Source::Csv(path) => {
+                    let text = std::fs::read_to_string(&path)
+                        .map_err(|e| JobError::Failed(format!("cannot read {path}: {e}")))?;
+                    let stations = crate::cli::handeye::read_stations(&text, &path)
+                        .map_err(|e| JobError::Failed(e.to_string()))?;
+                    run_capture(ctx, StationSource::Table(stations), settings, send)?
+                }
+            };
+            Ok(JobOutput::Captured(Box::new(captured)))
         });
         self.progress = Progress::default();
         self.job = Some((job, rx));
@@ -120,7 +104,11 @@ impl HandEyePanel {
     }
 
     pub(super) fn capture_finished(&mut self, captured: Captured) {
-        let (rows, skipped, solved) = captured;
+        let Captured {
+            rows,
+            skipped,
+            solution: solved,
+        } = captured;
         // The streamed rows may lag behind; the final lists are whole.
         if rows.len() != self.captured.len() || skipped.len() != self.skipped.len() {
             self.captured = rows;
@@ -257,99 +245,4 @@ fn captured_row_ui(ui: &mut egui::Ui, r: &CaptureRow) {
     } else {
         ui.label("");
     }
-}
-
-/// The planned station count and the stations of a capture as they
-/// arrive: from the virtual rig (each `next` moves the robot and measures)
-/// or read from the CSV file at once.
-type Outcomes = (usize, Box<dyn Iterator<Item = Outcome>>);
-
-fn outcomes(cell: HandEyeCell, plan: &CapturePlan, source: &Source) -> Result<Outcomes, JobError> {
-    match source {
-        Source::Virtual => {
-            let capture =
-                HandEyeCapture::new(cell, plan).map_err(|e| JobError::Failed(e.to_string()))?;
-            let total = capture.planned().len();
-            let stream = capture.map(|o| match o.result {
-                Ok(c) => Outcome::Captured(CaptureRow::new(c.station, c.visible_targets)),
-                Err(e) => Outcome::Skipped(SkippedStation {
-                    row: o.row,
-                    reason: e.to_string(),
-                }),
-            });
-            Ok((total, Box::new(stream)))
-        }
-        Source::Csv(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| JobError::Failed(format!("cannot read {path}: {e}")))?;
-            let stations = crate::cli::handeye::read_stations(&text, path)
-                .map_err(|e| JobError::Failed(e.to_string()))?;
-            let total = stations.len();
-            let stream = stations
-                .into_iter()
-                .map(|s| Outcome::Captured(CaptureRow::new(s, None)));
-            Ok((total, Box::new(stream)))
-        }
-    }
-}
-
-/// The capture job: station by station, streaming each with a re-solve
-/// every `every` measured stations; the final result is solved on all.
-fn capture(
-    job: &JobContext,
-    cell: HandEyeCell,
-    plan: &CapturePlan,
-    source: &Source,
-    every: usize,
-    pause_ms: u64,
-    tx: &Sender<CaptureUpdate>,
-) -> Result<JobOutput, JobError> {
-    job.progress(0.0, "preparing");
-    let (total, stream) = outcomes(cell, plan, source)?;
-    let options = HandEyeOptions::default();
-    let solve = |rows: &[CaptureRow]| {
-        let stations: Vec<Station> = rows.iter().map(|r| r.station).collect();
-        calibrate(&stations, Method::Refined, &options).map_err(|e| e.to_string())
-    };
-    let mut rows: Vec<CaptureRow> = Vec::with_capacity(total);
-    let mut skipped = Vec::new();
-    let mut last: Option<Result<HandEyeSolution, String>> = None;
-    let mut solved_on = 0;
-    for (i, outcome) in stream.enumerate() {
-        job.checkpoint()?;
-        job.progress(
-            i as f32 / total.max(1) as f32,
-            format!("station {}/{total}: robot moving, measuring", i + 1),
-        );
-        if pause_ms > 0 {
-            std::thread::sleep(std::time::Duration::from_millis(pause_ms));
-        }
-        let solution = match &outcome {
-            Outcome::Captured(row) => {
-                rows.push(row.clone());
-                let n = rows.len();
-                (n >= 3 && n % every == 0).then(|| solve(&rows))
-            }
-            Outcome::Skipped(s) => {
-                skipped.push(s.clone());
-                None
-            }
-        };
-        if solution.is_some() {
-            solved_on = rows.len();
-            last.clone_from(&solution);
-        }
-        // The owner may be gone (panel dropped); then nobody needs updates.
-        let _ = tx.send(CaptureUpdate {
-            outcome,
-            total,
-            solution,
-        });
-    }
-    if solved_on != rows.len() || last.is_none() {
-        job.progress(1.0, "solving on all stations");
-        last = Some(solve(&rows));
-    }
-    job.progress(1.0, "done");
-    Ok(JobOutput::Captured(Box::new((rows, skipped, last))))
 }

@@ -1,22 +1,16 @@
 //! Step 4: every method on the captured stations, in a table, and the
-//! seed's e_m against the number of stations (Fig. 13), computed in a job.
+//! seed's e_m against the number of stations (Fig. 13), computed in a job
+//! by `workflows::handeye_capture::compare_methods`.
 
 use std::sync::mpsc;
 
 use super::{HandEyePanel, JobOutput};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
-use crate::pipeline::handeye::convergence::{convergence_study, ConvergencePoint};
-use crate::pipeline::handeye::{calibrate_all, HandEyeOptions, Method, MethodResults};
-use crate::workflows::job::{Job, JobError, Progress};
+use crate::pipeline::handeye::Method;
+use crate::workflows::handeye_capture::compare_methods;
+use crate::workflows::job::{Job, Progress};
 
-/// The result of the compare job.
-#[derive(Debug, Clone)]
-pub struct Comparison {
-    /// Every method's solution or error.
-    pub methods: MethodResults,
-    /// e_m against station count for every method.
-    pub convergence: Vec<ConvergencePoint>,
-}
+pub use crate::workflows::handeye_capture::Comparison;
 
 impl HandEyePanel {
     /// Starts the comparison job on the captured stations.
@@ -26,28 +20,8 @@ impl HandEyePanel {
         // The comparison streams nothing; the channel only completes the
         // job slot's type.
         let (_tx, rx) = mpsc::channel();
-        let job = Job::spawn("Hand-eye method comparison", notify, move |job| {
-            let options = HandEyeOptions::default();
-            job.progress(0.05, "all methods on all stations");
-            let methods = calibrate_all(&stations, &options)
-                .map_err(|e| JobError::Failed(format!("the station set cannot be solved: {e}")))?;
-            let counts: Vec<usize> = (1..)
-                .map(|k| 5 * k)
-                .take_while(|&k| k <= stations.len())
-                .collect();
-            let mut convergence = Vec::with_capacity(counts.len());
-            for (i, &k) in counts.iter().enumerate() {
-                job.checkpoint()?;
-                job.progress(
-                    0.1 + 0.9 * i as f32 / counts.len() as f32,
-                    format!("convergence study: first {k} stations"),
-                );
-                convergence.extend(convergence_study(&stations, &[k], &options));
-            }
-            Ok(JobOutput::Compared(Comparison {
-                methods,
-                convergence,
-            }))
+        let job = Job::spawn("Hand-eye method comparison", notify, move |ctx| {
+            compare_methods(ctx, &stations).map(JobOutput::Compared)
         });
         self.progress = Progress::default();
         self.job = Some((job, rx));

@@ -6,7 +6,7 @@
 //!
 //! One file per step ([`setup`], [`plan`], [`capture`], [`compare`],
 //! [`accept`]) over the shared state here. All numbers come from
-//! `pipeline::handeye` and `sim::handeye_capture` (the virtual robot moves,
+//! `pipeline::handeye` and `workflows::handeye_capture` (the virtual robot moves,
 //! the virtual stereo system or tracker measures); the panel only chooses
 //! parameters and formats results.
 
@@ -24,12 +24,12 @@ use crate::pipeline::handeye::{HandEyeSolution, Station, Warning};
 use crate::project::CalibrationRecord;
 use crate::workflows::job::{Job, JobError, JobState, Progress};
 
-pub use capture::{CaptureRow, SkippedStation};
+pub use crate::workflows::handeye_capture::{CaptureRow, SkippedStation};
 pub use compare::Comparison;
 pub use plan::PlanCheck;
 pub use setup::{Instrument, Tool};
 
-use capture::CaptureUpdate;
+use crate::workflows::handeye_capture::{CaptureUpdate, Captured};
 
 /// The wizard's steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,7 +80,7 @@ pub enum Source {
 /// What a finished job hands back.
 enum JobOutput {
     /// Boxed: a solution is large next to the comparison's vectors.
-    Captured(Box<capture::Captured>),
+    Captured(Box<Captured>),
     Compared(Comparison),
 }
 
@@ -88,7 +88,7 @@ enum JobOutput {
 pub struct HandEyePanel {
     /// The shown step.
     pub step: Step,
-    /// Index into [`crate::sim::robot::models::all`].
+    /// Index into the rig's robot models (`sim::rig::robot_models`).
     pub robot: usize,
     /// The measuring system.
     pub measuring: Instrument,

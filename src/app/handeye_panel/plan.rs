@@ -5,7 +5,6 @@
 
 use super::{warnings_ui, HandEyePanel, SkippedStation};
 use crate::pipeline::handeye::{prepare, HandEyeOptions, MotionDiagnostics, Warning};
-use crate::sim::handeye_capture::{check_planned, plan_stations};
 
 /// What the plan step shows.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,25 +37,24 @@ impl HandEyePanel {
             return;
         }
         self.plan_key = Some(key);
-        let cell = self.cell();
-        let check = plan_stations(&cell, &self.capture_plan())
+        let plan = self.capture_plan();
+        let check = self
+            .cell()
+            .and_then(|cell| Ok((cell.plan(&plan)?, cell)))
             .map_err(|e| e.to_string())
-            .and_then(|planned| {
+            .and_then(|(planned, cell)| {
                 let mut stations = Vec::with_capacity(planned.len());
                 let mut foreseen_skips = Vec::new();
                 let mut fewest: Option<usize> = None;
                 for p in &planned {
-                    match check_planned(&cell, p) {
+                    match cell.check(p) {
                         Ok(visible) => {
                             if let Some(n) = visible {
                                 fewest = Some(fewest.map_or(n, |f| f.min(n)));
                             }
                             stations.push(p.as_station());
                         }
-                        Err(e) => foreseen_skips.push(SkippedStation {
-                            row: p.row,
-                            reason: e.to_string(),
-                        }),
+                        Err(reason) => foreseen_skips.push(SkippedStation { row: p.row, reason }),
                     }
                 }
                 prepare(&stations, &HandEyeOptions::default())
@@ -64,7 +62,7 @@ impl HandEyePanel {
                         diagnostics: p.diagnostics,
                         warnings: p.warnings,
                         foreseen_skips,
-                        fewest_visible: fewest.map(|n| (n, cell.tool.layout.len())),
+                        fewest_visible: fewest.zip(cell.tool_targets()),
                     })
                     .map_err(|e| e.to_string())
             });

@@ -29,7 +29,7 @@ fn the_meter_observes_the_robot_it_was_built_with() {
     else {
         panic!("a pose meter reads poses");
     };
-    assert!((sigma_mm - 0.75e-3).abs() < 1e-12);
+    assert!((sigma_mm.unwrap() - 0.75e-3).abs() < 1e-12);
     let reported = cell.robot.flange_pose();
     let miss_mm = (meas_from_probe.translation.vector - reported.translation.vector).norm();
     assert!(miss_mm > 1e-3 && miss_mm < 2.0, "{miss_mm}");
