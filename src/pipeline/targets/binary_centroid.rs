@@ -9,8 +9,8 @@
 //! it. It therefore reports no uncertainty. Semi-axes are 2√λ of the pixel
 //! set's second moments (each pixel a unit square, +1/12 px² per axis).
 
-use super::conic::Ellipse;
-use super::detection::{moment_axes, Roi};
+use super::conic::{moment_axes, Ellipse};
+use super::detection::Roi;
 use super::ownership::Ownership;
 use super::{EllipseFit, FitError};
 use crate::pipeline::image::GrayImage;

@@ -38,7 +38,7 @@
 //! tolerance: a notch between two merged discs or the corners of a bar
 //! leave many such points, a single noise spike not.
 
-use super::detection::moment_axes;
+use super::conic::moment_axes;
 
 /// One interpolated point of the threshold contour.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -61,8 +61,8 @@
 
 use nalgebra::Matrix2;
 
-use super::conic::Ellipse;
-use super::detection::{moment_axes, Roi};
+use super::conic::{moment_axes, Ellipse};
+use super::detection::Roi;
 use super::lanes::wide_fn;
 use super::ownership::Ownership;
 use super::{EllipseFit, FitError};

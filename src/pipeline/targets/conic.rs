@@ -20,6 +20,12 @@
 //! With F0 = F(x0, y0) = F + (D x0 + E y0)/2 and λ1 ≤ λ2 the eigenvalues of
 //! [A B/2; B/2 C] (normalised so that A + C > 0), the semi-axes are
 //! sqrt(−F0/λ1) ≥ sqrt(−F0/λ2), the major axis along λ1's eigenvector.
+//!
+//! Moment ellipse: a uniformly filled ellipse with semi-axes a ≥ b has the
+//! second moments a²/4 and b²/4 along its axes, so a pixel set's semi-axes
+//! are 2√λ of the eigenvalues λ of its second-moment matrix and its major
+//! axis lies along the larger one's eigenvector ([`moment_axes`]; used by
+//! detection, the boundary test and the centroid methods).
 
 use nalgebra::{Matrix2, Matrix3, SymmetricEigen};
 
@@ -200,6 +206,21 @@ impl Conic {
             Err(ConicError::Imaginary)
         }
     }
+}
+
+/// Semi-axes (2√λ, exact for a uniform ellipse) and the major-axis angle of
+/// a second-moment matrix [cxx cxy; cxy cyy].
+pub fn moment_axes(cxx: f64, cxy: f64, cyy: f64) -> (f64, f64, f64) {
+    let half_tr = 0.5 * (cxx + cyy);
+    let d = (0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy).sqrt();
+    let l1 = (half_tr + d).max(0.0);
+    let l2 = (half_tr - d).max(0.0);
+    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    (
+        2.0 * l1.sqrt(),
+        2.0 * l2.sqrt(),
+        normalise_angle_deg(angle.to_degrees()),
+    )
 }
 
 /// Maps an axis direction (degrees, any value) into (−90, 90].

@@ -4,10 +4,12 @@
 //!
 //! # Pipeline
 //!
-//! 1. [`detect_targets`] (`detection.rs`): threshold (`threshold.rs`),
-//!    strided scan, blob fill, filters, ROI with margin, local background
-//!    and noise; blobs at the border or merged with a neighbour are flagged
-//!    partial.
+//! 1. [`detect_targets`] (`detection.rs`): threshold (`threshold.rs`,
+//!    parameters in `detection_params.rs`), strided scan and union-find
+//!    labelling of its runs (`run_labelling.rs`), blob fill with holes and
+//!    fill ratio (`blob_fill.rs`), filters, ROI with margin (`roi.rs`),
+//!    local background and noise (`ring_statistics.rs`); blobs at the
+//!    border or merged with a neighbour are flagged partial.
 //! 2. For each whole blob, one [`Method`], working only inside its ROI:
 //!    * `centroid` — gray-weighted centroid, background subtracted, over
 //!      a window around the blob (eq. 13, `centroid.rs`);
@@ -80,10 +82,12 @@
 //! of the Cramér–Rao bound there.
 
 pub mod binary_centroid;
+mod blob_fill;
 pub mod boundary;
 pub mod centroid;
 pub mod conic;
 pub mod detection;
+pub mod detection_params;
 pub mod edges;
 pub mod fitzgibbon;
 pub mod gradient;
@@ -93,6 +97,9 @@ pub mod noise_propagation;
 pub mod ouellet;
 pub mod ownership;
 pub mod patraucean;
+mod ring_statistics;
+pub mod roi;
+mod run_labelling;
 pub mod scatter;
 pub mod strong_pixels;
 pub mod threshold;
