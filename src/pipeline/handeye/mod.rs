@@ -493,6 +493,14 @@ pub fn calibrate_all(
 }
 
 #[cfg(test)]
+mod degenerate_tests;
+#[cfg(test)]
+mod exact_tests;
+#[cfg(test)]
+mod opencv_tests;
+#[cfg(test)]
 mod rig_comparison_tests;
 #[cfg(test)]
-mod tests;
+mod test_support;
+#[cfg(test)]
+mod uncertainty_tests;
