@@ -34,8 +34,8 @@
 //! residuals than unknowns, and a point behind the camera at the solution.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Vector2};
-use thiserror::Error;
 
+pub use super::calibration_error::CalibrationError;
 use super::calibration_init::{
     decompose_projection, homography, pose_from_dlt, pose_from_homography, projection_dlt,
     view_shape, zhang_intrinsics, ViewShape,
@@ -46,67 +46,6 @@ use super::pose_parameters::{pose_from_params, retract_rotation};
 use crate::pipeline::levenberg_marquardt::{
     self, LeastSquaresProblem, LmError, LmOptions, Termination,
 };
-
-/// Errors of camera calibration.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum CalibrationError {
-    /// No views were given.
-    #[error("no calibration views")]
-    NoViews,
-    /// A view's object and image point counts differ.
-    #[error("view {view}: {object} object points but {image} image points")]
-    CountMismatch {
-        /// The view's index.
-        view: usize,
-        /// Object points.
-        object: usize,
-        /// Image points.
-        image: usize,
-    },
-    /// A view has too few points.
-    #[error("view {view}: {points} points, need at least {needed}")]
-    TooFewPoints {
-        /// The view's index.
-        view: usize,
-        /// Points given.
-        points: usize,
-        /// Points needed.
-        needed: usize,
-    },
-    /// A view's object points are all on one line.
-    #[error("view {view}: all object points lie on one line")]
-    Collinear {
-        /// The view's index.
-        view: usize,
-    },
-    /// A coordinate is NaN or infinite.
-    #[error("view {view}: point {point} has a non-finite coordinate")]
-    NotFinite {
-        /// The view's index.
-        view: usize,
-        /// The point's index.
-        point: usize,
-    },
-    /// The data cannot determine the camera model.
-    #[error("the views cannot determine the camera: {0}")]
-    Undetermined(String),
-    /// A point ends up behind the camera.
-    #[error("view {view}: point {point} is behind the camera at the solution")]
-    BehindCamera {
-        /// The view's index.
-        view: usize,
-        /// The point's index.
-        point: usize,
-    },
-    /// The image size is zero.
-    #[error("image size {width}x{height} is not valid")]
-    BadImageSize {
-        /// Width (px).
-        width: u32,
-        /// Height (px).
-        height: u32,
-    },
-}
 
 /// One calibration view: object points (mm, in the view's object frame) and
 /// their measured raw pixels.

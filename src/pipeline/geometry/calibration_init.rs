@@ -36,7 +36,7 @@ use nalgebra::{
     UnitQuaternion, Vector3,
 };
 
-use super::calibration::CalibrationError;
+use super::calibration_error::CalibrationError;
 
 /// The shape of one view's object points.
 #[derive(Debug, Clone, Copy, PartialEq)]

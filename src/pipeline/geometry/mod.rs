@@ -27,6 +27,7 @@
 
 pub mod bias_corrected_targets;
 pub mod calibration;
+pub mod calibration_error;
 pub mod calibration_init;
 pub mod camera;
 pub mod ellipse_bias;

@@ -67,6 +67,7 @@ pub mod horaud;
 pub mod li;
 pub mod lu_chou;
 pub mod motions;
+pub mod noise_frame;
 pub mod park;
 mod quaternion_matrices;
 pub mod refined;

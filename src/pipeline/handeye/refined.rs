@@ -54,22 +54,12 @@
 //! tested against central differences through the same retraction).
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
+use super::noise_frame::raw_residual;
+pub use super::noise_frame::NoiseFrame;
 use super::refined_jacobian::station_jacobian;
 use super::stations::Station;
 use super::HandEyeError;
 use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
-
-/// In which frame the measurement noise is modelled as isotropic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum NoiseFrame {
-    /// Fit both and keep the more likely (see the module documentation).
-    #[default]
-    Auto,
-    /// Isotropic in the measurement frame (tracker, stereo on targets).
-    Measurement,
-    /// Isotropic in the target frame (the measured pose is an inverse).
-    Target,
-}
 
 /// Huber threshold on the normalised station residual.
 pub const HUBER_K: f64 = 2.0;
@@ -137,24 +127,6 @@ fn pack(x: &Isometry3<f64>, y: &Isometry3<f64>) -> DVector<f64> {
         }
     }
     p
-}
-
-/// Raw residual of one station: (translation mm, rotation vector rad).
-pub(super) fn raw_residual(
-    s: &Station,
-    x: &Isometry3<f64>,
-    y: &Isometry3<f64>,
-    frame: NoiseFrame,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let p = y * s.base_from_flange * x;
-    let (m, p) = match frame {
-        NoiseFrame::Target => (s.meas_from_target.inverse(), p.inverse()),
-        NoiseFrame::Measurement | NoiseFrame::Auto => (s.meas_from_target, p),
-    };
-    (
-        m.translation.vector - p.translation.vector,
-        (m.rotation * p.rotation.inverse()).scaled_axis(),
-    )
 }
 
 impl LeastSquaresProblem for Problem<'_> {

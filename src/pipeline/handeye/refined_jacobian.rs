@@ -52,7 +52,7 @@
 //! the central differences it replaces evaluated all residuals 24 times.
 use nalgebra::{Isometry3, Matrix3, SMatrix, Vector3};
 
-use super::refined::NoiseFrame;
+use super::noise_frame::NoiseFrame;
 use super::stations::Station;
 
 /// ∂(translation residual; rotation residual)/∂(δt_X, δφ_X, δt_Y, δφ_Y).
@@ -128,7 +128,7 @@ pub fn station_jacobian(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pipeline::handeye::refined::raw_residual as residual;
+    use crate::pipeline::handeye::noise_frame::raw_residual as residual;
     use nalgebra::{Translation3, UnitQuaternion};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;

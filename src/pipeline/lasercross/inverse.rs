@@ -39,8 +39,8 @@
 //! the deviation.
 
 use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix2, Matrix3, Matrix6, Rotation3, Translation3,
-    UnitQuaternion, Vector3, Vector6,
+    DMatrix, DVector, Isometry3, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion,
+    Vector3, Vector6,
 };
 
 use super::first_order::first_order_deviation;
@@ -48,8 +48,10 @@ use super::forward::{check_on_screen, check_range, screen_cross_unchecked};
 use super::image_from_screen::{ImageCross, ScreenCross};
 use super::redundancy::{redundant_translations, RedundantTranslation, REDUNDANT_SCREENS};
 use super::rig::{LaserCrossRig, RigGeometry};
+use super::weighted_cross::lm_options;
+pub use super::weighted_cross::{screen_residuals, WeightedCross};
 use super::{LaserCrossError, ScreenId};
-use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
+use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError};
 
 /// The uncertainty of a measured cross (1 sigma, in the image).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -67,28 +69,6 @@ impl Default for CrossNoise {
         Self {
             center_sigma_px: 0.01,
             tilt_sigma_deg: 0.002,
-        }
-    }
-}
-
-/// A screen cross with the weights of its residuals.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WeightedCross {
-    /// The cross on the screen.
-    pub cross: ScreenCross,
-    /// W with residual = W (c_model − c_obs): J/σ_px (1/mm).
-    pub center_weight: Matrix2<f64>,
-    /// 1/σ_tilt (1/rad).
-    pub tilt_weight: f64,
-}
-
-impl WeightedCross {
-    /// A cross with isotropic screen-plane uncertainties.
-    pub fn isotropic(cross: ScreenCross, center_sigma_mm: f64, tilt_sigma_rad: f64) -> Self {
-        Self {
-            cross,
-            center_weight: Matrix2::identity() / center_sigma_mm,
-            tilt_weight: 1.0 / tilt_sigma_rad,
         }
     }
 }
@@ -147,32 +127,6 @@ fn isometry_of(params: &Vector6<f64>) -> Isometry3<f64> {
 fn params_of(rotation: &Matrix3<f64>, translation: &Vector3<f64>) -> Vector6<f64> {
     let (a, b, c) = Rotation3::from_matrix_unchecked(*rotation).euler_angles();
     Vector6::new(translation.x, translation.y, translation.z, a, b, c)
-}
-
-fn wrap(angle: f64) -> f64 {
-    (angle + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
-}
-
-/// The whitened residuals of one screen (4 values) at a pose.
-pub fn screen_residuals(
-    geometry: &RigGeometry,
-    screen: ScreenId,
-    observed: &WeightedCross,
-    rotation: &Matrix3<f64>,
-    translation_mm: &Vector3<f64>,
-) -> Result<[f64; 4], LaserCrossError> {
-    let model = screen_cross_unchecked(geometry, screen, rotation, translation_mm)?;
-    let dc = nalgebra::Vector2::new(
-        model.center_mm[0] - observed.cross.center_mm[0],
-        model.center_mm[1] - observed.cross.center_mm[1],
-    );
-    let rc = observed.center_weight * dc;
-    Ok([
-        rc.x,
-        rc.y,
-        wrap(model.h_tilt_rad - observed.cross.h_tilt_rad) * observed.tilt_weight,
-        wrap(model.v_tilt_rad - observed.cross.v_tilt_rad) * observed.tilt_weight,
-    ])
 }
 
 struct PoseProblem<'a> {
@@ -238,16 +192,6 @@ impl Default for InverseOptions {
             max_residual_sigma: 1000.0,
             max_condition: 1e12,
         }
-    }
-}
-
-pub(crate) fn lm_options() -> LmOptions {
-    LmOptions {
-        max_iterations: 50,
-        gradient_tolerance: 1e-12,
-        step_tolerance: 1e-15,
-        cost_tolerance: 1e-20,
-        initial_damping: 1e-6,
     }
 }
 

@@ -47,6 +47,7 @@ pub mod redundancy;
 pub mod rig;
 pub mod rig_calibration;
 pub mod screen_calibration;
+pub mod weighted_cross;
 
 use std::fmt;
 

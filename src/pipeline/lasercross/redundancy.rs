@@ -21,8 +21,8 @@
 
 use nalgebra::{DVector, Rotation3, Vector3, Vector6};
 
-use super::inverse::{lm_options, screen_residuals, WeightedCross};
 use super::rig::RigGeometry;
+use super::weighted_cross::{lm_options, screen_residuals, WeightedCross};
 use super::{LaserCrossError, ScreenId};
 use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError};
 

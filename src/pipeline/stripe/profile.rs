@@ -17,6 +17,15 @@
 //! those to be stripe-free). Every section method sees the background-free
 //! signal `z_i = v_i − b(i)`.
 
+/// Which image axis a section runs along.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SectionAxis {
+    /// A column window (sections of the horizontal stripe).
+    Column,
+    /// A row window (sections of the vertical stripe).
+    Row,
+}
+
 /// A cross-section: samples, their first position and the sensor maximum.
 #[derive(Debug, Clone, Copy)]
 pub struct Profile<'a> {

@@ -29,6 +29,7 @@ use super::gauss_fit::GaussFit;
 use super::igcf::igcf_center_prepared;
 use super::igcf_wide::igcf_wide_prepared;
 use super::log_parabola::log_parabola_prepared;
+pub use super::profile::SectionAxis;
 use super::profile::{prepare_clipped, Clip, Profile, SectionReject};
 use super::section_baselines::{gray_gravity_in, gray_gravity_prepared, plain_gaussian_prepared};
 use super::segment::CoarseStripe;
@@ -39,15 +40,6 @@ use crate::pipeline::image::GrayImage;
 
 /// The largest default scan step of the segmentation (px).
 const MAX_SCAN_STEP_PX: f64 = 32.0;
-
-/// Which image axis a section runs along.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SectionAxis {
-    /// A column window (sections of the horizontal stripe).
-    Column,
-    /// A row window (sections of the vertical stripe).
-    Row,
-}
 
 /// One section centre in image coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

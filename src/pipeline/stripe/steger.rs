@@ -29,8 +29,7 @@
 //! `n` shifts the point by `b/|λ|`, an inherent bias of the method that the
 //! comparison table shows.
 
-use super::profile::{SectionCenter, SectionReject};
-use super::sections::SectionAxis;
+use super::profile::{SectionAxis, SectionCenter, SectionReject};
 use crate::pipeline::image::GrayImage;
 
 /// Sampled and normalised Gaussian derivative kernels of radius `r`

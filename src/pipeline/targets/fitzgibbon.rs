@@ -41,6 +41,7 @@ use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
 use super::conic::Conic;
 use super::edges::EdgePoint;
 use super::lanes::Lanes4;
+pub use super::scatter::point_row;
 use super::scatter::{PointMoments, Scatter};
 use super::uncertainty::{conic_centre_covariance, scale_covariance};
 use super::{EllipseFit, FitError};
@@ -122,12 +123,6 @@ impl Normalisation {
         );
         Conic::from_matrix(&(t.transpose() * c.matrix() * t))
     }
-}
-
-/// The design row of eq. (5) for a (normalised) point.
-#[inline]
-pub fn point_row(x: f64, y: f64) -> [f64; 6] {
-    [x * x, x * y, y * y, x, y, 1.0]
 }
 
 /// Minimises θᵀSθ subject to 4AC − B² = 1 (Halíř–Flusser, see the module

@@ -26,6 +26,12 @@ use nalgebra::Matrix6;
 
 use super::lanes::{Lane, Lanes4};
 
+/// The design row of eq. (5) for a (normalised) point.
+#[inline]
+pub fn point_row(x: f64, y: f64) -> [f64; 6] {
+    [x * x, x * y, y * y, x, y, 1.0]
+}
+
 /// The (row, column) of each of the 21 upper-triangle entries, row-major.
 const PAIRS: [(usize, usize); 21] = [
     (0, 0),
@@ -227,7 +233,6 @@ impl PointMoments {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pipeline::targets::fitzgibbon::point_row;
 
     #[test]
     fn point_moments_equal_the_row_scatter() {
