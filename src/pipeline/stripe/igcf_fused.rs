@@ -66,7 +66,7 @@
 //! fewer than [`MIN_BLOCKS`] blocks likewise.
 //!
 //! On a noise-limited image `w → (1, 0, 0)`; under strong speckle the
-//! weight moves to LP-S. The accuracy table in the `accuracy` test module
+//! weight moves to LP-S. The accuracy table in the `accuracy_tests` module
 //! shows both.
 
 use super::bisquare_line::{fit_line_bisquare, LineFitError};

@@ -25,7 +25,7 @@
 //! centre relative to IGCF): equal at σ = 1.5 px, −2 % at σ = 3 px, −15 %
 //! at σ = 5 px and −22 % on the unsaturated σ = 3 px stripe. It keeps
 //! IGCF's unbiasedness at every pixel phase (the untilted study in the
-//! `accuracy` test module).
+//! `accuracy_tests` module).
 
 use super::gauss_fit::GaussFit;
 use super::grid_lm::refine_lm_grid;

@@ -26,7 +26,7 @@
 //! minimise the *line's* error variance, estimated from the image's own
 //! line residuals (batch means along the stripe). It is IGCF-W where sensor
 //! noise limits, saturated or not, and moves to LP-S under speckle; the
-//! measured comparison with every baseline is in the `accuracy` test
+//! measured comparison with every baseline is in the `accuracy_tests`
 //! module (`cargo test accuracy -- --nocapture`).
 //!
 //! Nothing here makes a full-image pass: the segmentation reads scan
@@ -421,7 +421,7 @@ fn fit_stripe(
 }
 
 #[cfg(test)]
-mod accuracy;
+mod accuracy_tests;
 
 #[cfg(test)]
 mod tests;
