@@ -165,10 +165,12 @@ pub struct VirtualLaserCrossRig {
 /// One station of a stage sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepStation {
-    /// The stage's commanded travel from its first station (mm or deg).
-    pub commanded: f64,
-    /// The reference instrument's reading of the travel (mm or deg).
-    pub reference_reading: f64,
+    /// The stage's commanded travel from its home (translation) or from the
+    /// nominal pose (rotation).
+    pub commanded: StageTravel,
+    /// The reference instrument's reading of the travel (interferometer or
+    /// theodolite).
+    pub reference_reading: StageTravel,
     /// The actual fixture pose (ground truth).
     pub meas_from_fixture: Isometry3<f64>,
     /// The crosses the three cameras see (k, p, q), with noise.
@@ -184,23 +186,105 @@ pub enum StageMove {
     Rotation,
 }
 
+/// A travel of one of the stages, with its unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StageTravel {
+    /// A translation stage travel (mm).
+    TranslationMm(f64),
+    /// A rotary stage angle (deg).
+    RotationDeg(f64),
+}
+
+impl StageTravel {
+    /// The stage that moves this way.
+    pub fn stage(self) -> StageMove {
+        match self {
+            StageTravel::TranslationMm(_) => StageMove::Translation,
+            StageTravel::RotationDeg(_) => StageMove::Rotation,
+        }
+    }
+
+    /// The number, in mm for a translation and deg for a rotation.
+    pub fn value(self) -> f64 {
+        match self {
+            StageTravel::TranslationMm(v) | StageTravel::RotationDeg(v) => v,
+        }
+    }
+
+    /// `self − other`, or `None` when they are travels of different stages.
+    pub fn minus(self, other: StageTravel) -> Option<StageTravel> {
+        match (self, other) {
+            (StageTravel::TranslationMm(a), StageTravel::TranslationMm(b)) => {
+                Some(StageTravel::TranslationMm(a - b))
+            }
+            (StageTravel::RotationDeg(a), StageTravel::RotationDeg(b)) => {
+                Some(StageTravel::RotationDeg(a - b))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// The axis a stage moves along or about, in the measurement frame {Om}.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageAxis {
+    /// x (translation along it; rotation α about it).
+    X,
+    /// y (translation; rotation θ).
+    Y,
+    /// z (translation; rotation γ).
+    Z,
+}
+
+impl StageAxis {
+    /// X, Y and Z.
+    pub const ALL: [StageAxis; 3] = [StageAxis::X, StageAxis::Y, StageAxis::Z];
+
+    /// The component index: 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            StageAxis::X => 0,
+            StageAxis::Y => 1,
+            StageAxis::Z => 2,
+        }
+    }
+}
+
+/// An axis index that is not 0 (X), 1 (Y) or 2 (Z).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)")]
+pub struct BadStageAxis {
+    /// The index given.
+    pub axis: usize,
+}
+
+impl TryFrom<usize> for StageAxis {
+    type Error = BadStageAxis;
+
+    fn try_from(axis: usize) -> Result<Self, Self::Error> {
+        StageAxis::ALL
+            .get(axis)
+            .copied()
+            .ok_or(BadStageAxis { axis })
+    }
+}
+
 impl SweepStation {
     /// The pose as the calibration knows it: the stage's nominal home and
     /// the reference instrument's reading along or about `axis` (the
     /// stage's positioning error is in the reading; its wobble is not
-    /// known to anyone). `axis` is 0 (X), 1 (Y) or 2 (Z); larger values
-    /// mean Z (the sweeps refuse them, so a station never has one).
-    pub fn known_pose(&self, stage: StageMove, axis: usize) -> Isometry3<f64> {
-        let axis = axis.min(2);
-        match stage {
-            StageMove::Translation => {
+    /// known to anyone).
+    pub fn known_pose(&self, axis: StageAxis) -> Isometry3<f64> {
+        let axis = axis.index();
+        match self.reference_reading {
+            StageTravel::TranslationMm(reading_mm) => {
                 let mut t = Vector3::zeros();
-                t[axis] = STAGE_HOME_MM + self.reference_reading;
+                t[axis] = STAGE_HOME_MM + reading_mm;
                 Isometry3::from_parts(Translation3::from(t), UnitQuaternion::identity())
             }
-            StageMove::Rotation => {
+            StageTravel::RotationDeg(reading_deg) => {
                 let mut e = Vector3::zeros();
-                e[axis] = self.reference_reading.to_radians();
+                e[axis] = reading_deg.to_radians();
                 Isometry3::from_parts(
                     Translation3::identity(),
                     UnitQuaternion::from_euler_angles(e.x, e.y, e.z),
@@ -210,9 +294,9 @@ impl SweepStation {
     }
 
     /// This station as an input of the rig-constant calibration.
-    pub fn known_pose_station(&self, stage: StageMove, axis: usize) -> KnownPoseStation {
+    pub fn known_pose_station(&self, axis: StageAxis) -> KnownPoseStation {
         KnownPoseStation {
-            meas_from_fixture: self.known_pose(stage, axis),
+            meas_from_fixture: self.known_pose(axis),
             crosses: self.crosses,
         }
     }
@@ -224,14 +308,34 @@ impl SweepStation {
 /// built from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationRow {
-    /// Travel read by the reference instrument (mm or deg).
-    pub reference: f64,
-    /// The same component measured by the rig (mm or deg).
-    pub measured: f64,
-    /// measured − reference (mm or deg).
-    pub error: f64,
+    /// Travel read by the reference instrument.
+    pub reference: StageTravel,
+    /// The same component measured by the rig.
+    pub measured: StageTravel,
+    /// measured − reference.
+    pub error: StageTravel,
     /// The full measured deviation.
     pub deviation: PoseDeviation,
+}
+
+/// Why a calibration table could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationTableError {
+    /// The stations were not all moved by the same stage.
+    #[error(
+        "station {station} was moved by the {found:?} stage, the first by the {first:?} stage"
+    )]
+    MixedStages {
+        /// Index of the first station of another stage.
+        station: usize,
+        /// The first station's stage.
+        first: StageMove,
+        /// The stage of station `station`.
+        found: StageMove,
+    },
+    /// A deviation could not be measured.
+    #[error(transparent)]
+    Measurement(#[from] LaserCrossError),
 }
 
 /// Measures every station of a sweep against its first station with the
@@ -239,21 +343,25 @@ pub struct CalibrationRow {
 pub fn calibration_table(
     rig: &LaserCrossRig,
     stations: &[SweepStation],
-    stage: StageMove,
-    axis: usize,
+    axis: StageAxis,
     noise: &CrossNoise,
-) -> Result<Vec<CalibrationRow>, LaserCrossError> {
-    if axis > 2 {
-        return Err(LaserCrossError::InvalidRig(format!(
-            "stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)"
-        )));
-    }
+) -> Result<Vec<CalibrationRow>, CalibrationTableError> {
     let Some(first) = stations.first() else {
         return Ok(Vec::new());
     };
-    stations[1..]
+    let k = axis.index();
+    stations
         .iter()
-        .map(|s| {
+        .enumerate()
+        .skip(1)
+        .map(|(i, s)| {
+            let reference = s.reference_reading.minus(first.reference_reading).ok_or(
+                CalibrationTableError::MixedStages {
+                    station: i,
+                    first: first.reference_reading.stage(),
+                    found: s.reference_reading.stage(),
+                },
+            )?;
             let deviation = measure_deviation(
                 rig,
                 &first.crosses,
@@ -261,15 +369,23 @@ pub fn calibration_table(
                 noise,
                 &InverseOptions::default(),
             )?;
-            let measured = match stage {
-                StageMove::Translation => deviation.translation_mm[axis],
-                StageMove::Rotation => deviation.rotation_deg[axis],
+            let (measured, error) = match reference {
+                StageTravel::TranslationMm(r) => {
+                    let m = deviation.translation_mm[k];
+                    (
+                        StageTravel::TranslationMm(m),
+                        StageTravel::TranslationMm(m - r),
+                    )
+                }
+                StageTravel::RotationDeg(r) => {
+                    let m = deviation.rotation_deg[k];
+                    (StageTravel::RotationDeg(m), StageTravel::RotationDeg(m - r))
+                }
             };
-            let reference = s.reference_reading - first.reference_reading;
             Ok(CalibrationRow {
                 reference,
                 measured,
-                error: measured - reference,
+                error,
                 deviation,
             })
         })
@@ -472,20 +588,16 @@ impl VirtualLaserCrossRig {
         Ok(dots)
     }
 
-    /// Moves the fixture with the translation stage along `axis` (0 = X)
+    /// Moves the fixture with the translation stage along `axis`
     /// to each travel in `travel_mm` (from the home at [`STAGE_HOME_MM`]),
     /// reading the interferometer and the cameras. The stage positions to
     /// ±1 µm and pitches/yaws by up to 2″ over the travel.
     pub fn translation_sweep(
         &mut self,
-        axis: usize,
+        axis: StageAxis,
         travel_mm: &[f64],
     ) -> Result<Vec<SweepStation>, LaserCrossError> {
-        if axis > 2 {
-            return Err(LaserCrossError::InvalidRig(format!(
-                "stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)"
-            )));
-        }
+        let axis = axis.index();
         let mut out = Vec::with_capacity(travel_mm.len());
         for &s in travel_mm {
             let actual = s + self.rng.random_range(-1e-3..1e-3);
@@ -503,8 +615,8 @@ impl VirtualLaserCrossRig {
                 actual + self.rng.random_range(-1.0..1.0) * self.interferometer_accuracy_mm;
             let crosses = self.observe(&pose)?;
             out.push(SweepStation {
-                commanded: s,
-                reference_reading: reading,
+                commanded: StageTravel::TranslationMm(s),
+                reference_reading: StageTravel::TranslationMm(reading),
                 meas_from_fixture: pose,
                 crosses,
             });
@@ -512,20 +624,16 @@ impl VirtualLaserCrossRig {
         Ok(out)
     }
 
-    /// Turns the fixture with the rotary stage about `axis` (0 = X) to each
+    /// Turns the fixture with the rotary stage about `axis` to each
     /// angle in `angles_deg` (about the nominal pose), reading the
     /// theodolite and the cameras. The stage positions to ±2″ and wobbles
     /// by up to 1″.
     pub fn rotation_sweep(
         &mut self,
-        axis: usize,
+        axis: StageAxis,
         angles_deg: &[f64],
     ) -> Result<Vec<SweepStation>, LaserCrossError> {
-        if axis > 2 {
-            return Err(LaserCrossError::InvalidRig(format!(
-                "stage axis {axis} is not 0 (X), 1 (Y) or 2 (Z)"
-            )));
-        }
+        let axis = axis.index();
         let mut out = Vec::with_capacity(angles_deg.len());
         for &angle in angles_deg {
             let actual = angle + self.rng.random_range(-2.0..2.0) / 3600.0;
@@ -539,8 +647,8 @@ impl VirtualLaserCrossRig {
             let reading = actual + self.rng.random_range(-1.0..1.0) * self.theodolite_accuracy_deg;
             let crosses = self.observe(&pose)?;
             out.push(SweepStation {
-                commanded: angle,
-                reference_reading: reading,
+                commanded: StageTravel::RotationDeg(angle),
+                reference_reading: StageTravel::RotationDeg(reading),
                 meas_from_fixture: pose,
                 crosses,
             });

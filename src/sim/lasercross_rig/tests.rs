@@ -23,24 +23,20 @@ fn angles() -> Vec<f64> {
 fn sweep_errors(
     rig: &LaserCrossRig,
     stations: &[SweepStation],
-    axis: usize,
+    axis: StageAxis,
     rotation: bool,
 ) -> (f64, f64) {
-    let (stage, scale) = if rotation {
-        (StageMove::Rotation, 3600.0)
-    } else {
-        (StageMove::Translation, 1000.0)
-    };
-    let rows = calibration_table(rig, stations, stage, axis, &CrossNoise::default()).unwrap();
+    let scale = if rotation { 3600.0 } else { 1000.0 };
+    let rows = calibration_table(rig, stations, axis, &CrossNoise::default()).unwrap();
     let (mut along, mut across) = (0.0f64, 0.0f64);
     for row in rows {
-        along = along.max((row.error * scale).abs());
+        along = along.max((row.error.value() * scale).abs());
         let values = if rotation {
             row.deviation.rotation_deg
         } else {
             row.deviation.translation_mm
         };
-        for k in (0..3).filter(|&k| k != axis) {
+        for k in (0..3).filter(|&k| k != axis.index()) {
             across = across.max((values[k] * scale).abs());
         }
     }
@@ -143,24 +139,24 @@ fn uncompensated_errors_are_about_the_seeds_raw_errors() {
     );
     let mut along_t = Vec::new();
     let mut along_r = Vec::new();
-    for axis in 0..3 {
+    for axis in StageAxis::ALL {
         let stations = sim.translation_sweep(axis, &travel()).unwrap();
         let (a, o) = sweep_errors(&rig, &stations, axis, false);
         println!(
             "{:>10} {:>12} {:>13.1} µm {:>13.1} µm",
-            ["X", "Y", "Z"][axis],
+            ["X", "Y", "Z"][axis.index()],
             "0–70 mm",
             a,
             o
         );
         along_t.push(a);
     }
-    for axis in 0..3 {
+    for axis in StageAxis::ALL {
         let stations = sim.rotation_sweep(axis, &angles()).unwrap();
         let (a, o) = sweep_errors(&rig, &stations, axis, true);
         println!(
             "{:>10} {:>12} {:>15.1} ″ {:>15.1} ″",
-            ["α", "θ", "γ"][axis],
+            ["α", "θ", "γ"][axis.index()],
             "±5°",
             a,
             o
@@ -189,10 +185,10 @@ fn without_systematic_errors_only_the_noise_floor_remains() {
     )
     .unwrap();
     let rig = sim.nominal.clone();
-    let stations = sim.translation_sweep(0, &travel()).unwrap();
-    let (a, _) = sweep_errors(&rig, &stations, 0, false);
-    let stations = sim.rotation_sweep(2, &angles()).unwrap();
-    let (r, _) = sweep_errors(&rig, &stations, 2, true);
+    let stations = sim.translation_sweep(StageAxis::X, &travel()).unwrap();
+    let (a, _) = sweep_errors(&rig, &stations, StageAxis::X, false);
+    let stations = sim.rotation_sweep(StageAxis::Z, &angles()).unwrap();
+    let (r, _) = sweep_errors(&rig, &stations, StageAxis::Z, true);
     println!("error-free rig, noise only: X travel max {a:.2} µm, γ max {r:.2}″");
     assert!(a < 4.0, "{a}");
     assert!(r < 3.0, "{r}");
@@ -201,20 +197,39 @@ fn without_systematic_errors_only_the_noise_floor_remains() {
 #[test]
 fn the_sweeps_report_the_instruments_readings() {
     let mut sim = VirtualLaserCrossRig::typical(2).unwrap();
-    let stations = sim.translation_sweep(1, &[0.0, 35.0, 70.0]).unwrap();
+    let stations = sim
+        .translation_sweep(StageAxis::Y, &[0.0, 35.0, 70.0])
+        .unwrap();
     for s in &stations {
         let actual = s.meas_from_fixture.translation.vector.y - STAGE_HOME_MM;
-        assert!((s.reference_reading - actual).abs() <= 0.5e-3 + 1e-12);
-        assert!((actual - s.commanded).abs() <= 1e-3 + 1e-12);
+        assert!(matches!(s.reference_reading, StageTravel::TranslationMm(_)));
+        assert!(matches!(s.commanded, StageTravel::TranslationMm(_)));
+        assert!((s.reference_reading.value() - actual).abs() <= 0.5e-3 + 1e-12);
+        assert!((actual - s.commanded.value()).abs() <= 1e-3 + 1e-12);
     }
-    assert!(sim
-        .translation_sweep(3, &[0.0])
-        .unwrap_err()
-        .to_string()
-        .contains("axis 3"));
-    let stations = sim.rotation_sweep(0, &[0.0, 5.0]).unwrap();
+    assert_eq!(StageAxis::try_from(1), Ok(StageAxis::Y));
+    let bad = StageAxis::try_from(3);
+    assert_eq!(bad, Err(BadStageAxis { axis: 3 }));
+    assert!(bad.unwrap_err().to_string().contains("axis 3"));
+    let stations = sim.rotation_sweep(StageAxis::X, &[0.0, 5.0]).unwrap();
+    assert!(matches!(
+        stations[1].reference_reading,
+        StageTravel::RotationDeg(_)
+    ));
     let (a, _, _) = stations[1].meas_from_fixture.rotation.euler_angles();
-    assert!((stations[1].reference_reading - a.to_degrees()).abs() <= 0.5 / 3600.0 + 1e-12);
+    assert!((stations[1].reference_reading.value() - a.to_degrees()).abs() <= 0.5 / 3600.0 + 1e-12);
+    // A table over the stations of two stages is refused.
+    let mut mixed = sim.translation_sweep(StageAxis::X, &[0.0, 5.0]).unwrap();
+    mixed.push(stations[1].clone());
+    let rig = sim.nominal.clone();
+    assert!(matches!(
+        calibration_table(&rig, &mixed, StageAxis::X, &CrossNoise::default()),
+        Err(CalibrationTableError::MixedStages {
+            station: 2,
+            first: StageMove::Translation,
+            found: StageMove::Rotation,
+        })
+    ));
 }
 
 #[test]
@@ -235,10 +250,15 @@ fn poses_off_the_screens_are_errors_naming_the_screen() {
 }
 
 #[test]
-fn error_budget_by_source_is_printed() {
+fn error_budget_by_source() {
     // Each systematic error of RigErrors::typical alone, noise-free: the
     // worst along-axis error over the three translation sweeps (µm) and the
-    // three rotation sweeps (″), and the worst cross-axis error.
+    // three rotation sweeps (″), and the worst cross-axis error of each.
+    // Without noise (crosses 1e-9 px, exact instruments) the sweeps are
+    // deterministic, so each row is pinned to its budget at the printed
+    // resolution (0.05 µm / 0.05″). The error-free rig gives zero but for
+    // the rotary stage's wobble (1″ at ±5°, a real motion the reference
+    // does not read), which is in every "r other".
     let typical = RigErrors::typical();
     let none = RigErrors::none();
     let sources: Vec<(&str, RigErrors)> = vec![
@@ -292,6 +312,19 @@ fn error_budget_by_source_is_printed() {
             },
         ),
         ("all", typical.clone()),
+        ("none", none.clone()),
+    ];
+    // [t along µm, t other µm, r along ″, r other ″] per source.
+    let budget: [(&str, [f64; 4]); 9] = [
+        ("beam axis tips", [21.6, 24.4, 0.3, 1.2]),
+        ("fan rolls", [0.2, 0.1, 0.0, 1.1]),
+        ("l_i errors", [0.0, 0.0, 46.0, 4.3]),
+        ("screen rotations", [16.2, 17.3, 8.2, 11.5]),
+        ("screen bow", [0.0, 0.0, 0.3, 1.4]),
+        ("lens distortion", [43.0, 5.8, 6.2, 2.1]),
+        ("grid scale", [22.8, 3.5, 5.8, 1.4]),
+        ("all", [97.9, 33.8, 39.8, 12.4]),
+        ("none", [0.0, 0.0, 0.0, 1.0]),
     ];
     println!(
         "{:>18} {:>10} {:>10} {:>10} {:>10}",
@@ -301,14 +334,16 @@ fn error_budget_by_source_is_printed() {
         center_sigma_px: 1e-9,
         tilt_sigma_deg: 1e-9,
     };
-    for (name, errors) in sources {
+    let mut rows: Vec<[f64; 4]> = Vec::new();
+    for ((name, errors), (budget_name, expected)) in sources.into_iter().zip(budget) {
+        assert_eq!(name, budget_name);
         let mut sim =
             VirtualLaserCrossRig::new(LaserCrossRig::default_rig(), &errors, quiet, 1).unwrap();
         sim.interferometer_accuracy_mm = 0.0;
         sim.theodolite_accuracy_deg = 0.0;
         let rig = sim.nominal.clone();
         let (mut ta, mut to, mut ra, mut ro) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        for axis in 0..3 {
+        for axis in StageAxis::ALL {
             let s = sim.translation_sweep(axis, &travel()).unwrap();
             let (a, o) = sweep_errors(&rig, &s, axis, false);
             ta = ta.max(a);
@@ -319,7 +354,38 @@ fn error_budget_by_source_is_printed() {
             ro = ro.max(o);
         }
         println!("{name:>18} {ta:>7.1} µm {to:>7.1} µm {ra:>8.1} ″ {ro:>8.1} ″");
+        let got = [ta, to, ra, ro];
+        for (g, e) in got.iter().zip(expected) {
+            assert!(
+                (g - e).abs() <= 0.05,
+                "{name}: {got:?}, budget {expected:?}"
+            );
+        }
+        rows.push(got);
     }
+    // To first order the errors add, so no column of "all" exceeds the sum
+    // of the single sources (they partly cancel: l_i alone gives 46″).
+    for c in 0..4 {
+        let sum: f64 = rows[..7].iter().map(|r| r[c]).sum();
+        assert!(
+            rows[7][c] <= sum + 0.05,
+            "column {c}: {} > {sum}",
+            rows[7][c]
+        );
+    }
+    // With the default noise the same rig errors measure the same within
+    // the noise floor of the noise-only test (4 µm, 3″ over the sweeps).
+    let mut sim = VirtualLaserCrossRig::typical(5).unwrap();
+    let rig = sim.nominal.clone();
+    let (mut ta, mut ra) = (0.0f64, 0.0f64);
+    for axis in StageAxis::ALL {
+        let s = sim.translation_sweep(axis, &travel()).unwrap();
+        ta = ta.max(sweep_errors(&rig, &s, axis, false).0);
+        let s = sim.rotation_sweep(axis, &angles()).unwrap();
+        ra = ra.max(sweep_errors(&rig, &s, axis, true).0);
+    }
+    assert!((ta - rows[7][0]).abs() < 4.0, "{ta} µm");
+    assert!((ra - rows[7][2]).abs() < 3.0, "{ra}″");
 }
 
 /// The believed rig with every camera calibrated from an 8 mm dot grid at
@@ -357,7 +423,7 @@ fn calibrating_the_screens_removes_the_camera_errors() {
         assert!(rms_um[id.index()] < 4.5, "{}", rms_um[id.index()]);
     }
     let mut worst = 0.0f64;
-    for axis in 0..3 {
+    for axis in StageAxis::ALL {
         let stations = sim.translation_sweep(axis, &travel()).unwrap();
         worst = worst.max(sweep_errors(&rig, &stations, axis, false).0);
     }
@@ -371,13 +437,13 @@ fn calibration_stations(
     sim: &mut VirtualLaserCrossRig,
 ) -> Vec<crate::pipeline::lasercross::rig_calibration::KnownPoseStation> {
     let mut out = Vec::new();
-    for axis in 0..3 {
+    for axis in StageAxis::ALL {
         let travel: Vec<f64> = (0..=7).map(|k| 10.0 * k as f64).collect();
         for s in sim.translation_sweep(axis, &travel).unwrap() {
-            out.push(s.known_pose_station(StageMove::Translation, axis));
+            out.push(s.known_pose_station(axis));
         }
         for s in sim.rotation_sweep(axis, &angles()).unwrap() {
-            out.push(s.known_pose_station(StageMove::Rotation, axis));
+            out.push(s.known_pose_station(axis));
         }
     }
     out
@@ -440,7 +506,7 @@ fn rig_constants_are_recovered_from_stage_moves() {
     // The calibrated rig measures the ±5° sweeps to a few arc-seconds.
     let rig = cal.rig.clone();
     let mut worst = 0.0f64;
-    for axis in 0..3 {
+    for axis in StageAxis::ALL {
         let s = sim.rotation_sweep(axis, &angles()).unwrap();
         worst = worst.max(sweep_errors(&rig, &s, axis, true).0);
     }
@@ -466,14 +532,14 @@ fn screen_and_rig_calibration_together_are_printed() {
     let rig = cal.rig;
     let (mut t, mut r) = (0.0f64, 0.0f64);
     println!("typical rig after screen + rig calibration (fresh sweeps):");
-    for axis in 0..3 {
+    for axis in StageAxis::ALL {
         let s = sim.translation_sweep(axis, &travel()).unwrap();
         let a = sweep_errors(&rig, &s, axis, false).0;
         let s = sim.rotation_sweep(axis, &angles()).unwrap();
         let b = sweep_errors(&rig, &s, axis, true).0;
         println!(
             "  {}: travel {a:.1} µm, rotation {b:.1}″",
-            ["X", "Y", "Z"][axis]
+            ["X", "Y", "Z"][axis.index()]
         );
         t = t.max(a);
         r = r.max(b);
