@@ -23,5 +23,6 @@ pub mod image;
 pub mod iso9283;
 pub mod lasercross;
 pub mod levenberg_marquardt;
+pub mod robust_stats;
 pub mod stripe;
 pub mod targets;

@@ -27,6 +27,7 @@ use serde::Serialize;
 
 use super::motions::RelativeMotion;
 use super::residuals::StationResidual;
+use crate::pipeline::robust_stats;
 
 /// Axis spread (deg) below which the axes count as parallel: refused.
 pub const PARALLEL_AXES_ERROR_DEG: f64 = 0.05;
@@ -149,12 +150,10 @@ pub struct MotionDiagnostics {
     pub max_pitch_diff_mm: f64,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_unstable_by(f64::total_cmp);
-    v[v.len() / 2]
+/// The median of `v` (`robust_stats.rs`); 0 for no values or a NaN one,
+/// which the thresholds below treat as no spread.
+fn median_or_zero(mut v: Vec<f64>) -> f64 {
+    robust_stats::median(&mut v).unwrap_or(0.0)
 }
 
 /// The axis spread (deg) of a set of motions.
@@ -194,7 +193,7 @@ pub fn diagnose_motions(motions: &[RelativeMotion]) -> (MotionDiagnostics, Vec<W
         .iter()
         .map(|m| m.robot.rotation.angle().to_degrees())
         .collect();
-    let median_rotation_deg = median(angles);
+    let median_rotation_deg = median_or_zero(angles);
     // Screw congruence. d changes sign with the axis; the axes of A and B
     // are both taken with the quaternion's w ≥ 0 convention of nalgebra's
     // `axis()` (angle in [0, π]), so the signs match.
@@ -206,8 +205,8 @@ pub fn diagnose_motions(motions: &[RelativeMotion]) -> (MotionDiagnostics, Vec<W
             ((ta - tb).abs(), (da - db).abs())
         })
         .collect();
-    let med_angle = median(diffs.iter().map(|d| d.0).collect());
-    let med_pitch = median(diffs.iter().map(|d| d.1).collect());
+    let med_angle = median_or_zero(diffs.iter().map(|d| d.0).collect());
+    let med_pitch = median_or_zero(diffs.iter().map(|d| d.1).collect());
     for (m, (da, dp)) in motions.iter().zip(&diffs) {
         let bad_angle = *da > CONGRUENCE_FACTOR * med_angle && *da > CONGRUENCE_FLOOR;
         let bad_pitch = *dp > CONGRUENCE_FACTOR * med_pitch && *dp > CONGRUENCE_FLOOR;
@@ -245,16 +244,16 @@ pub fn diagnose_motions(motions: &[RelativeMotion]) -> (MotionDiagnostics, Vec<W
 /// 1e-6 deg so that noise-free data has no outliers), flags the outliers in
 /// place and returns their warnings.
 pub fn flag_outliers(residuals: &mut [StationResidual]) -> Vec<Warning> {
-    let t: Vec<f64> = residuals
-        .iter()
-        .flat_map(|r| r.translation_mm.map(f64::abs))
-        .collect();
-    let a: Vec<f64> = residuals
-        .iter()
-        .flat_map(|r| r.rotation_deg.map(f64::abs))
-        .collect();
-    let sigma_mm = (1.4826 * median(t)).max(CONGRUENCE_FLOOR);
-    let sigma_deg = (1.4826 * median(a)).max(CONGRUENCE_FLOOR);
+    let t: Vec<f64> = residuals.iter().flat_map(|r| r.translation_mm).collect();
+    let a: Vec<f64> = residuals.iter().flat_map(|r| r.rotation_deg).collect();
+    // About zero (residuals of a solution); none or a NaN: the floor.
+    let mut scratch = Vec::with_capacity(t.len());
+    let sigma_mm = robust_stats::mad_sigma_about_zero(&t, &mut scratch)
+        .unwrap_or(0.0)
+        .max(CONGRUENCE_FLOOR);
+    let sigma_deg = robust_stats::mad_sigma_about_zero(&a, &mut scratch)
+        .unwrap_or(0.0)
+        .max(CONGRUENCE_FLOOR);
     let mut warnings = Vec::new();
     for r in residuals.iter_mut() {
         let u = ((r.distance_mm / sigma_mm).powi(2) + (r.angle_deg / sigma_deg).powi(2)).sqrt()

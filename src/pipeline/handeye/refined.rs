@@ -60,6 +60,7 @@ use super::refined_jacobian::station_jacobian;
 use super::stations::Station;
 use super::HandEyeError;
 use crate::pipeline::levenberg_marquardt::{minimize, LeastSquaresProblem, LmError, LmOptions};
+use crate::pipeline::robust_stats::mad_sigma_about_zero;
 
 /// Huber threshold on the normalised station residual.
 pub const HUBER_K: f64 = 2.0;
@@ -205,19 +206,6 @@ fn lm_options() -> LmOptions {
     }
 }
 
-fn median(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    values.sort_unstable_by(f64::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
-}
-
 /// Robust noise scales (MAD of the residual components) of a solution.
 pub fn robust_sigmas(
     stations: &[Station],
@@ -229,12 +217,19 @@ pub fn robust_sigmas(
     let mut r = Vec::with_capacity(3 * stations.len());
     for s in stations {
         let (dt, dr) = raw_residual(s, x, y, frame);
-        t.extend(dt.iter().map(|v| v.abs()));
-        r.extend(dr.iter().map(|v| v.abs()));
+        t.extend(dt.iter());
+        r.extend(dr.iter());
     }
+    // About zero: the residuals of a solution are centred by construction.
+    // No stations or a NaN residual: the floors.
+    let mut scratch = Vec::with_capacity(t.len());
     (
-        (1.4826 * median(&mut t)).max(MIN_SIGMA_MM),
-        (1.4826 * median(&mut r)).max(MIN_SIGMA_RAD),
+        mad_sigma_about_zero(&t, &mut scratch)
+            .unwrap_or(0.0)
+            .max(MIN_SIGMA_MM),
+        mad_sigma_about_zero(&r, &mut scratch)
+            .unwrap_or(0.0)
+            .max(MIN_SIGMA_RAD),
     )
 }
 

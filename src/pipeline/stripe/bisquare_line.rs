@@ -21,7 +21,7 @@
 //! convention the seed's wording follows) sets
 //!
 //! ```text
-//! s   = MAD(r) / 0.6745        (robust scale: median |r|, the MAD about 0)
+//! s   = 1.4826 · median |r|    (robust scale: the MAD about 0, `robust_stats.rs`)
 //! u_i = r_i / (4.685 s)
 //! w_i = (1 − u_i²)²  if |u_i| < 1,  else 0   (an outlier)
 //! ```
@@ -56,6 +56,8 @@
 //! optimistic by up to a factor 3 on speckled stripes.
 
 use thiserror::Error;
+
+use crate::pipeline::robust_stats::mad_sigma_about_zero;
 
 /// Tukey's bisquare tuning constant (95 % Gaussian efficiency).
 pub const BISQUARE_C: f64 = 4.685;
@@ -104,7 +106,7 @@ pub struct LineFit {
     pub weights: Vec<f64>,
     /// Number of points with non-zero weight.
     pub inliers: usize,
-    /// Robust residual scale median|r|/0.6745 (px).
+    /// Robust residual scale 1.4826 · median|r| (px).
     pub scale_px: f64,
     /// Weighted residual rms (px).
     pub rms_px: f64,
@@ -191,7 +193,12 @@ pub fn fit_line_bisquare_from(
         // held: the MAD's two selections are most of an iteration's cost,
         // and a fixed preliminary scale is the classical M-estimator anyway.
         if !scale_settled {
-            let next = median_abs_scale(&residuals, &mut scratch).max(SCALE_FLOOR_PX);
+            // About zero, not the median (`robust_stats.rs`): early on an
+            // outlier drags the line so that every inlier shares an offset.
+            // No residuals or a NaN one: the floor.
+            let next = mad_sigma_about_zero(&residuals, &mut scratch)
+                .unwrap_or(0.0)
+                .max(SCALE_FLOOR_PX);
             scale_settled = iterations > 1 && (next - scale).abs() <= 0.01 * scale;
             scale = next;
         }
@@ -315,46 +322,6 @@ fn weighted_tls(points: &[(f64, f64)], weights: &[f64]) -> Option<RawLine> {
     })
 }
 
-/// `median |r| / 0.6745`: the MAD about zero, the scale the line fit uses.
-/// Residuals of a line fit are centred by construction, except early on
-/// when an outlier drags the line: then the spread about the *median* can
-/// be far smaller than the offset every inlier shares, and weights built
-/// from it would reject the inliers. About zero, the scale includes that
-/// offset.
-pub fn median_abs_scale(values: &[f64], scratch: &mut Vec<f64>) -> f64 {
-    scratch.clear();
-    scratch.extend(values.iter().map(|v| v.abs()));
-    median_in_place(scratch) / 0.6745
-}
-
-/// MAD/0.6745 of `values` (median absolute deviation from the median).
-pub fn mad_scale(values: &[f64], scratch: &mut Vec<f64>) -> f64 {
-    scratch.clear();
-    scratch.extend_from_slice(values);
-    let med = median_in_place(scratch);
-    for v in scratch.iter_mut() {
-        *v = (*v - med).abs();
-    }
-    median_in_place(scratch) / 0.6745
-}
-
-/// Median by selection (O(n)); reorders `values`. 0 for an empty slice.
-pub fn median_in_place(values: &mut [f64]) -> f64 {
-    let n = values.len();
-    if n == 0 {
-        return 0.0;
-    }
-    let mid = n / 2;
-    let (lower, m, _) = values.select_nth_unstable_by(mid, f64::total_cmp);
-    let m = *m;
-    if n % 2 == 1 {
-        m
-    } else {
-        let below = lower.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        0.5 * (m + below)
-    }
-}
-
 fn lag1_autocorrelation(residuals: &[f64], weights: &[f64]) -> f64 {
     let inl: Vec<f64> = residuals
         .iter()
@@ -428,7 +395,7 @@ mod tests {
             assert_eq!(fit.weights[i] == 0.0, i % 20 == 0, "point {i}");
         }
         assert_eq!(fit.inliers, 190);
-        // Scale MAD/0.6745 of 0.05 px noise, within 20 %.
+        // Scale 1.4826 · MAD of 0.05 px noise, within 20 %.
         assert!((fit.scale_px / 0.05 - 1.0).abs() < 0.2, "{}", fit.scale_px);
         let angle = fit.dir_y.atan2(fit.dir_x).to_degrees();
         // sigma(angle) = 0.05/sqrt(190³/12) = 6.5e-5 rad = 0.0037°; 5 sigma.
@@ -470,12 +437,5 @@ mod tests {
         assert_eq!(fit.inliers, 39);
         assert_eq!(fit.weights[19], 0.0);
         assert!((fit.point_y_px - 150.0).abs() < 1e-9 && fit.dir_y.abs() < 1e-12);
-    }
-
-    #[test]
-    fn median_of_even_and_odd() {
-        assert_eq!(median_in_place(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median_in_place(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
-        assert_eq!(median_in_place(&mut []), 0.0);
     }
 }

@@ -41,9 +41,10 @@
 //! What the caller gets is each stripe's coarse line (±0.5 px), width and
 //! extent; the sub-pixel work happens in the sections.
 
-use super::bisquare_line::{fit_line_bisquare, median_in_place, BISQUARE_C};
+use super::bisquare_line::{fit_line_bisquare, BISQUARE_C};
 use super::StripeError;
 use crate::pipeline::image::{BitDepth, GrayImage};
+use crate::pipeline::robust_stats::median;
 
 /// Parameters of the segmentation.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -467,14 +468,14 @@ fn coarse_line(cand: &[(f64, f64, f64)], horizontal: bool) -> Option<CoarseStrip
     if slopes.is_empty() {
         return None;
     }
-    let slope = median_in_place(&mut slopes);
+    let slope = median(&mut slopes).ok()?;
     // The intercept of the densest cluster (not the median: with two
     // parallel stripes of equal support the median falls between them):
     // the most intercepts within one stripe width, then their median.
     let mut icpt: Vec<f64> = ac.iter().map(|p| p.1 - slope * p.0).collect();
     icpt.sort_by(f64::total_cmp);
     let mut widths: Vec<f64> = cand.iter().map(|c| c.2).collect();
-    let band = 6.0 + median_in_place(&mut widths);
+    let band = 6.0 + median(&mut widths).ok()?;
     let (mut best, mut j) = ((0usize, 0usize), 0usize);
     for i in 0..icpt.len() {
         while icpt[i] - icpt[j] > band {
@@ -484,7 +485,7 @@ fn coarse_line(cand: &[(f64, f64, f64)], horizontal: bool) -> Option<CoarseStrip
             best = (j, i + 1);
         }
     }
-    let intercept = median_in_place(&mut icpt[best.0..best.1]);
+    let intercept = median(&mut icpt[best.0..best.1]).ok()?;
     let near: Vec<usize> = (0..ac.len())
         .filter(|&i| (ac[i].1 - (intercept + slope * ac[i].0)).abs() <= 3.0 + 0.5 * cand[i].2)
         .collect();
@@ -499,7 +500,7 @@ fn coarse_line(cand: &[(f64, f64, f64)], horizontal: bool) -> Option<CoarseStrip
         fit.oriented(0.0, 1.0)
     };
     let mut widths: Vec<f64> = near.iter().map(|&i| cand[i].2).collect();
-    let run_width_px = median_in_place(&mut widths);
+    let run_width_px = median(&mut widths).ok()?;
     let along = near.iter().map(|&i| ac[i].0);
     let along_min_px = along.clone().fold(f64::INFINITY, f64::min);
     let along_max_px = along.fold(f64::NEG_INFINITY, f64::max);

@@ -8,7 +8,8 @@
 //! consistent estimate of a Gaussian's sigma (`robust_stats.rs`); both
 //! ignore up to half the ring being something else.
 //!
-//! The samples are integers, so the median is taken by selection on them:
+//! The samples are integers, so the median is taken by selection on them
+//! rather than with `robust_stats::median`:
 //! the element of rank ⌊n/2⌋ (the upper of the two middle values for an
 //! even count; a ring of a w×h ROI has 2(w + h) − 4 samples, always even),
 //! and the absolute deviations are kept in half-gray units so that they
@@ -16,6 +17,7 @@
 
 use super::roi::Roi;
 use crate::pipeline::image::GrayImage;
+use crate::pipeline::robust_stats::MAD_TO_SIGMA;
 
 /// Median and MAD·1.4826 of the one-pixel border ring of `roi`.
 pub(super) fn ring_statistics(image: &GrayImage, roi: Roi, ring: &mut Vec<u16>) -> (f64, f64) {
@@ -40,5 +42,5 @@ pub(super) fn ring_statistics(image: &GrayImage, roi: Roi, ring: &mut Vec<u16>) 
         *v = ((*v as f64 - median).abs() * 2.0).min(u16::MAX as f64) as u16;
     }
     let mad = *ring.select_nth_unstable(mid).1 as f64 / 2.0;
-    (median, 1.4826 * mad)
+    (median, MAD_TO_SIGMA * mad)
 }

@@ -45,6 +45,7 @@ use std::collections::{HashMap, VecDeque};
 use nalgebra::Vector2;
 
 use super::{DotGridError, MARKERS};
+use crate::pipeline::robust_stats::median;
 
 /// A dot as detection found it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -164,11 +165,6 @@ impl Buckets {
     }
 }
 
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values[values.len() / 2]
-}
-
 /// The nearest-neighbour distance of every dot (the nearest dot is searched
 /// in growing radii).
 fn nearest_distances(points: &[Vector2<f64>], buckets: &Buckets) -> Vec<f64> {
@@ -205,7 +201,7 @@ fn find_markers(
         }
         areas.clear();
         areas.extend(near.iter().map(|&q| dots[q].area_px));
-        if dot.area_px > diameter_ratio * median(&mut areas) {
+        if median(&mut areas).is_ok_and(|m| dot.area_px > diameter_ratio * m) {
             markers.push(k);
         }
     }
@@ -253,7 +249,8 @@ pub fn index_dots(dots: &[DetectedDot], diameter_ratio: f64) -> Result<Indexing,
         });
     }
     let buckets = Buckets::new(&points);
-    let pitch_px = median(&mut nearest_distances(&points, &buckets));
+    let pitch_px = median(&mut nearest_distances(&points, &buckets))
+        .map_err(|e| DotGridError::GarbledGrid(format!("dot spacing: {e}")))?;
     let markers = find_markers(dots, &points, &buckets, pitch_px, diameter_ratio)?;
     let [o, u, v] = markers;
     let mid = (points[o] + points[v]) / 2.0;
