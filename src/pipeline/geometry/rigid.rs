@@ -68,8 +68,9 @@ pub enum RigidError {
 /// A fitted rigid transform with its residuals.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigidFit {
-    /// The transform `to_from_from`: q ≈ T p.
-    pub to_from_from: Isometry3<f64>,
+    /// The transform a_from_b from the `from` points' frame b to the `to`
+    /// points' frame a (see the module documentation): q ≈ a_from_b · p.
+    pub a_from_b: Isometry3<f64>,
     /// Residual vectors q_i − T p_i (mm), one per point.
     pub residuals_mm: Vec<Vector3<f64>>,
     /// Weighted RMS of the residual lengths (mm):
@@ -144,19 +145,16 @@ pub fn rigid_transform(
     let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let t = q_bar - rotation * p_bar;
-    let to_from_from = Isometry3::from_parts(Translation3::from(t), rotation);
-    let residuals_mm: Vec<Vector3<f64>> = from
-        .iter()
-        .zip(to)
-        .map(|(p, q)| q - to_from_from * p)
-        .collect();
+    let a_from_b = Isometry3::from_parts(Translation3::from(t), rotation);
+    let residuals_mm: Vec<Vector3<f64>> =
+        from.iter().zip(to).map(|(p, q)| q - a_from_b * p).collect();
     let rms_mm = ((0..n)
         .map(|i| weight(i) * residuals_mm[i].norm_squared())
         .sum::<f64>()
         / total)
         .sqrt();
     Ok(RigidFit {
-        to_from_from,
+        a_from_b,
         residuals_mm,
         rms_mm,
     })
@@ -208,9 +206,9 @@ mod tests {
             let fit = rigid_transform(&p, &q, None).unwrap();
             // Round-off only: 1e-9 mm on 1000 mm coordinates.
             assert!(fit.rms_mm < 1e-9, "rms {}", fit.rms_mm);
-            assert!(fit.to_from_from.rotation.angle_to(&truth.rotation) < 1e-11);
+            assert!(fit.a_from_b.rotation.angle_to(&truth.rotation) < 1e-11);
             assert_relative_eq!(
-                fit.to_from_from.translation.vector,
+                fit.a_from_b.translation.vector,
                 truth.translation.vector,
                 epsilon = 1e-9
             );
@@ -239,7 +237,7 @@ mod tests {
                 .collect();
             let fit = rigid_transform(&p, &q, None).unwrap();
             let det = fit
-                .to_from_from
+                .a_from_b
                 .rotation
                 .to_rotation_matrix()
                 .matrix()

@@ -61,7 +61,7 @@ pub fn target_set_pose(
 ) -> Result<TargetSetPose, RigidError> {
     let fit = rigid_transform(layout_mm, measured_rig_mm, weights)?;
     Ok(TargetSetPose {
-        rig_from_target: fit.to_from_from,
+        rig_from_target: fit.a_from_b,
         fit,
     })
 }

@@ -26,10 +26,18 @@ use super::HandEyeError;
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let mut system = TallSystem::new(13);
     for m in motions {
-        let ra = m.robot.rotation.to_rotation_matrix().into_inner();
-        let rb = m.meas.rotation.to_rotation_matrix().into_inner();
-        let ta = m.robot.translation.vector;
-        let tb = m.meas.translation.vector;
+        let ra = m
+            .flange_j_from_flange_i
+            .rotation
+            .to_rotation_matrix()
+            .into_inner();
+        let rb = m
+            .target_j_from_target_i
+            .rotation
+            .to_rotation_matrix()
+            .into_inner();
+        let ta = m.flange_j_from_flange_i.translation.vector;
+        let tb = m.target_j_from_target_i.translation.vector;
         for i in 0..3 {
             for j in 0..3 {
                 let mut row = [0.0; 13];

@@ -25,7 +25,10 @@ use super::HandEyeError;
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let mut system = TallSystem::new(4);
     for m in motions {
-        let (qa, qb) = signed_pair(&m.robot.rotation, &m.meas.rotation);
+        let (qa, qb) = signed_pair(
+            &m.flange_j_from_flange_i.rotation,
+            &m.target_j_from_target_i.rotation,
+        );
         let k = left(&qa) - right(&qb);
         for r in 0..4 {
             system.push_row(&[k[(r, 0)], k[(r, 1)], k[(r, 2)], k[(r, 3)]]);

@@ -56,9 +56,12 @@ fn vec_part(q: &Vector4<f64>) -> Vector3<f64> {
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let mut system = TallSystem::new(8);
     for m in motions {
-        let (qa, qb) = signed_pair(&m.robot.rotation, &m.meas.rotation);
-        let da = 0.5 * left(&pure(&m.robot.translation.vector)) * qa;
-        let db = 0.5 * left(&pure(&m.meas.translation.vector)) * qb;
+        let (qa, qb) = signed_pair(
+            &m.flange_j_from_flange_i.rotation,
+            &m.target_j_from_target_i.rotation,
+        );
+        let da = 0.5 * left(&pure(&m.flange_j_from_flange_i.translation.vector)) * qa;
+        let db = 0.5 * left(&pure(&m.target_j_from_target_i.translation.vector)) * qb;
         let (a, a1, b, b1) = (vec_part(&qa), vec_part(&da), vec_part(&qb), vec_part(&db));
         let real = block(&a, &b);
         let dual = block(&a1, &b1);

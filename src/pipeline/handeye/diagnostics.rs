@@ -158,12 +158,12 @@ fn median_or_zero(mut v: Vec<f64>) -> f64 {
 
 /// The axis spread (deg) of a set of motions.
 pub fn axis_spread_deg(motions: &[RelativeMotion]) -> f64 {
-    let s = motions
-        .iter()
-        .fold(Matrix3::zeros(), |acc, m| match m.robot.rotation.axis() {
+    let s = motions.iter().fold(Matrix3::zeros(), |acc, m| {
+        match m.flange_j_from_flange_i.rotation.axis() {
             Some(n) => acc + n.into_inner() * n.into_inner().transpose(),
             None => acc,
-        });
+        }
+    });
     let mut e: Vec<f64> = s.symmetric_eigenvalues().iter().copied().collect();
     e.sort_unstable_by(|a, b| b.total_cmp(a));
     if e[0] <= 0.0 {
@@ -191,7 +191,7 @@ pub fn diagnose_motions(motions: &[RelativeMotion]) -> (MotionDiagnostics, Vec<W
     let spread = axis_spread_deg(motions);
     let angles: Vec<f64> = motions
         .iter()
-        .map(|m| m.robot.rotation.angle().to_degrees())
+        .map(|m| m.flange_j_from_flange_i.rotation.angle().to_degrees())
         .collect();
     let median_rotation_deg = median_or_zero(angles);
     // Screw congruence. d changes sign with the axis; the axes of A and B
@@ -200,8 +200,8 @@ pub fn diagnose_motions(motions: &[RelativeMotion]) -> (MotionDiagnostics, Vec<W
     let diffs: Vec<(f64, f64)> = motions
         .iter()
         .map(|m| {
-            let (ta, da) = screw(&m.robot);
-            let (tb, db) = screw(&m.meas);
+            let (ta, da) = screw(&m.flange_j_from_flange_i);
+            let (tb, db) = screw(&m.target_j_from_target_i);
             ((ta - tb).abs(), (da - db).abs())
         })
         .collect();

@@ -21,8 +21,10 @@ use super::HandEyeError;
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let mut m = Matrix4::zeros();
     for motion in motions {
-        let (Some(na), Some(nb)) = (motion.robot.rotation.axis(), motion.meas.rotation.axis())
-        else {
+        let (Some(na), Some(nb)) = (
+            motion.flange_j_from_flange_i.rotation.axis(),
+            motion.target_j_from_target_i.rotation.axis(),
+        ) else {
             continue;
         };
         let q = left(&pure(&na)) - right(&pure(&nb));

@@ -41,10 +41,13 @@ use super::HandEyeError;
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let mut system = TallSystem::new(8);
     for m in motions {
-        let (qa, qb) = signed_pair(&m.robot.rotation, &m.meas.rotation);
+        let (qa, qb) = signed_pair(
+            &m.flange_j_from_flange_i.rotation,
+            &m.target_j_from_target_i.rotation,
+        );
         let rot = left(&qa) - right(&qb);
-        let tr =
-            left(&pure(&m.robot.translation.vector)) - right(&pure(&m.meas.translation.vector));
+        let tr = left(&pure(&m.flange_j_from_flange_i.translation.vector))
+            - right(&pure(&m.target_j_from_target_i.translation.vector));
         let pp = left(&qa) * right(&conjugate(&qb)) - nalgebra::Matrix4::identity();
         for r in 0..4 {
             let mut row = [0.0; 8];

@@ -47,10 +47,12 @@ pub enum PairSelection {
 /// One relative motion A X = X B between two stations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RelativeMotion {
-    /// A = robot_j⁻¹ robot_i (flange motion).
-    pub robot: Isometry3<f64>,
-    /// B = meas_j⁻¹ meas_i (target motion).
-    pub meas: Isometry3<f64>,
+    /// A = robot_j⁻¹ robot_i = flange_j_from_base · base_from_flange_i: the
+    /// flange motion, from its frame at station i (from) to station j (to).
+    pub flange_j_from_flange_i: Isometry3<f64>,
+    /// B = meas_j⁻¹ meas_i = target_j_from_meas · meas_from_target_i: the
+    /// target motion between the same stations.
+    pub target_j_from_target_i: Isometry3<f64>,
     /// Row of station i.
     pub from_row: u64,
     /// Row of station j.
@@ -61,8 +63,8 @@ impl RelativeMotion {
     /// The motion between stations `i` (from) and `j` (to).
     pub fn between(i: &Station, j: &Station) -> Self {
         Self {
-            robot: j.base_from_flange.inverse() * i.base_from_flange,
-            meas: j.meas_from_target.inverse() * i.meas_from_target,
+            flange_j_from_flange_i: j.base_from_flange.inverse() * i.base_from_flange,
+            target_j_from_target_i: j.meas_from_target.inverse() * i.meas_from_target,
             from_row: i.row,
             to_row: j.row,
         }
@@ -89,7 +91,7 @@ pub fn relative_motions(
     let mut dropped = 0;
     let mut add = |i: &Station, j: &Station| {
         let m = RelativeMotion::between(i, j);
-        if m.robot.rotation.angle() >= min_rotation_rad {
+        if m.flange_j_from_flange_i.rotation.angle() >= min_rotation_rad {
             motions.push(m);
         } else {
             dropped += 1;
@@ -171,8 +173,8 @@ mod tests {
             meas_from_target: y * r * x,
         };
         let m = RelativeMotion::between(&s(1, r1), &s(2, r2));
-        let lhs = (m.robot * x).to_homogeneous();
-        let rhs = (x * m.meas).to_homogeneous();
+        let lhs = (m.flange_j_from_flange_i * x).to_homogeneous();
+        let rhs = (x * m.target_j_from_target_i).to_homogeneous();
         assert!((lhs - rhs).norm() < 1e-10, "A X = {lhs}, X B = {rhs}");
     }
 }

@@ -20,7 +20,8 @@ use super::HandEyeError;
 /// X = `flange_from_target` from relative motions.
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let h = motions.iter().fold(Matrix3::zeros(), |acc, m| {
-        acc + m.robot.rotation.scaled_axis() * m.meas.rotation.scaled_axis().transpose()
+        acc + m.flange_j_from_flange_i.rotation.scaled_axis()
+            * m.target_j_from_target_i.rotation.scaled_axis().transpose()
     });
     let rotation = nearest_rotation(&h).ok_or(HandEyeError::Singular(
         "the rotation of X is not determined (Park)",

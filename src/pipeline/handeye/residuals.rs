@@ -54,10 +54,10 @@ pub struct StationResidual {
 
 /// e_i of one motion (mm, deg).
 pub fn motion_error(motion: &RelativeMotion, flange_from_target: &Isometry3<f64>) -> [f64; 6] {
-    let c = flange_from_target * motion.meas * flange_from_target.inverse();
-    let dt = motion.robot.translation.vector - c.translation.vector;
-    let dr =
-        (motion.robot.rotation * c.rotation.inverse()).scaled_axis() * 180.0 / std::f64::consts::PI;
+    let c = flange_from_target * motion.target_j_from_target_i * flange_from_target.inverse();
+    let dt = motion.flange_j_from_flange_i.translation.vector - c.translation.vector;
+    let dr = (motion.flange_j_from_flange_i.rotation * c.rotation.inverse()).scaled_axis() * 180.0
+        / std::f64::consts::PI;
     [dt.x, dt.y, dt.z, dr.x, dr.y, dr.z]
 }
 

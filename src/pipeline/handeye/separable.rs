@@ -32,9 +32,13 @@ pub(crate) fn translation_from_rotation(
 ) -> Result<Vector3<f64>, HandEyeError> {
     let mut system = TallSystem::new(4);
     for m in motions {
-        let ra = m.robot.rotation.to_rotation_matrix().into_inner();
-        let rhs =
-            flange_from_target_rotation * m.meas.translation.vector - m.robot.translation.vector;
+        let ra = m
+            .flange_j_from_flange_i
+            .rotation
+            .to_rotation_matrix()
+            .into_inner();
+        let rhs = flange_from_target_rotation * m.target_j_from_target_i.translation.vector
+            - m.flange_j_from_flange_i.translation.vector;
         for r in 0..3 {
             let mut row = [0.0; 4];
             for c in 0..3 {

@@ -30,7 +30,10 @@ use super::HandEyeError;
 pub fn solve(motions: &[RelativeMotion]) -> Result<Isometry3<f64>, HandEyeError> {
     let mut system = TallSystem::new(4);
     for m in motions {
-        let (qa, qb) = signed_pair(&m.robot.rotation, &m.meas.rotation);
+        let (qa, qb) = signed_pair(
+            &m.flange_j_from_flange_i.rotation,
+            &m.target_j_from_target_i.rotation,
+        );
         let pa = 2.0 * Vector3::new(qa[1], qa[2], qa[3]);
         let pb = 2.0 * Vector3::new(qb[1], qb[2], qb[3]);
         let s = (pa + pb).cross_matrix();

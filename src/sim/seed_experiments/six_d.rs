@@ -271,7 +271,7 @@ fn pose_accuracy(
             let s0 =
                 from.iter().fold(Vector3::zeros(), |acc, p| acc + p.coords) / from.len() as f64;
             let rig_from_s0 = Isometry3::translation(s0.x, s0.y, s0.z);
-            let vision = rig_from_s0.inverse() * fit.to_from_from * rig_from_s0;
+            let vision = rig_from_s0.inverse() * fit.a_from_b * rig_from_s0;
             for (reference, sums) in [
                 (&tracker_motion, &mut sums.tracker),
                 (&true_motion, &mut sums.truth),
