@@ -67,6 +67,7 @@ pub mod horaud;
 pub mod li;
 pub mod lu_chou;
 pub mod motions;
+pub mod noise_frame;
 pub mod park;
 mod quaternion_matrices;
 pub mod refined;
@@ -493,6 +494,14 @@ pub fn calibrate_all(
 }
 
 #[cfg(test)]
+mod degenerate_tests;
+#[cfg(test)]
+mod exact_tests;
+#[cfg(test)]
+mod opencv_tests;
+#[cfg(test)]
 mod rig_comparison_tests;
 #[cfg(test)]
-mod tests;
+mod test_support;
+#[cfg(test)]
+mod uncertainty_tests;
