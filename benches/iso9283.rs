@@ -6,8 +6,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Isometry3;
-use poselab::cli::repeatability::{repeatability_output, samples_to_csv};
+use poselab::cli::repeatability::repeatability_output;
 use poselab::cli::OutputFormat;
+use poselab::formats::measurement_csv::samples_to_csv;
 use poselab::pipeline::iso9283::{plan_test, TestPlan, TestPlanRequest};
 use poselab::project::PoseSample;
 use poselab::sim::pose_meter::VirtualPoseMeter;

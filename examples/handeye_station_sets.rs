@@ -27,7 +27,7 @@
 
 use std::path::PathBuf;
 
-use poselab::cli::handeye::write_stations;
+use poselab::formats::station_csv::write_stations;
 use poselab::pipeline::geometry::pose::PoseRecord;
 use poselab::pipeline::handeye::Station;
 use poselab::sim::handeye_capture::{

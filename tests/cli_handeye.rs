@@ -1,7 +1,7 @@
 //! `poselab handeye` at the binary level: exit statuses and streams.
 use std::process::Command;
 
-use poselab::cli::handeye::write_stations;
+use poselab::formats::station_csv::write_stations;
 use poselab::sim::handeye_stations::{simulate_stations, StationPlan};
 
 fn station_table(count: usize) -> String {

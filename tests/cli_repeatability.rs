@@ -88,3 +88,23 @@ fn malformed_tables_exit_2_naming_line_and_column() {
     assert_eq!(status, 2, "{stderr}");
     assert!(stderr.contains("/nonexistent/m.csv"), "{stderr}");
 }
+
+#[test]
+fn a_header_without_rows_is_refused_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text) in [
+        ("header.csv", "point,cycle,x,y,z,a,b,c\n"),
+        ("bare.csv", "\u{feff}point,cycle,x,y,z,a,b,c"),
+        ("blank.csv", "point,cycle,x,y,z,a,b,c\r\n\r\n\r\n"),
+    ] {
+        let path = write(&dir, name, text);
+        let (status, stdout, stderr) = poselab(&["repeatability", &path, "--format", "json"]);
+        assert_eq!(status, 2, "{name}: {stderr}");
+        assert!(stdout.is_empty(), "{name}: {stdout}");
+        assert!(
+            stderr.contains(&format!("{path}:1: ")) && stderr.contains("no rows"),
+            "{name}: {stderr}"
+        );
+        assert_eq!(stderr.lines().count(), 1, "{name}: one message: {stderr}");
+    }
+}

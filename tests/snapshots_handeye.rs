@@ -335,7 +335,11 @@ fn csv_import_gives_the_same_stations() {
     let stations = virt.stations();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("stations.csv");
-    std::fs::write(&path, poselab::cli::handeye::write_stations(&stations)).unwrap();
+    std::fs::write(
+        &path,
+        poselab::formats::station_csv::write_stations(&stations),
+    )
+    .unwrap();
     let mut p = HandEyePanel::default();
     p.source = Source::Csv(path.display().to_string());
     let p = captured(p);

@@ -268,8 +268,8 @@ impl RepeatabilityPanel {
         file: &str,
         project: &mut Project,
     ) -> Result<(), String> {
-        let samples =
-            crate::cli::repeatability::samples_from_csv(text, file).map_err(|e| e.to_string())?;
+        let samples = crate::formats::measurement_csv::samples_from_csv(text, file)
+            .map_err(|e| e.to_string())?;
         let repeatability = crate::pipeline::iso9283::repeatability(&samples_by_point(&samples))
             .map_err(|e| format!("{file}: {e}"))?;
         project.runs.push(MeasurementRun {
@@ -480,16 +480,19 @@ impl RepeatabilityPanel {
     /// results (the `poselab repeatability --format csv` table) to a file
     /// chosen in a dialog.
     fn export(&mut self, samples: &[PoseSample], results: bool) {
-        let raw = crate::cli::repeatability::samples_to_csv(samples);
+        let raw = crate::formats::measurement_csv::samples_to_csv(samples);
         let text = if results {
-            match crate::cli::repeatability::repeatability_output(
-                &raw,
-                "run",
-                crate::cli::OutputFormat::Csv,
-            ) {
-                Ok(t) => t,
+            let report = crate::formats::measurement_csv::parse_measurements(&raw, "run").and_then(
+                |parsed| {
+                    let points: Vec<_> = parsed.iter().map(|(p, _)| p.clone()).collect();
+                    crate::pipeline::iso9283::repeatability(&points)
+                        .map_err(|e| crate::formats::measurement_csv::locate(&e, &parsed, "run"))
+                },
+            );
+            match report {
+                Ok(r) => crate::formats::repeatability_report::report_csv(&r),
                 Err(e) => {
-                    self.export_message = Some(e.message);
+                    self.export_message = Some(e.to_string());
                     return;
                 }
             }

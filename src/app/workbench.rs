@@ -493,7 +493,7 @@ impl Workbench {
                     .iter()
                     .flat_map(|r| r.samples.iter().copied())
                     .collect();
-                let text = crate::cli::repeatability::samples_to_csv(&samples);
+                let text = crate::formats::measurement_csv::samples_to_csv(&samples);
                 match std::fs::write(&path, text) {
                     Ok(()) => self.info(format!("Exported runs to {}", shown_path(&path))),
                     Err(e) => self.error(format!("cannot write {}: {e}", shown_path(&path))),

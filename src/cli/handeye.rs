@@ -1,8 +1,9 @@
 //! `poselab handeye POSES.csv --method M --format json|csv` (FORMATS.md),
 //! and `--all-methods` for the comparison table of every method.
 //!
-//! The logic is in library functions ([`read_stations`], [`render`]) so
-//! that it is tested without spawning the binary. Malformed input (CSV,
+//! The station table is read by [`crate::formats::station_csv`]; the logic
+//! is in the library function [`render`] so that it is tested without
+//! spawning the binary. Malformed input (CSV,
 //! non-unit quaternion, NaN, too few or repeated stations, parallel axes)
 //! is exit status 2 with one message naming the file and the row (the
 //! 1-based CSV line, header = line 1) and, where there is one, the column.
@@ -12,19 +13,12 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{CliError, OutputFormat};
-use crate::formats::csv_table::CsvTable;
-use crate::formats::FormatError;
-use crate::pipeline::geometry::pose::{PoseError, PoseRecord};
+use crate::formats::station_csv::read_stations;
+use crate::pipeline::geometry::pose::PoseRecord;
 use crate::pipeline::handeye::{
     calibrate, calibrate_all, HandEyeError, HandEyeOptions, HandEyeSolution, Method, PairSelection,
-    ResidualSummary, Station,
+    ResidualSummary,
 };
-
-/// The FORMATS.md columns, robot pose first.
-pub const COLUMNS: [&str; 14] = [
-    "robot_x", "robot_y", "robot_z", "robot_qw", "robot_qx", "robot_qy", "robot_qz", "meas_x",
-    "meas_y", "meas_z", "meas_qw", "meas_qx", "meas_qy", "meas_qz",
-];
 
 /// Parses a FORMATS.md method name.
 fn parse_method(name: &str) -> Result<Method, String> {
@@ -69,77 +63,6 @@ pub struct HandeyeArgs {
     /// Pairs rotating less than this are dropped (deg).
     #[arg(long, default_value_t = 1.0)]
     pub min_pair_rotation_deg: f64,
-}
-
-fn pose_error(
-    table: &CsvTable,
-    row: &crate::formats::csv_table::CsvRow,
-    prefix: &str,
-    e: PoseError,
-) -> FormatError {
-    match e {
-        PoseError::NotFinite { name } => table.error(
-            row,
-            Some(&format!("{prefix}_{name}")),
-            "not a finite number",
-        ),
-        PoseError::NotUnit { norm } => table.error(
-            row,
-            Some(&format!("{prefix}_qw")),
-            format!(
-                "quaternion {prefix}_qw..{prefix}_qz has norm {norm:.9}, not 1 (tolerance 1e-6)"
-            ),
-        ),
-        other => table.error(row, None, other.to_string()),
-    }
-}
-
-/// Writes stations as a FORMATS.md table (the inverse of [`read_stations`]).
-pub fn write_stations(stations: &[Station]) -> String {
-    let mut s = COLUMNS.join(",") + "\n";
-    for st in stations {
-        let r = PoseRecord::from_isometry(&st.base_from_flange);
-        let m = PoseRecord::from_isometry(&st.meas_from_target);
-        let v = [
-            r.x, r.y, r.z, r.qw, r.qx, r.qy, r.qz, m.x, m.y, m.z, m.qw, m.qx, m.qy, m.qz,
-        ];
-        s += &v.map(|x| x.to_string()).join(",");
-        s += "\n";
-    }
-    s
-}
-
-/// Reads the station table; each station's row is its CSV line.
-pub fn read_stations(text: &str, file: &str) -> Result<Vec<Station>, FormatError> {
-    let table = CsvTable::parse(text, file, &COLUMNS, &[])?;
-    let mut stations = Vec::with_capacity(table.rows.len());
-    for row in &table.rows {
-        let mut v = [0.0; 14];
-        for (k, c) in COLUMNS.iter().enumerate() {
-            v[k] = table.number(row, c)?;
-        }
-        let record = |o: usize| PoseRecord {
-            x: v[o],
-            y: v[o + 1],
-            z: v[o + 2],
-            qw: v[o + 3],
-            qx: v[o + 4],
-            qy: v[o + 5],
-            qz: v[o + 6],
-        };
-        let robot = record(0)
-            .to_isometry()
-            .map_err(|e| pose_error(&table, row, "robot", e))?;
-        let meas = record(7)
-            .to_isometry()
-            .map_err(|e| pose_error(&table, row, "meas", e))?;
-        stations.push(Station {
-            row: row.line,
-            base_from_flange: robot,
-            meas_from_target: meas,
-        });
-    }
-    Ok(stations)
 }
 
 #[derive(Serialize)]
@@ -321,8 +244,7 @@ mod erased {
 /// the warnings on stderr.
 pub fn run(args: &HandeyeArgs) -> Result<(), CliError> {
     let file = args.poses.display().to_string();
-    let text = std::fs::read_to_string(&args.poses)
-        .map_err(|e| CliError::bad_input(format!("cannot read {file}: {e}")))?;
+    let text = super::read_text_or(&args.poses, |e| format!("cannot read {file}: {e}"))?;
     let (out, warnings) = render(&text, &file, args)?;
     for w in warnings {
         eprintln!("poselab: warning: {file}: {w}");
@@ -334,6 +256,7 @@ pub fn run(args: &HandeyeArgs) -> Result<(), CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::formats::station_csv::{write_stations, COLUMNS};
     use crate::sim::handeye_stations::{simulate_stations, StationPlan};
 
     fn args(method: Option<Method>, format: OutputFormat) -> HandeyeArgs {

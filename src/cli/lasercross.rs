@@ -38,10 +38,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::Deserialize;
-
 use super::{CliError, OutputFormat};
-use crate::formats::json::{check_format_version, parse};
+use crate::formats::cross_json::parse_cross;
+use crate::formats::lasercross_rig::parse_rig;
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::chain::{image_cross_of, ChainOptions};
 use crate::pipeline::lasercross::image_from_screen::ImageCross;
@@ -75,50 +74,6 @@ pub struct LaserCrossArgs {
     pub tilt_sigma_deg: f64,
 }
 
-#[derive(Deserialize)]
-struct Xy {
-    x: f64,
-    y: f64,
-}
-
-#[derive(Deserialize)]
-struct Line {
-    angle_deg: f64,
-}
-
-#[derive(Deserialize)]
-struct CrossFile {
-    format: u32,
-    #[serde(default)]
-    center: Option<Xy>,
-    #[serde(default)]
-    h_line: Option<Line>,
-    #[serde(default)]
-    v_line: Option<Line>,
-}
-
-fn read(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| CliError::bad_input(format!("cannot read {}: {e}", path.display())))
-}
-
-/// Parses one `poselab cross` output; `None` when it found no cross.
-pub fn parse_cross(text: &str, file: &str) -> Result<Option<ImageCross>, CliError> {
-    let c: CrossFile = parse(text, file).map_err(CliError::bad_input)?;
-    check_format_version(c.format, file).map_err(CliError::bad_input)?;
-    match (c.center, c.h_line, c.v_line) {
-        (Some(center), Some(h), Some(v)) => Ok(Some(ImageCross {
-            center_px: [center.x, center.y],
-            h_angle_deg: h.angle_deg,
-            v_angle_deg: v.angle_deg,
-        })),
-        (None, _, _) => Ok(None),
-        _ => Err(CliError::bad_input(format!(
-            "{file}: a cross needs center, h_line and v_line"
-        ))),
-    }
-}
-
 /// The JSON (or CSV) output for a rig text and six cross texts, each with
 /// the name to report.
 pub fn deviation_output(
@@ -129,14 +84,13 @@ pub fn deviation_output(
     format: OutputFormat,
 ) -> Result<String, CliError> {
     let (rig_text, rig_name) = rig;
-    let rig: LaserCrossRig =
-        ron::from_str(rig_text).map_err(|e| CliError::bad_input(format!("{rig_name}: {e}")))?;
+    let rig = parse_rig(rig_text, rig_name).map_err(CliError::bad_input)?;
     let crosses = |files: [(&str, &str); 3]| -> Result<[Option<ImageCross>; 3], CliError> {
         let [a, b, c] = files;
         Ok([
-            parse_cross(a.0, a.1)?,
-            parse_cross(b.0, b.1)?,
-            parse_cross(c.0, c.1)?,
+            parse_cross(a.0, a.1).map_err(CliError::bad_input)?,
+            parse_cross(b.0, b.1).map_err(CliError::bad_input)?,
+            parse_cross(c.0, c.1).map_err(CliError::bad_input)?,
         ])
     };
     let reference = crosses(reference)?;
@@ -178,7 +132,8 @@ pub fn is_image(path: &Path) -> bool {
 fn load_cross(path: &Path, screen: ScreenId) -> Result<(Option<ImageCross>, f64), CliError> {
     let name = path.display().to_string();
     if !is_image(path) {
-        return Ok((parse_cross(&read(path)?, &name)?, 0.0));
+        let text = super::read_text_or(path, |e| format!("cannot read {name}: {e}"))?;
+        return Ok((parse_cross(&text, &name).map_err(CliError::bad_input)?, 0.0));
     }
     let image = GrayImage::load(path).map_err(|e| CliError::bad_input(format!("{name}: {e}")))?;
     let start = Instant::now();
@@ -227,10 +182,9 @@ fn csv_of(d: &PoseDeviation) -> String {
 
 /// Runs the subcommand.
 pub fn run(args: &LaserCrossArgs) -> Result<(), CliError> {
-    let rig_text = read(&args.rig)?;
     let rig_name = args.rig.display().to_string();
-    let rig: LaserCrossRig =
-        ron::from_str(&rig_text).map_err(|e| CliError::bad_input(format!("{rig_name}: {e}")))?;
+    let rig_text = super::read_text_or(&args.rig, |e| format!("cannot read {rig_name}: {e}"))?;
+    let rig = parse_rig(&rig_text, &rig_name).map_err(CliError::bad_input)?;
     if args.reference.len() != 3 || args.current.len() != 3 {
         return Err(CliError::bad_input(
             "--reference and --current take three cross files or images each (k, p, q)",

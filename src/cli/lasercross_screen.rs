@@ -45,11 +45,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use super::{CliError, OutputFormat};
+use crate::formats::lasercross_rig::{parse_rig, write_rig};
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::dot_grid::{
     calibrate_screen_from_image, DotGridCalibration, DotGridOptions, DotGridSpec,
 };
-use crate::pipeline::lasercross::rig::LaserCrossRig;
 use crate::pipeline::lasercross::ScreenId;
 use crate::pipeline::targets::Method;
 use crate::project::save_text_atomically;
@@ -216,8 +216,7 @@ pub fn run(args: &LaserCrossScreenArgs) -> Result<(), CliError> {
     let rig_name = args.rig.display().to_string();
     let image_name = args.image.display().to_string();
     let rig_text = super::read_input(&args.rig)?;
-    let mut rig: LaserCrossRig =
-        ron::from_str(&rig_text).map_err(|e| CliError::bad_input(format!("{rig_name}: {e}")))?;
+    let mut rig = parse_rig(&rig_text, &rig_name).map_err(CliError::bad_input)?;
     rig.geometry()
         .map_err(|e| CliError::bad_input(format!("{rig_name}: {e}")))?;
     let screen = ScreenId::from(args.screen);
@@ -260,8 +259,7 @@ pub fn run(args: &LaserCrossScreenArgs) -> Result<(), CliError> {
         rig.geometry().map_err(|e| {
             CliError::bad_input(format!("{rig_name}: the calibrated rig is unusable: {e}"))
         })?;
-        let text = ron::ser::to_string_pretty(&rig, ron::ser::PrettyConfig::default())
-            .map_err(|e| CliError::failure(format!("{rig_name}: {e}")))?;
+        let text = write_rig(&rig).map_err(|e| CliError::failure(format!("{rig_name}: {e}")))?;
         save_text_atomically(&args.rig, &text).map_err(CliError::failure)?;
         written = Some(rig_name.as_str());
     }

@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 
 use clap::{Parser, Subcommand};
 
+use crate::formats::ReadError;
+
 /// Exit status for malformed input (FORMATS.md).
 pub const EXIT_BAD_INPUT: i32 = 2;
 
@@ -121,10 +123,25 @@ pub enum Command {
     SeedExperiments(seed_experiments::SeedExperimentsArgs),
 }
 
-/// Reads an input file; a missing or unreadable file is bad input.
+/// Reads an input file as text ([`crate::formats::read_text`]); a missing or
+/// unreadable file is bad input, and so is text that is not UTF-8 (named
+/// by file, line and column).
 pub(crate) fn read_input(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| CliError::bad_input(format!("failed to read input ({e}): {}", path.display())))
+    read_text_or(path, |e| {
+        format!("failed to read input ({e}): {}", path.display())
+    })
+}
+
+/// [`read_input`] with the subcommand's own message for a file that cannot
+/// be read at all.
+pub(crate) fn read_text_or(
+    path: &Path,
+    io_message: impl FnOnce(&std::io::Error) -> String,
+) -> Result<String, CliError> {
+    crate::formats::read_text(path).map_err(|e| match e {
+        ReadError::Io { source, .. } => CliError::bad_input(io_message(&source)),
+        ReadError::NotText(e) => CliError::bad_input(e),
+    })
 }
 
 /// Runs a headless subcommand, printing its output on stdout.

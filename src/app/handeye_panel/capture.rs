@@ -282,7 +282,7 @@ fn outcomes(cell: HandEyeCell, plan: &CapturePlan, source: &Source) -> Result<Ou
         Source::Csv(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| JobError::Failed(format!("cannot read {path}: {e}")))?;
-            let stations = crate::cli::handeye::read_stations(&text, path)
+            let stations = crate::formats::station_csv::read_stations(&text, path)
                 .map_err(|e| JobError::Failed(e.to_string()))?;
             let total = stations.len();
             let stream = stations
