@@ -9,7 +9,8 @@
 //! - `sim` imports only `pipeline`, `devices` and itself (never `project`,
 //!   `workflows`, `formats`, `app`, `cli`);
 //! - `workflows` never imports `app` or `cli`;
-//! - `app` never imports `cli`;
+//! - `app` never imports `cli`; nor does `formats` (it holds every file
+//!   reader and writer; `cli` and `app` only call it);
 //! - outside `sim/`, non-test code names no sim module but the rig factory
 //!   `sim::rig`;
 //! - the GUI crates appear only in `app` (and `main.rs`).
@@ -303,7 +304,7 @@ fn violations(root: &Path) -> Vec<String> {
             "devices" => !matches!(to, "devices" | "pipeline"),
             "sim" => !matches!(to, "sim" | "pipeline" | "devices"),
             "workflows" => matches!(to, "app" | "cli"),
-            "app" => to == "cli",
+            "app" | "formats" => to == "cli",
             _ => false,
         };
         let names_sim_type = from != "sim"
@@ -417,6 +418,7 @@ fn a_planted_violation_of_each_rule_is_found() {
             "use crate::{\n    app::Tab,\n    pipeline::image::GrayImage,\n};",
         ),
         ("app/x.rs", "fn f() { crate::cli::repeatability::run(); }"),
+        ("formats/x.rs", "use crate::cli::CliError;"),
         ("app/panel/x.rs", "use super::super::super::cli::CliError;"),
         ("app/x.rs", "use crate::sim::stereo_rig::VirtualStereoRig;"),
         (

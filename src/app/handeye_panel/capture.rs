@@ -64,7 +64,7 @@ impl HandEyePanel {
                 Source::Csv(path) => {
                     let text = std::fs::read_to_string(&path)
                         .map_err(|e| JobError::Failed(format!("cannot read {path}: {e}")))?;
-                    let stations = crate::cli::handeye::read_stations(&text, &path)
+                    let stations = crate::formats::station_csv::read_stations(&text, &path)
                         .map_err(|e| JobError::Failed(e.to_string()))?;
                     run_capture(ctx, StationSource::Table(stations), settings, send)?
                 }

@@ -115,21 +115,11 @@ impl RepeatabilityPanel {
     /// results (the `poselab repeatability --format csv` table) to a file
     /// chosen in a dialog.
     fn export(&mut self, samples: &[PoseSample], results: bool) {
-        let raw = crate::cli::repeatability::samples_to_csv(samples);
-        let text = if results {
-            match crate::cli::repeatability::repeatability_output(
-                &raw,
-                "run",
-                crate::cli::OutputFormat::Csv,
-            ) {
-                Ok(t) => t,
-                Err(e) => {
-                    self.export_message = Some(e.message);
-                    return;
-                }
+        let text = match (&self.outcome, results) {
+            (Some(outcome), true) => {
+                crate::formats::repeatability_report::report_csv(&outcome.results.repeatability)
             }
-        } else {
-            raw
+            _ => crate::formats::measurement_csv::samples_to_csv(samples),
         };
         let name = if results {
             "repeatability-results.csv"

@@ -179,8 +179,8 @@ impl RepeatabilityPanel {
         file: &str,
         project: &mut Project,
     ) -> Result<(), String> {
-        let samples =
-            crate::cli::repeatability::samples_from_csv(text, file).map_err(|e| e.to_string())?;
+        let samples = crate::formats::measurement_csv::samples_from_csv(text, file)
+            .map_err(|e| e.to_string())?;
         let (mut record, results) =
             imported_run(samples, file, &now_iso8601()).map_err(|e| format!("{file}: {e}"))?;
         record.id = project.new_record_id("run");
