@@ -7,6 +7,7 @@
 pub mod calibrate_camera;
 pub mod cross;
 pub mod handeye;
+pub mod handeye_capture;
 pub mod iso9283_run;
 pub mod lasercross;
 pub mod lasercross_screen;
@@ -119,6 +120,9 @@ pub enum Command {
     /// Hand-eye calibration: X = flange_from_target and Y = meas_from_base
     /// from a station table (FORMATS.md).
     Handeye(handeye::HandeyeArgs),
+    /// The hand-eye wizard's capture on the virtual cell and its `refined`
+    /// solution (README "handeye-capture"); --out writes the station table.
+    HandeyeCapture(handeye_capture::HandeyeCaptureArgs),
     /// Plan and run an ISO 9283 pose test on the project's virtual rig
     /// (FORMATS.md `iso9283-run`); --save stores it in the project.
     Iso9283Run(iso9283_run::Iso9283RunArgs),
@@ -163,6 +167,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Handeye(args) => handeye::run(args),
         Command::SeedExperiments(args) => seed_experiments::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
+        Command::HandeyeCapture(args) => handeye_capture::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }

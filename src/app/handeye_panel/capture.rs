@@ -62,8 +62,8 @@ impl HandEyePanel {
                     run_capture(ctx, source, settings, send)?
                 }
                 Source::Csv(path) => {
-                    let text = std::fs::read_to_string(&path)
-                        .map_err(|e| JobError::Failed(format!("cannot read {path}: {e}")))?;
+                    let text = crate::formats::text::read_text(std::path::Path::new(&path))
+                        .map_err(|e| JobError::Failed(e.to_string()))?;
                     let stations = crate::formats::station_csv::read_stations(&text, &path)
                         .map_err(|e| JobError::Failed(e.to_string()))?;
                     run_capture(ctx, StationSource::Table(stations), settings, send)?
