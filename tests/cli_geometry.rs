@@ -5,7 +5,7 @@ use std::process::Command;
 
 use poselab::cli::calibrate_camera::calibrate_camera_output;
 use poselab::cli::triangulate::triangulate_output;
-use poselab::cli::OutputFormat;
+use poselab::cli::{CliError, OutputFormat, EXIT_BAD_INPUT};
 use poselab::formats::camera_file::{parse_camera, write_rig};
 use poselab::sim::stereo_rig::{calibration_grid, StereoRigConfig, VirtualStereoRig};
 use serde_json::Value;
@@ -93,7 +93,13 @@ fn calibrate_camera_output_is_a_camera_file_with_uncertainties() {
     assert!(v["std"]["fx"].as_f64().unwrap() > 0.0);
     assert_eq!(v["views"].as_array().unwrap().len(), 1);
     assert!(v["views"][0]["camera_from_object"]["qw"].is_number());
-    assert!(calibrate_camera_output(&obs, "obs.json", OutputFormat::Csv).is_err());
+    assert!(matches!(
+        calibrate_camera_output(&obs, "obs.json", OutputFormat::Csv),
+        Err(CliError {
+            status: EXIT_BAD_INPUT,
+            ..
+        })
+    ));
 }
 
 fn run(args: &[&str]) -> (i32, String, String) {

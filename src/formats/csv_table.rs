@@ -278,7 +278,10 @@ mod tests {
         assert!(e.message.contains("duplicate"), "{e}");
         let e = CsvTable::parse("point,x\n", "m.csv", COLS, &[]).unwrap_err();
         assert_eq!(e.place.as_deref(), Some("y"));
-        assert!(CsvTable::parse("", "m.csv", COLS, &[]).is_err());
+        assert!(matches!(
+            CsvTable::parse("", "m.csv", COLS, &[]),
+            Err(FormatError { line: Some(1), ref message, .. }) if message.contains("empty file")
+        ));
         assert!(CsvTable::parse("point,x,y,w\n", "m.csv", COLS, &["w"]).is_ok());
     }
 

@@ -60,7 +60,13 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.place.as_deref(), Some("cameras[1].fx"));
         assert_eq!(e.line, Some(2));
-        assert!(check_format_version(2, "rig.json").is_err());
-        assert!(parse::<Outer>("", "rig.json").is_err());
+        assert!(matches!(
+            check_format_version(2, "rig.json"),
+            Err(FormatError { place: Some(ref p), .. }) if p == "format"
+        ));
+        assert!(matches!(
+            parse::<Outer>("", "rig.json"),
+            Err(FormatError { line: Some(1), .. })
+        ));
     }
 }

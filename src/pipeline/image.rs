@@ -594,8 +594,14 @@ mod tests {
         assert_eq!(roi.get(5, 0), None);
         assert_eq!(roi.row(1), &img.row(3)[3..8]);
         assert_eq!(roi.to_image().width(), 5);
-        assert!(img.roi(18, 0, 3, 1).is_err());
-        assert!(img.roi(0, 0, 0, 1).is_err());
+        assert!(matches!(
+            img.roi(18, 0, 3, 1),
+            Err(ImageError::RoiOutside { x: 18, .. })
+        ));
+        assert!(matches!(
+            img.roi(0, 0, 0, 1),
+            Err(ImageError::RoiOutside { width: 0, .. })
+        ));
         let clipped = img.roi_clipped(-4, 8, 3, 30).unwrap();
         assert_eq!(
             (clipped.origin(), clipped.width(), clipped.height()),

@@ -532,11 +532,13 @@ mod tests {
             ),
             Err(LmError::NotFinite(_))
         ));
-        assert!(minimize(
-            &problem,
-            &DVector::from_vec(vec![1.0]),
-            &LmOptions::default()
-        )
-        .is_err());
+        assert!(matches!(
+            minimize(
+                &problem,
+                &DVector::from_vec(vec![1.0]),
+                &LmOptions::default()
+            ),
+            Err(LmError::Underdetermined { .. })
+        ));
     }
 }

@@ -534,18 +534,36 @@ mod tests {
             semi_minor: 3.0,
             angle_deg: 0.0,
         };
-        assert!(render_targets(10, 10, &[t], &RenderParams::default(), 0).is_err());
+        assert!(matches!(
+            render_targets(10, 10, &[t], &RenderParams::default(), 0),
+            Err(RenderError::InvalidParameter { name: "target", .. })
+        ));
         let bad = RenderParams {
             falloff: 1.5,
             ..RenderParams::default()
         };
-        assert!(render_targets(10, 10, &[], &bad, 0).is_err());
+        assert!(matches!(
+            render_targets(10, 10, &[], &bad, 0),
+            Err(RenderError::InvalidParameter {
+                name: "falloff",
+                ..
+            })
+        ));
         let bad = RenderParams {
             noise_sigma: f64::NAN,
             ..RenderParams::default()
         };
-        assert!(render_targets(10, 10, &[], &bad, 0).is_err());
-        assert!(render_targets(0, 10, &[], &RenderParams::default(), 0).is_err());
+        assert!(matches!(
+            render_targets(10, 10, &[], &bad, 0),
+            Err(RenderError::InvalidParameter {
+                name: "noise_sigma",
+                ..
+            })
+        ));
+        assert!(matches!(
+            render_targets(0, 10, &[], &RenderParams::default(), 0),
+            Err(RenderError::Image(ImageError::Empty { .. }))
+        ));
         // A huge, far-away target costs no more than the image (the patch
         // is clipped) and leaves it at the background.
         let far = EllipseSpec {

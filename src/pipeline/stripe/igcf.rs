@@ -257,7 +257,7 @@ mod tests {
             start_px: 0,
             saturation: 255,
         };
-        assert!(igcf_center(&p).is_err());
+        assert!(matches!(igcf_center(&p), Err(SectionReject::NoSignal)));
         let white = vec![255u16; 21];
         let p = Profile {
             values: &white,

@@ -212,6 +212,6 @@ mod tests {
             start_px: 0,
             saturation: 255,
         };
-        assert!(igcf_wide_center(&p).is_err());
+        assert!(matches!(igcf_wide_center(&p), Err(SectionReject::NoSignal)));
     }
 }

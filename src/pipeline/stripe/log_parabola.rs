@@ -134,7 +134,10 @@ mod tests {
             start_px: 0,
             saturation: 255,
         };
-        assert!(log_parabola_center(&p).is_err());
+        assert!(matches!(
+            log_parabola_center(&p),
+            Err(SectionReject::NoSignal)
+        ));
         let short = [1u16, 2, 3];
         let p = Profile {
             values: &short,

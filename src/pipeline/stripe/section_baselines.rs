@@ -228,8 +228,14 @@ mod tests {
             start_px: 0,
             saturation: 255,
         };
-        assert!(gray_gravity_center(&p).is_err());
-        assert!(plain_gaussian_center(&p).is_err());
+        assert!(matches!(
+            gray_gravity_center(&p),
+            Err(SectionReject::NoSignal)
+        ));
+        assert!(matches!(
+            plain_gaussian_center(&p),
+            Err(SectionReject::NoSignal)
+        ));
         let p = Profile {
             values: &v[..4],
             start_px: 0,

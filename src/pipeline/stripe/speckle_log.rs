@@ -293,6 +293,9 @@ mod tests {
             start_px: 0,
             saturation: 255,
         };
-        assert!(speckle_log_center(&p).is_err());
+        assert!(matches!(
+            speckle_log_center(&p),
+            Err(SectionReject::NoSignal)
+        ));
     }
 }

@@ -233,14 +233,16 @@ mod tests {
         .unwrap();
         assert!((s.center_px - 20.3).abs() < 0.01, "{s:?}");
         assert!((along - 20.0).abs() < 1e-9);
-        assert!(steger_center(
-            &img,
-            SectionAxis::Column,
-            1,
-            10,
-            30,
-            &StegerKernels::new(1.5)
-        )
-        .is_err());
+        assert!(matches!(
+            steger_center(
+                &img,
+                SectionAxis::Column,
+                1,
+                10,
+                30,
+                &StegerKernels::new(1.5)
+            ),
+            Err(SectionReject::TooShort)
+        ));
     }
 }

@@ -313,8 +313,12 @@ fn tiny_images_and_bad_parameters_are_errors() {
     for (w, h) in [(1, 1), (3, 200), (200, 3), (12, 12)] {
         let data: Vec<u16> = (0..w * h).map(|i| ((i * 37) % 256) as u16).collect();
         let img = GrayImage::from_vec(w, h, BitDepth::Eight, data).unwrap();
+        // No contrast at all, or a threshold no run of a stripe clears.
         assert!(
-            find_cross(&img, &CrossParams::default()).is_err(),
+            matches!(
+                find_cross(&img, &CrossParams::default()),
+                Err(StripeError::NoContrast { .. } | StripeError::NoStripe { .. })
+            ),
             "{w}x{h}"
         );
     }

@@ -106,6 +106,9 @@ mod tests {
             fit.ellipse
         );
         assert!(fit.centre_cov_px2.is_none());
-        assert!(binary_centroid(&img, roi, 20.0, 1000.0, &alone).is_err());
+        assert!(matches!(
+            binary_centroid(&img, roi, 20.0, 1000.0, &alone),
+            Err(FitError::TooFewPoints { found: 0, .. })
+        ));
     }
 }

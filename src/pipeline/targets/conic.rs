@@ -312,7 +312,10 @@ mod tests {
             z.to_ellipse(),
             Err(ConicError::NotElliptic { .. })
         ));
-        assert!(Conic::from_dual(&Matrix3::zeros()).is_err());
+        assert!(matches!(
+            Conic::from_dual(&Matrix3::zeros()),
+            Err(ConicError::NonFinite)
+        ));
     }
 
     #[test]

@@ -304,6 +304,9 @@ mod tests {
         assert!(Normalisation::of_points([(1.0, 1.0); 4].into_iter()).is_none());
         let mut bad = Matrix6::identity();
         bad[(0, 0)] = f64::NAN;
-        assert!(solve_ellipse_constrained(&bad).is_err());
+        assert!(matches!(
+            solve_ellipse_constrained(&bad),
+            Err(FitError::Degenerate(_))
+        ));
     }
 }
