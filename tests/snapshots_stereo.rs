@@ -157,7 +157,7 @@ fn seed_experiments_run_in_a_job_and_show_their_tables() {
     assert_eq!(report.distance.pairs, 8);
     assert_eq!(report.six_d.poses, 6);
     // The vision system alone with four point-line targets: a few µm, far
-    // below the tracker's ±30 µm (`sim::seed_experiments` tests).
+    // below the tracker's ±30 µm (`workflows::seed_experiments` tests).
     let cell = report.distance.rows[0].cells[3];
     let truth = cell.truth.expect("measured");
     assert!(truth.std_mm < 0.02, "{truth:?}");

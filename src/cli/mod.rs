@@ -12,6 +12,7 @@ pub mod lasercross;
 pub mod lasercross_screen;
 pub mod repeatability;
 pub mod seed_experiments;
+pub mod stereo_capture;
 pub mod targets;
 pub mod triangulate;
 
@@ -123,6 +124,10 @@ pub enum Command {
     /// Seed 001 §3.2–3.4 on the virtual stereo rig: calibration, 3D
     /// distance and 6D accuracy tables (README "seed-experiments").
     SeedExperiments(seed_experiments::SeedExperimentsArgs),
+    /// The Stereo panel's capture on the virtual IR stereo system:
+    /// calibration, matched and triangulated targets with σ and the
+    /// bias-corrected points (README "stereo-capture").
+    StereoCapture(stereo_capture::StereoCaptureArgs),
 }
 
 /// Reads an input file; a missing or unreadable file is bad input.
@@ -145,6 +150,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::LasercrossScreen(args) => lasercross_screen::run(args),
         Command::Handeye(args) => handeye::run(args),
         Command::SeedExperiments(args) => seed_experiments::run(args),
+        Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),

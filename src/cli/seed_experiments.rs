@@ -1,6 +1,6 @@
 //! `poselab seed-experiments [--pairs N] [--poses N] [--seed S]
 //! [--methods m1,m2,..] [--format text|json]`: seed 001 §3.2–3.4 on the
-//! virtual stereo rig (`sim::seed_experiments`), printed as the seed's
+//! virtual stereo rig (`workflows::seed_experiments`), printed as the seed's
 //! tables. The defaults are the seed's counts (100 pairs, 100 poses) and
 //! every target method. Options the experiments refuse (fewer than 2
 //! pairs, no pose) exit 2 with the reason; an unknown method is refused by
@@ -13,10 +13,10 @@ use serde::Serialize;
 
 use super::CliError;
 use crate::pipeline::targets::Method;
-use crate::sim::seed_experiments::calibration::CalibrationReport;
-use crate::sim::seed_experiments::distance::{DistanceReport, ErrorStats};
-use crate::sim::seed_experiments::six_d::SixDReport;
-use crate::sim::seed_experiments::{
+use crate::workflows::seed_experiments::calibration::CalibrationReport;
+use crate::workflows::seed_experiments::distance::{DistanceReport, ErrorStats};
+use crate::workflows::seed_experiments::six_d::SixDReport;
+use crate::workflows::seed_experiments::{
     no_progress, run_seed_experiments, SeedExperimentError, SeedExperimentOptions,
     SeedExperimentReport,
 };

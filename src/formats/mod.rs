@@ -5,6 +5,7 @@
 pub mod camera_file;
 pub mod csv_table;
 pub mod iso9283_run_report;
+pub mod stereo_capture_report;
 pub mod json;
 
 use thiserror::Error;

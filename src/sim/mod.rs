@@ -13,7 +13,7 @@ pub mod pose_meter;
 pub mod rig;
 pub mod robot;
 pub mod screen_dot_grid;
-pub mod seed_experiments;
+pub mod stereo_camera;
 pub mod stereo_images;
 pub mod stereo_rig;
 pub mod stripe_render;

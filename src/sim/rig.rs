@@ -35,6 +35,10 @@ use crate::sim::pose_meter::VirtualPoseMeter;
 use crate::sim::robot::models;
 use crate::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
 
+pub mod stereo;
+
+pub use stereo::StereoSystem;
+
 /// Offset of the measuring system's seed from the rig seed.
 const METER_SEED_OFFSET: u64 = 1000;
 

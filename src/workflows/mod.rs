@@ -14,9 +14,14 @@
 //! - [`job`]: background jobs and their context (progress, cancel,
 //!   warnings);
 //! - [`repeatability_run`]: the ISO 9283 pose test;
+//! - [`stereo_capture`]: the IR stereo system's capture (calibrate,
+//!   locate, match, triangulate, remove the perspective bias);
+//! - [`seed_experiments`]: seed 001 §3.2–3.4 on the virtual stereo rig;
 //! - [`project_store`]: a record of a project file, appended and saved
 //!   atomically as samples arrive.
 
 pub mod job;
 pub mod project_store;
 pub mod repeatability_run;
+pub mod seed_experiments;
+pub mod stereo_capture;

@@ -1,9 +1,9 @@
 //! The rig every experiment uses, calibrated once per test process from
-//! rendered images (`sim::seed_experiments::calibrate_rig`, seed §3.2).
+//! rendered images (`workflows::seed_experiments::calibrate_rig`, seed §3.2).
 
 use std::sync::OnceLock;
 
-use poselab::sim::seed_experiments::{calibrate_rig, no_progress, CalibratedRig};
+use poselab::workflows::seed_experiments::{calibrate_rig, no_progress, CalibratedRig};
 
 /// The 5x5x5 grid (400 mm cube at 2 m), the nine-target end effector,
 /// point-line, tracker σ 15 µm, sensor noise 1.5 levels; seed 31 (the

@@ -3,7 +3,7 @@
 //! perspective image of a 12 mm circle (blur σ 1 px, noise 1.5 gray levels
 //! over 200, `sim::stereo_images`; only the patches around the targets are
 //! rendered), located by each of the six target methods and triangulated.
-//! The experiments themselves are `poselab::sim::seed_experiments` (also
+//! The experiments themselves are `poselab::workflows::seed_experiments` (also
 //! `poselab seed-experiments`); these tests run them and check the
 //! numbers. Print the tables with
 //! `cargo test --no-default-features --test seed_experiments -- --nocapture`;
@@ -35,10 +35,10 @@ use poselab::cli::seed_experiments::{calibration_text, distance_text, six_d_text
 use poselab::pipeline::geometry::camera::PosedCamera;
 use poselab::pipeline::geometry::triangulation::triangulate_point;
 use poselab::pipeline::targets::Method;
-use poselab::sim::seed_experiments::calibration::calibration_report;
-use poselab::sim::seed_experiments::distance::{DistanceReport, ErrorStats};
-use poselab::sim::seed_experiments::six_d::SixDReport;
-use poselab::sim::seed_experiments::{
+use poselab::workflows::seed_experiments::calibration::calibration_report;
+use poselab::workflows::seed_experiments::distance::{DistanceReport, ErrorStats};
+use poselab::workflows::seed_experiments::six_d::SixDReport;
+use poselab::workflows::seed_experiments::{
     distance_accuracy, no_progress, six_d_accuracy, DistanceOptions, SeedExperimentError,
     SixDOptions,
 };

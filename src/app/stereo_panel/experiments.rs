@@ -1,11 +1,11 @@
 //! The Stereo panel's "Seed experiments" view: seed 001 §3.2–3.4 run on
-//! the virtual rig at the image level (`sim::seed_experiments`, the same
+//! the virtual rig at the image level (`workflows::seed_experiments`, the same
 //! code as `poselab seed-experiments`) in a job with progress and cancel,
 //! and their tables: the calibration summary, §3.3 distance accuracy per
 //! method and target count, §3.4 6D accuracy per target set.
 
 use crate::pipeline::targets::Method;
-use crate::sim::seed_experiments::{
+use crate::workflows::seed_experiments::{
     run_seed_experiments, DistanceReport, SeedExperimentError, SeedExperimentOptions,
     SeedExperimentReport, SixDReport,
 };
@@ -183,7 +183,7 @@ impl SeedExperiments {
     }
 }
 
-fn stats(s: Option<crate::sim::seed_experiments::distance::ErrorStats>) -> String {
+fn stats(s: Option<crate::workflows::seed_experiments::distance::ErrorStats>) -> String {
     s.map_or("—".into(), |s| {
         format!("{:.4} / {:.4}", s.mean_abs_mm, s.std_mm)
     })

@@ -1,12 +1,12 @@
-//! The "Stereo" panel: the virtual IR stereo system end to end. A job
-//! calibrates both cameras from the seed's 5x5x5 tracker grid
-//! (observation level), renders both cameras' frames of a 3D target set
-//! (`sim::stereo_images`), locates the targets with the targets module,
-//! matches them between the cameras by triangulating every pair and keeping
-//! the consistent ones, and triangulates. The targets' radius and the
-//! fixture's design layout are known, so the job also triangulates the
-//! identified targets with the perspective bias of their ellipse centres
-//! removed (`pipeline::geometry::bias_corrected_targets`); a toggle picks
+//! The "Stereo" panel: the virtual IR stereo system end to end. A job runs
+//! the capture session `workflows::stereo_capture` (the same function as
+//! `poselab stereo-capture`): it calibrates both cameras from the seed's
+//! 5x5x5 tracker grid (observation level), grabs both cameras' frames of a
+//! 3D target set from the rig factory's virtual cameras, locates the
+//! targets, matches them between the cameras
+//! (`pipeline::geometry::stereo_matching`) and triangulates, and
+//! triangulates the identified targets again with the perspective bias of
+//! their ellipse centres removed; the panel only holds state and draws. A toggle picks
 //! which of the two results the panel shows, and the table gives each
 //! point's correction (px per camera, µm in 3D). The panel shows the two
 //! images with the located ellipses and ids, the points in top and side
@@ -16,13 +16,12 @@
 //! A third view runs the seed's own experiments (§3.2–3.4) on the virtual
 //! rig in a job and shows their tables.
 //!
-//! Files: `job.rs` the capture job, `views.rs` the camera images and the
+//! Files: `views.rs` the camera images and the
 //! Images & points layout, `plots.rs` the top and side views, `tables.rs`
 //! the points table and the calibration view, `experiments.rs` the seed
 //! experiments.
 
 mod experiments;
-mod job;
 mod plots;
 mod tables;
 mod views;
@@ -34,7 +33,7 @@ use crate::pipeline::targets::Method;
 use crate::workflows::job::{take_finished_tracking, Job, Progress};
 
 pub use experiments::SeedExperiments;
-pub use job::{run_capture, CorrectedPoint, StereoCapture, StereoPoint, StereoSettings};
+use crate::workflows::stereo_capture::{run_capture, StereoCapture, StereoSettings};
 
 /// Which part of the panel is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -3,7 +3,7 @@
 
 use egui_plot::{Plot, PlotPoint, PlotPoints, Points, Text};
 
-use super::job::StereoCapture;
+use crate::workflows::stereo_capture::StereoCapture;
 use super::MATCHED;
 
 /// Draws the two views side by side, each `width` x `height` points.

@@ -1,8 +1,8 @@
 //! The tables: the triangulated points (with the bias correction's size)
 //! and the calibration view with 1σ per parameter.
 
-use super::job::{CorrectedPoint, StereoCapture};
 use super::StereoPanel;
+use crate::workflows::stereo_capture::{CorrectedPoint, StereoCapture};
 
 impl StereoPanel {
     pub(super) fn calibration_ui(&mut self, ui: &mut egui::Ui) {

@@ -4,7 +4,7 @@
 
 use egui::Ui;
 
-use super::job::StereoCapture;
+use crate::workflows::stereo_capture::StereoCapture;
 use super::plots::top_and_side_views;
 use super::tables::{bias_summary, points_table};
 use super::{StereoPanel, MATCHED, UNMATCHED};

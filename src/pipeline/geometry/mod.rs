@@ -37,5 +37,6 @@ pub mod pose;
 pub mod pose_parameters;
 pub mod rigid;
 pub mod stereo_calibration;
+pub mod stereo_matching;
 pub mod target_set_pose;
 pub mod triangulation;

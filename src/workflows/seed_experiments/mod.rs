@@ -3,8 +3,9 @@
 //! `tests/seed_experiments/` and `poselab seed-experiments` both call
 //! these). Every target is rendered in both 2048x1536 cameras as the exact
 //! perspective image of a 12 mm circle (blur σ 1 px, noise 1.5 gray levels
-//! over 200, [`crate::sim::stereo_images`]; only the patches around the
-//! targets are rendered), located by each target method and triangulated.
+//! over 200, rendered by the virtual rig's stereo system
+//! [`crate::sim::rig::stereo`]; only the patches around the targets are
+//! rendered), located by each target method and triangulated.
 //!
 //! - [`calibration`] (§3.2): each camera calibrated from the 5x5x5 grid
 //!   with the nine-target end effector, then the iterative refinement.
@@ -27,10 +28,8 @@ use crate::pipeline::geometry::camera::{CameraError, PosedCamera};
 use crate::pipeline::geometry::iterative_refinement::RefinementError;
 use crate::pipeline::geometry::triangulation::triangulate_point;
 use crate::pipeline::targets::{locate_all_methods, Method, Params, TargetError};
-use crate::sim::stereo_images::{
-    ir_render_params, render_target_patches, Hidden, StereoImageError, PATCH_MARGIN_PX,
-};
-use crate::sim::stereo_rig::{CircularTarget, StereoRigConfig};
+use crate::sim::rig::stereo::{render_target_patches, CircularTarget, Hidden, StereoImageError};
+use crate::sim::rig::VirtualRig;
 
 pub use calibration::{calibrate_rig, calibration_report, CalibratedRig, CalibrationReport};
 pub use distance::{distance_accuracy, DistanceOptions, DistanceReport};
@@ -82,6 +81,12 @@ pub enum SeedExperimentError {
     /// A true camera could not project a point of the volume.
     #[error("projecting the volume grid: {0}")]
     Projection(#[from] CameraError),
+    /// A calibration came back without the view that poses its camera.
+    #[error("camera {camera}: the calibration has no view to pose the camera in")]
+    NoView {
+        /// The camera's index.
+        camera: usize,
+    },
     /// A result came out non-finite (a diverged fit).
     #[error("{0} is not finite")]
     NotFinite(&'static str),
@@ -112,7 +117,7 @@ pub fn no_progress(_fraction: f32, _text: &str) -> bool {
 /// The measurement volume's centre (rig frame, mm): on the rig's axis at
 /// the default working distance.
 pub fn volume_centre() -> Point3<f64> {
-    Point3::new(0.0, 0.0, StereoRigConfig::default().distance_mm)
+    VirtualRig::new(0).stereo_system().volume_centre_mm
 }
 
 /// Half the edge of the measurement volume (the seed's 400 mm cube, mm).
@@ -174,13 +179,7 @@ pub fn observe(
     let mut found: Vec<Vec<[Option<Point2<f64>>; 2]>> =
         vec![vec![[None, None]; targets.len()]; Method::ALL.len()];
     for (k, camera) in truth.iter().enumerate().take(2) {
-        let drawn = render_target_patches(
-            camera,
-            targets,
-            &ir_render_params(),
-            seed.wrapping_mul(2).wrapping_add(k as u64),
-            PATCH_MARGIN_PX,
-        )
+        let drawn = render_target_patches(camera, targets, seed.wrapping_mul(2).wrapping_add(k as u64))
         .map_err(|source| SeedExperimentError::Render { camera: k, source })?;
         if let Some(&(target, reason)) = drawn.hidden.first() {
             return Err(SeedExperimentError::Hidden {
@@ -352,11 +351,14 @@ pub(crate) fn serialize_method<S: serde::Serializer>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::stereo_rig::true_cameras;
+
+    fn true_cameras() -> Vec<PosedCamera> {
+        VirtualRig::new(0).stereo_system().truth
+    }
 
     #[test]
     fn a_target_at_the_centre_is_found_by_every_method_near_the_truth() {
-        let cameras = true_cameras(&StereoRigConfig::default());
+        let cameras = true_cameras();
         let c = volume_centre();
         let target = CircularTarget {
             centre_mm: c,
@@ -378,7 +380,7 @@ mod tests {
 
     #[test]
     fn a_target_outside_the_image_is_an_error_not_a_panic() {
-        let cameras = true_cameras(&StereoRigConfig::default());
+        let cameras = true_cameras();
         let target = CircularTarget {
             centre_mm: Point3::new(5000.0, 0.0, 2000.0),
             normal: -Vector3::z_axis(),

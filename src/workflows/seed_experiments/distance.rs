@@ -21,7 +21,7 @@ use super::{
 };
 use crate::pipeline::geometry::camera::PosedCamera;
 use crate::pipeline::targets::Method;
-use crate::sim::stereo_rig::{CircularTarget, LaserTracker};
+use crate::sim::rig::stereo::{CircularTarget, LaserTracker};
 
 /// The distance between the two points of a pair (mm, seed §3.3).
 pub const PAIR_DISTANCE_MM: f64 = 100.0;

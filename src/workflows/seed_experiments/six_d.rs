@@ -24,7 +24,7 @@ use super::{
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::geometry::rigid::rigid_transform;
 use crate::pipeline::targets::Method;
-use crate::sim::stereo_rig::{CircularTarget, LaserTracker};
+use crate::sim::rig::stereo::{CircularTarget, LaserTracker};
 
 /// The most targets in the set: with 30 the neighbours are 16 mm apart,
 /// ~20 px in the image at ±15°, so no two 17 px images touch.

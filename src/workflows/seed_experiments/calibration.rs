@@ -22,10 +22,9 @@ use crate::pipeline::geometry::iterative_refinement::{
     calibrate_iteratively, RefinedCalibration, RefinementOptions,
 };
 use crate::pipeline::geometry::triangulation::triangulate_point;
-use crate::sim::stereo_images::{ir_render_params, render_calibration_grid};
-use crate::sim::stereo_rig::{
-    calibration_end_effector, calibration_grid, true_cameras, LaserTracker, StereoRigConfig,
-};
+use crate::sim::rig::stereo::render_calibration_grid;
+use crate::sim::rig::VirtualRig;
+use crate::workflows::stereo_capture::posed_in_object_frame;
 
 /// The virtual rig's true cameras and their calibrations.
 #[derive(Debug, Clone)]
@@ -40,13 +39,6 @@ pub struct CalibratedRig {
     pub calibrations: Vec<RefinedCalibration>,
 }
 
-fn posed(cal: &CameraCalibration) -> PosedCamera {
-    PosedCamera {
-        model: cal.camera,
-        rig_from_camera: cal.views[0].camera_from_object.inverse(),
-    }
-}
-
 /// Calibrates both cameras of the default virtual rig from rendered
 /// images (§3.2). `seed` drives the tracker, the end effector's
 /// manufacturing errors and the sensor noise. Progress runs over [0, 1].
@@ -54,12 +46,11 @@ pub fn calibrate_rig(
     seed: u64,
     progress: &mut Progress<'_>,
 ) -> Result<CalibratedRig, SeedExperimentError> {
-    let config = StereoRigConfig::default();
-    let truth = true_cameras(&config);
-    let smr = calibration_grid(&volume_centre(), 2.0 * VOLUME_HALF_EDGE_MM);
-    let mut tracker = LaserTracker::at960(seed);
+    let system = VirtualRig::new(seed).stereo_system();
+    let truth = system.truth.clone();
+    let smr = system.calibration_grid_mm(2.0 * VOLUME_HALF_EDGE_MM);
+    let mut tracker = system.laser_tracker(seed);
     let measured: Vec<Point3<f64>> = smr.iter().map(|p| tracker.measure_point(p)).collect();
-    let effector = calibration_end_effector(seed.wrapping_add(1));
     let mut calibrations = Vec::new();
     for (k, camera) in truth.iter().enumerate() {
         report(
@@ -71,8 +62,7 @@ pub fn calibrate_rig(
             camera,
             &smr,
             &measured,
-            &effector,
-            &ir_render_params(),
+            seed.wrapping_add(1),
             seed.wrapping_add(10 + k as u64),
         )
         .map_err(|source| SeedExperimentError::Render { camera: k, source })?;
@@ -90,9 +80,20 @@ pub fn calibrate_rig(
         calibrations.push(refined);
     }
     report(progress, 1.0, "§3.2 calibrated")?;
+    // The grid is given in the tracker's frame: each calibration poses
+    // its camera in that (rig) frame.
+    let pose_all = |pick: fn(&RefinedCalibration) -> &CameraCalibration| {
+        calibrations
+            .iter()
+            .enumerate()
+            .map(|(camera, c)| {
+                posed_in_object_frame(pick(c)).ok_or(SeedExperimentError::NoView { camera })
+            })
+            .collect::<Result<Vec<_>, _>>()
+    };
     Ok(CalibratedRig {
-        single_pass: calibrations.iter().map(|c| posed(&c.single_pass)).collect(),
-        refined: calibrations.iter().map(|c| posed(&c.calibration)).collect(),
+        single_pass: pose_all(|c| &c.single_pass)?,
+        refined: pose_all(|c| &c.calibration)?,
         truth,
         calibrations,
     })
@@ -223,7 +224,7 @@ mod tests {
 
     #[test]
     fn the_true_rig_has_no_volume_error() {
-        let truth = true_cameras(&StereoRigConfig::default());
+        let truth = VirtualRig::new(0).stereo_system().truth;
         // Exact pixels through the exact cameras: round-off only.
         assert!(volume_rms_mm(&truth, &truth).unwrap() < 1e-9);
     }
