@@ -9,6 +9,8 @@ use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use poselab::app::stereo_panel::{StereoPanel, StereoView};
 use poselab::app::tabs::Tab;
+use poselab::workflows::job::JobContext;
+use poselab::workflows::stereo_capture::run_capture;
 
 mod common;
 use common::{snapshot, with_fonts};
@@ -90,6 +92,16 @@ fn images_and_triangulated_points() {
         "Perspective bias removed from 12 of 12 points (radius 6 mm): ellipse centres moved up to {largest:.4} px, points up to {moved:.1} µm"
     ));
     h.get_by_label("bias cam 0\n(px)");
+    // The panel's numbers are the workflow's (`poselab stereo-capture`
+    // prints the same, tests/cli_stereo_capture.rs): the first target's
+    // coordinates as the table shows them.
+    let direct = run_capture(h.state().settings, &JobContext::foreground()).unwrap();
+    let first = direct.points[0].shown(true);
+    assert_eq!(first, capture.points[0].shown(true));
+    for v in [first.point_mm.x, first.point_mm.y, first.point_mm.z] {
+        let text = format!("{v:.3}");
+        assert!(h.query_all_by_label(&text).next().is_some(), "{text}");
+    }
     snapshot(&mut h, "stereo_points");
 
     // Off: the plain triangulation of the ellipse centres, no bias columns.

@@ -5,8 +5,8 @@
 pub mod camera_file;
 pub mod csv_table;
 pub mod iso9283_run_report;
-pub mod stereo_capture_report;
 pub mod json;
+pub mod stereo_capture_report;
 
 use thiserror::Error;
 

@@ -291,7 +291,8 @@ mod tests {
             correction_error: None,
             elapsed_ms: f64::NAN,
         };
-        let v: serde_json::Value = serde_json::from_str(&to_json(&header, &[], &rows).unwrap()).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&to_json(&header, &[], &rows).unwrap()).unwrap();
         assert_eq!(v["format"], 1);
         assert_eq!(v["targets"][0]["id"], 1);
         assert_eq!(v["targets"][0]["z"], 2000.0);

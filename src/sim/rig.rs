@@ -14,6 +14,10 @@
 //! They share it through an `Arc<Mutex<_>>` so that a session can run on a
 //! worker thread.
 //!
+//! The IR stereo system of seed 001 (its cameras as `CameraSource`s, the
+//! laser tracker, the calibration grid and the renderings the stereo
+//! sessions need) is [`VirtualRig::stereo_system`], in [`stereo`].
+//!
 //! Seeds: the robot draws from the rig seed, its measuring system from
 //! seed + 1000, the true-repeatability reference of point k from
 //! seed + 10 + k — the streams the workbench has always used, so a run's

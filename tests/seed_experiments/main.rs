@@ -35,6 +35,7 @@ use poselab::cli::seed_experiments::{calibration_text, distance_text, six_d_text
 use poselab::pipeline::geometry::camera::PosedCamera;
 use poselab::pipeline::geometry::triangulation::triangulate_point;
 use poselab::pipeline::targets::Method;
+use poselab::sim::stereo_rig::{StereoRigConfig, VirtualStereoRig};
 use poselab::workflows::seed_experiments::calibration::calibration_report;
 use poselab::workflows::seed_experiments::distance::{DistanceReport, ErrorStats};
 use poselab::workflows::seed_experiments::six_d::SixDReport;
@@ -42,7 +43,6 @@ use poselab::workflows::seed_experiments::{
     distance_accuracy, no_progress, six_d_accuracy, DistanceOptions, SeedExperimentError,
     SixDOptions,
 };
-use poselab::sim::stereo_rig::{StereoRigConfig, VirtualStereoRig};
 
 #[test]
 fn seed_3_2_calibration_with_uncertainties() {

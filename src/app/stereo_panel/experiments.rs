@@ -5,11 +5,11 @@
 //! method and target count, §3.4 6D accuracy per target set.
 
 use crate::pipeline::targets::Method;
+use crate::workflows::job::{take_finished_tracking, Job, JobError, JobStatus, Progress};
 use crate::workflows::seed_experiments::{
     run_seed_experiments, DistanceReport, SeedExperimentError, SeedExperimentOptions,
     SeedExperimentReport, SixDReport,
 };
-use crate::workflows::job::{take_finished_tracking, Job, JobError, JobStatus, Progress};
 
 /// The experiments' state: options of the next run, the running job and
 /// the last report.

@@ -31,9 +31,9 @@ use egui::Color32;
 use super::camera_view::CameraView;
 use crate::pipeline::targets::Method;
 use crate::workflows::job::{take_finished_tracking, Job, Progress};
+use crate::workflows::stereo_capture::{run_capture, StereoCapture, StereoSettings};
 
 pub use experiments::SeedExperiments;
-use crate::workflows::stereo_capture::{run_capture, StereoCapture, StereoSettings};
 
 /// Which part of the panel is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

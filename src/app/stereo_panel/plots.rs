@@ -3,8 +3,8 @@
 
 use egui_plot::{Plot, PlotPoint, PlotPoints, Points, Text};
 
-use crate::workflows::stereo_capture::StereoCapture;
 use super::MATCHED;
+use crate::workflows::stereo_capture::StereoCapture;
 
 /// Draws the two views side by side, each `width` x `height` points.
 pub(super) fn top_and_side_views(

@@ -4,12 +4,12 @@
 
 use egui::Ui;
 
-use crate::workflows::stereo_capture::StereoCapture;
 use super::plots::top_and_side_views;
 use super::tables::{bias_summary, points_table};
 use super::{StereoPanel, MATCHED, UNMATCHED};
 use crate::app::overlay::Shape;
 use crate::workflows::job::JobError;
+use crate::workflows::stereo_capture::StereoCapture;
 
 impl StereoPanel {
     pub(super) fn apply(&mut self, result: Result<StereoCapture, JobError>) {

@@ -203,7 +203,11 @@ mod tests {
         ]
     }
 
-    fn project(cameras: &[PosedCamera], points: &[Point3<f64>], k: usize) -> Vec<Option<Point2<f64>>> {
+    fn project(
+        cameras: &[PosedCamera],
+        points: &[Point3<f64>],
+        k: usize,
+    ) -> Vec<Option<Point2<f64>>> {
         points
             .iter()
             .map(|p| Some(cameras[k].project(p).unwrap()))
@@ -256,7 +260,10 @@ mod tests {
         let cams = cameras();
         // Two targets on one epipolar plane (y = 0 contains both camera
         // centres): the cross pairs meet too, at ghost points.
-        let points = vec![Point3::new(-60.0, 0.0, 2000.0), Point3::new(60.0, 0.0, 2000.0)];
+        let points = vec![
+            Point3::new(-60.0, 0.0, 2000.0),
+            Point3::new(60.0, 0.0, 2000.0),
+        ];
         let first = project(&cams, &points, 0);
         let second = project(&cams, &points, 1);
         let cross = triangulate_point(&cams, &[first[0].unwrap(), second[1].unwrap()]).unwrap();
@@ -272,8 +279,7 @@ mod tests {
             let id = identify(&m.triangulated.point_mm, &points, 5.0).unwrap();
             match id {
                 Some(id) => assert_eq!(
-                    m.detections,
-                    [id.layout_index; 2],
+                    m.detections, [id.layout_index; 2],
                     "an identified point is a true pair"
                 ),
                 None => assert_ne!(m.detections[0], m.detections[1], "only ghosts go unnamed"),
@@ -331,10 +337,16 @@ mod tests {
         }
         // Unusable detections and non-finite pixels match nothing.
         let none = vec![None; 4];
-        assert!(match_detections(&cams, [&none, &second], 0.5).unwrap().is_empty());
+        assert!(match_detections(&cams, [&none, &second], 0.5)
+            .unwrap()
+            .is_empty());
         let nan = vec![Some(Point2::new(f64::NAN, 3.0))];
-        assert!(match_detections(&cams, [&nan, &second], 0.5).unwrap().is_empty());
+        assert!(match_detections(&cams, [&nan, &second], 0.5)
+            .unwrap()
+            .is_empty());
         let empty: Vec<Option<Point2<f64>>> = Vec::new();
-        assert!(match_detections(&cams, [&empty, &empty], 0.5).unwrap().is_empty());
+        assert!(match_detections(&cams, [&empty, &empty], 0.5)
+            .unwrap()
+            .is_empty());
     }
 }

@@ -179,8 +179,9 @@ pub fn observe(
     let mut found: Vec<Vec<[Option<Point2<f64>>; 2]>> =
         vec![vec![[None, None]; targets.len()]; Method::ALL.len()];
     for (k, camera) in truth.iter().enumerate().take(2) {
-        let drawn = render_target_patches(camera, targets, seed.wrapping_mul(2).wrapping_add(k as u64))
-        .map_err(|source| SeedExperimentError::Render { camera: k, source })?;
+        let drawn =
+            render_target_patches(camera, targets, seed.wrapping_mul(2).wrapping_add(k as u64))
+                .map_err(|source| SeedExperimentError::Render { camera: k, source })?;
         if let Some(&(target, reason)) = drawn.hidden.first() {
             return Err(SeedExperimentError::Hidden {
                 camera: k,
