@@ -375,6 +375,33 @@ mod tests {
     }
 
     #[test]
+    fn the_virtual_capture_finds_every_target_near_the_layout() {
+        let settings = StereoSettings::default();
+        let capture = run_capture(settings, &JobContext::foreground()).unwrap();
+        assert_eq!(capture.calibrations.len(), 2);
+        assert_eq!(capture.points.len(), 12, "every target matched");
+        assert!(capture.correction_error.is_none());
+        for (n, p) in capture.points.iter().enumerate() {
+            assert_eq!(p.id, Some(n + 1));
+            // Tens of µm: ~0.03 px localisation at 2 m plus the calibration.
+            assert!(p.error_um.unwrap() < 150.0, "{p:?}");
+            let sigma = p.sigma_um.unwrap();
+            assert!(sigma > 1.0 && sigma < 100.0, "{sigma} µm");
+            assert!(p.corrected.as_ref().unwrap().error_um < 150.0);
+        }
+        // The calibrated cameras sit where the true ones are, to well
+        // under a millimetre over 2 m (the grid's tracker σ is 15 µm).
+        let truth = VirtualRig::new(settings.seed).stereo_system().truth;
+        for (cal, true_camera) in capture.calibrations.iter().zip(&truth) {
+            let posed = posed_in_object_frame(cal).unwrap();
+            let d = (posed.rig_from_camera.translation.vector
+                - true_camera.rig_from_camera.translation.vector)
+                .norm();
+            assert!(d < 1.0, "camera {d} mm from the truth");
+        }
+    }
+
+    #[test]
     fn bad_grid_noise_is_refused() {
         let settings = StereoSettings {
             grid_sigma_px: f64::NAN,
