@@ -13,6 +13,7 @@ pub mod lasercross;
 pub mod lasercross_screen;
 pub mod repeatability;
 pub mod seed_experiments;
+pub mod stereo_capture;
 pub mod targets;
 pub mod triangulate;
 
@@ -129,6 +130,10 @@ pub enum Command {
     /// Seed 001 §3.2–3.4 on the virtual stereo rig: calibration, 3D
     /// distance and 6D accuracy tables (README "seed-experiments").
     SeedExperiments(seed_experiments::SeedExperimentsArgs),
+    /// The Stereo panel's capture on the virtual IR stereo system:
+    /// calibration, matched and triangulated targets with σ and the
+    /// bias-corrected points (README "stereo-capture").
+    StereoCapture(stereo_capture::StereoCaptureArgs),
 }
 
 /// Reads an input file as text ([`crate::formats::read_text`]); a missing or
@@ -166,6 +171,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::LasercrossScreen(args) => lasercross_screen::run(args),
         Command::Handeye(args) => handeye::run(args),
         Command::SeedExperiments(args) => seed_experiments::run(args),
+        Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::HandeyeCapture(args) => handeye_capture::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),

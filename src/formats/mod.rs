@@ -16,6 +16,7 @@ pub mod lasercross_rig;
 pub mod measurement_csv;
 pub mod repeatability_report;
 pub mod station_csv;
+pub mod stereo_capture_report;
 pub mod text;
 
 pub use text::{read_text, ReadError};

@@ -15,6 +15,9 @@
 //!   warnings);
 //! - [`repeatability_run`]: the ISO 9283 pose test;
 //! - [`handeye_capture`]: the hand-eye capture, station by station;
+//! - [`stereo_capture`]: the IR stereo system's capture (calibrate,
+//!   locate, match, triangulate, remove the perspective bias);
+//! - [`seed_experiments`]: seed 001 §3.2–3.4 on the virtual stereo rig;
 //! - [`project_store`]: a record of a project file, appended and saved
 //!   atomically as samples arrive.
 
@@ -22,3 +25,5 @@ pub mod handeye_capture;
 pub mod job;
 pub mod project_store;
 pub mod repeatability_run;
+pub mod seed_experiments;
+pub mod stereo_capture;
