@@ -15,8 +15,18 @@
 //!   warnings);
 //! - [`repeatability_run`]: the ISO 9283 pose test;
 //! - [`project_store`]: a record of a project file, appended and saved
-//!   atomically as samples arrive.
+//!   atomically as samples arrive;
+//! - [`lasercross_capture`]: poses of the laser-cross fixture, their
+//!   crosses and their deviation from a reference;
+//! - [`screen_calibration`]: the laser-cross screens' maps from dot-grid
+//!   images;
+//! - [`cross_measurement`]: the laser cross in one image;
+//! - [`target_measurement`]: circular targets in one image.
 
+pub mod cross_measurement;
 pub mod job;
+pub mod lasercross_capture;
 pub mod project_store;
 pub mod repeatability_run;
+pub mod screen_calibration;
+pub mod target_measurement;
