@@ -4,8 +4,9 @@
 //! rejected outliers), both fitted centrelines, the cross centre, the tilt
 //! with its uncertainty, and the residuals along each line.
 //!
-//! All numbers come from `pipeline::stripe` (and `sim::stripe_render` for
-//! the demo image); this file arranges and draws them.
+//! All numbers come from [`crate::workflows::cross_measurement`] (the
+//! stripe pipeline, the errors against the drawn cross) and the demo image
+//! from the rig factory; this file arranges and draws them.
 
 use std::sync::Arc;
 
@@ -16,18 +17,37 @@ use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::Shape;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult, LineResult};
-use crate::sim::stripe_render::{render_cross, CrossScene, CrossTruth};
+use crate::pipeline::stripe::{CenterMethod, CrossResult, LineResult};
+use crate::sim::rig::TrueCross;
+use crate::workflows::cross_measurement::{
+    measure_cross, measure_virtual_cross, CrossErrors, CrossMeasurement,
+};
 use crate::workflows::job::JobError;
+
+/// The laser speckle contrast of the demo image with "speckle" ticked.
+const SPECKLE_CONTRAST: f64 = 0.25;
 
 /// What a finished job hands back.
 pub struct CrossOutcome {
     /// The image measured.
     pub image: Arc<GrayImage>,
     /// The exact cross, for a rendered image.
-    pub truth: Option<CrossTruth>,
+    pub truth: Option<TrueCross>,
     /// The measurement, or why there is none.
     pub result: Result<CrossResult, String>,
+    /// The measurement minus the truth, when both exist.
+    pub errors: Option<CrossErrors>,
+}
+
+impl CrossOutcome {
+    fn new(image: Arc<GrayImage>, m: CrossMeasurement) -> Self {
+        Self {
+            image,
+            truth: m.truth,
+            result: m.result,
+            errors: m.errors,
+        }
+    }
 }
 
 impl Presented for CrossOutcome {
@@ -66,23 +86,14 @@ impl Default for StripePanel {
 impl StripePanel {
     /// Renders the demo cross and measures it in the background.
     pub fn measure_demo(&mut self, repaint: impl Fn() + Send + Sync + 'static) {
-        let mut scene = CrossScene::typical(self.seed);
-        if self.speckle {
-            scene.sensor.speckle_contrast = 0.25;
-        }
-        let method = self.method;
+        let (seed, method) = (self.seed, self.method);
+        let speckle = self.speckle.then_some(SPECKLE_CONTRAST);
         self.measurement
             .spawn("Laser cross (virtual rig image)", repaint, move |ctx| {
-                ctx.progress(0.1, "rendering");
-                let image =
-                    Arc::new(render_cross(&scene).map_err(|e| JobError::Failed(e.to_string()))?);
-                ctx.progress(0.6, "finding the cross");
-                let result = measure(&image, method);
-                Ok(CrossOutcome {
-                    image,
-                    truth: Some(scene.truth()),
-                    result,
-                })
+                ctx.progress(0.1, "rendering and finding the cross");
+                let (image, m) = measure_virtual_cross(seed, speckle, method)
+                    .map_err(|e| JobError::Failed(e.to_string()))?;
+                Ok(CrossOutcome::new(Arc::new(image), m))
             });
     }
 
@@ -94,12 +105,8 @@ impl StripePanel {
     ) {
         let method = self.method;
         self.measurement.spawn("Laser cross", repaint, move |_| {
-            let result = measure(&image, method);
-            Ok(CrossOutcome {
-                image,
-                truth: None,
-                result,
-            })
+            let m = measure_cross(&image, method, None);
+            Ok(CrossOutcome::new(image, m))
         });
     }
 
@@ -185,32 +192,32 @@ impl StripePanel {
                     ui.monospace(truth.unwrap_or_default());
                     ui.end_row();
                 };
-                let t = outcome.truth;
-                row("", "measured ± 1σ".into(), t.map(|_| "error".into()));
+                let e = outcome.errors;
+                row("", "measured ± 1σ".into(), e.map(|_| "error".into()));
                 row(
                     "centre x (px)",
                     format!("{:.4} ± {:.4}", g.center_x_px, g.sigma_center_x_px),
-                    t.map(|t| format!("{:+.4}", g.center_x_px - t.center_x_px)),
+                    e.map(|e| format!("{:+.4}", e.center_x_px)),
                 );
                 row(
                     "centre y (px)",
                     format!("{:.4} ± {:.4}", g.center_y_px, g.sigma_center_y_px),
-                    t.map(|t| format!("{:+.4}", g.center_y_px - t.center_y_px)),
+                    e.map(|e| format!("{:+.4}", e.center_y_px)),
                 );
                 row(
                     "tilt (°)",
                     format!("{:.5} ± {:.5}", g.tilt_deg, g.sigma_tilt_deg),
-                    t.map(|t| format!("{:+.1}″", (g.tilt_deg - t.tilt_deg) * 3600.0)),
+                    e.map(|e| format!("{:+.1}″", e.tilt_arcsec)),
                 );
                 row(
                     "h line (° from +x)",
                     format!("{:.5} ± {:.5}", g.h_angle_deg, g.sigma_h_angle_deg),
-                    t.map(|t| format!("{:+.1}″", (g.h_angle_deg - t.h_angle_deg) * 3600.0)),
+                    e.map(|e| format!("{:+.1}″", e.h_angle_arcsec)),
                 );
                 row(
                     "v line (° from +y)",
                     format!("{:.5} ± {:.5}", g.v_angle_deg, g.sigma_v_angle_deg),
-                    t.map(|t| format!("{:+.1}″", (g.v_angle_deg - t.v_angle_deg) * 3600.0)),
+                    e.map(|e| format!("{:+.1}″", e.v_angle_arcsec)),
                 );
                 row(
                     "perpendicularity (″)",
@@ -238,14 +245,6 @@ impl StripePanel {
         residual_plot(ui, "h-residuals", "h line", &r.h_line, true);
         residual_plot(ui, "v-residuals", "v line", &r.v_line, false);
     }
-}
-
-fn measure(image: &GrayImage, method: CenterMethod) -> Result<CrossResult, String> {
-    let params = CrossParams {
-        method,
-        ..CrossParams::default()
-    };
-    find_cross(image, &params).map_err(|e| e.to_string())
 }
 
 const INLIER: Color32 = Color32::from_rgb(60, 220, 90);

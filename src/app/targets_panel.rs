@@ -5,7 +5,9 @@
 //! methods (centre differences per target, and the error against the
 //! renderer's truth for a virtual frame, like the seed's study).
 //!
-//! All numbers come from `pipeline::targets` and `sim::ellipse_render`.
+//! All numbers come from [`crate::workflows::target_measurement`] (the
+//! pipeline's locators, the error against the truth) and the virtual rig's
+//! frame from the rig factory; this file arranges and draws them.
 
 use std::sync::Arc;
 
@@ -15,20 +17,33 @@ use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::{OverlayLayer, Shape};
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::targets::{
-    locate_all_methods, locate_targets, Method, Params, TargetReport, ThresholdUsed,
-};
-use crate::sim::ellipse_render::{demo_target_frame, EllipseSpec};
+use crate::pipeline::targets::{Method, TargetReport, ThresholdUsed};
 use crate::workflows::job::JobError;
+use crate::workflows::target_measurement::{
+    measure_targets, measure_virtual_frame, TargetMeasurement,
+};
 
 /// What a finished job hands back.
 pub struct TargetsOutcome {
     /// The image measured.
     pub image: Arc<GrayImage>,
-    /// The rendered ellipses, for a virtual frame.
-    pub truth: Vec<EllipseSpec>,
     /// One report per method run (the selected one, or all six).
     pub reports: Vec<TargetReport>,
+    /// Per report, the RMS error against the renderer's truth (virtual frame).
+    pub truth_rms_px: Vec<Option<f64>>,
+    /// Whether the image came with the renderer's truth.
+    pub has_truth: bool,
+}
+
+impl TargetsOutcome {
+    fn new(image: Arc<GrayImage>, m: TargetMeasurement) -> Self {
+        Self {
+            image,
+            reports: m.reports,
+            truth_rms_px: m.truth_rms_px,
+            has_truth: m.has_truth,
+        }
+    }
 }
 
 impl TargetsOutcome {
@@ -71,31 +86,16 @@ impl Default for TargetsPanel {
     }
 }
 
-fn run(image: &GrayImage, method: Option<Method>) -> Result<Vec<TargetReport>, JobError> {
-    let params = Params::default();
-    match method {
-        Some(m) => locate_targets(image, m, &params).map(|r| vec![r]),
-        None => locate_all_methods(image, &params),
-    }
-    .map_err(|e| JobError::Failed(e.to_string()))
-}
-
 impl TargetsPanel {
     /// Renders a virtual-rig frame and locates its targets in the background.
     pub fn measure_demo(&mut self, repaint: impl Fn() + Send + Sync + 'static) {
         let (seed, method) = (self.seed, self.method);
         self.measurement
             .spawn("Targets (virtual frame)", repaint, move |ctx| {
-                ctx.progress(0.1, "rendering");
-                let (image, truth) =
-                    demo_target_frame(seed).map_err(|e| JobError::Failed(e.to_string()))?;
-                ctx.progress(0.7, "locating");
-                let reports = run(&image, method)?;
-                Ok(TargetsOutcome {
-                    image: Arc::new(image),
-                    truth,
-                    reports,
-                })
+                ctx.progress(0.1, "rendering and locating");
+                let (image, m) = measure_virtual_frame(seed, method)
+                    .map_err(|e| JobError::Failed(e.to_string()))?;
+                Ok(TargetsOutcome::new(Arc::new(image), m))
             });
     }
 
@@ -107,12 +107,9 @@ impl TargetsPanel {
     ) {
         let method = self.method;
         self.measurement.spawn("Targets", repaint, move |_| {
-            let reports = run(&image, method)?;
-            Ok(TargetsOutcome {
-                image,
-                truth: Vec::new(),
-                reports,
-            })
+            let m = measure_targets(&image, method, None)
+                .map_err(|e| JobError::Failed(e.to_string()))?;
+            Ok(TargetsOutcome::new(image, m))
         });
     }
 
@@ -248,12 +245,10 @@ fn comparison_ui(ui: &mut egui::Ui, outcome: &TargetsOutcome, main: &TargetRepor
                 ui.strong(r.method.name());
             }
             ui.end_row();
-            if !outcome.truth.is_empty() {
+            if outcome.has_truth {
                 ui.strong("RMS vs truth");
-                for r in &outcome.reports {
-                    ui.monospace(
-                        truth_rms(r, &outcome.truth).map_or("-".into(), |e| format!("{e:.4}")),
-                    );
+                for rms in &outcome.truth_rms_px {
+                    ui.monospace(rms.map_or("-".into(), |e| format!("{e:.4}")));
                 }
                 ui.end_row();
             }
@@ -272,25 +267,6 @@ fn comparison_ui(ui: &mut egui::Ui, outcome: &TargetsOutcome, main: &TargetRepor
                 ui.end_row();
             }
         });
-}
-
-/// RMS centre error (px) of the whole (non-partial) targets against the
-/// nearest rendered ellipse within 1 px.
-fn truth_rms(report: &TargetReport, truth: &[EllipseSpec]) -> Option<f64> {
-    let errors: Vec<f64> = report
-        .targets
-        .iter()
-        .filter(|t| t.partial.is_none())
-        .filter_map(|t| {
-            truth
-                .iter()
-                .map(|e| (e.x - t.x).hypot(e.y - t.y))
-                .min_by(f64::total_cmp)
-                .filter(|d| *d < 1.0)
-        })
-        .collect();
-    (!errors.is_empty())
-        .then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt())
 }
 
 fn overlays(report: Option<&TargetReport>) -> OverlayLayer {

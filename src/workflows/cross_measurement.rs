@@ -114,8 +114,9 @@ mod tests {
         // A saturated σ = 3 px stripe at noise 3 over ~1000 sections per
         // line: the centre to well below 0.01 px, the tilt to a few ″.
         assert!(e.center_x_px.abs() < 0.01 && e.center_y_px.abs() < 0.01, "{e:?}");
-        assert!(e.tilt_arcsec.abs() < 10.0, "{e:?}");
-        assert!(e.h_angle_arcsec.abs() < 10.0 && e.v_angle_arcsec.abs() < 10.0, "{e:?}");
+        // Seed 1: 0.0004 / −0.0006 px, tilt 0.24″, h 0.38″, v 0.10″.
+        assert!(e.tilt_arcsec.abs() < 2.0, "{e:?}");
+        assert!(e.h_angle_arcsec.abs() < 2.0 && e.v_angle_arcsec.abs() < 2.0, "{e:?}");
     }
 
     #[test]
@@ -123,7 +124,9 @@ mod tests {
         let (_, m) = measure_virtual_cross(1, Some(0.25), CenterMethod::default()).unwrap();
         let e = m.errors.expect("a cross and its truth");
         println!("{e:?}");
-        assert!(e.center_x_px.abs() < 0.1 && e.center_y_px.abs() < 0.1, "{e:?}");
+        // Seed 1 with 25 % speckle: 0.0036 / 0.0058 px, v line 17″.
+        assert!(e.center_x_px.abs() < 0.02 && e.center_y_px.abs() < 0.02, "{e:?}");
+        assert!(e.v_angle_arcsec.abs() < 60.0, "{e:?}");
     }
 
     #[test]

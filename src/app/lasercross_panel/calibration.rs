@@ -1,44 +1,28 @@
-//! "Calibrate screens": the virtual rig renders a dot-grid image on each
-//! of its three screens (through the screens' true cameras), a job
-//! calibrates each screen's `image_from_screen` from its image
-//! ([`crate::pipeline::lasercross::dot_grid`]), and the result replaces the
-//! believed map in the rig the measurement uses. The panel shows the RMS
-//! residual per screen, each dot's residual as a magnified vector over the
-//! dot-grid image, and (the virtual rig knows the truth) how far the
-//! believed map was from the true one before and after.
+//! "Calibrate screens": a job runs the screen-calibration session
+//! ([`crate::workflows::screen_calibration::calibrate_screens`]: each
+//! screen's camera images a dot-grid plate, its `image_from_screen` is
+//! calibrated from the image, and, the virtual rig knowing the truth, the
+//! believed and the calibrated map are compared with the true one), and
+//! the result replaces the believed map in the rig the measurement uses.
+//! The panel shows the RMS residual per screen, each dot's residual as a
+//! magnified vector over the dot-grid image, and the map errors before and
+//! after.
 
 use std::sync::Arc;
 
 use egui::Color32;
-use nalgebra::Vector2;
 
 use super::views::{binned, display_bin, to_display};
-use super::{LaserCrossPanel, ViewMode, SEED};
+use super::{LaserCrossPanel, ViewMode};
 use crate::app::camera_view::CameraView;
 use crate::app::overlay::Shape;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::dot_grid::{
-    calibrate_screen_from_image, DotGridCalibration, DotGridOptions, DotGridSpec,
-};
-use crate::pipeline::lasercross::image_from_screen::ImageFromScreen;
+use crate::pipeline::lasercross::dot_grid::{DotGridCalibration, DotGridOptions, DotGridSpec};
 use crate::pipeline::lasercross::ScreenId;
-use crate::sim::lasercross_rig::VirtualLaserCrossRig;
-use crate::sim::screen_dot_grid::{default_look, render_screen_dot_grid};
 use crate::workflows::job::{Job, JobError, JobState};
+use crate::workflows::screen_calibration::calibrate_screens;
 
-/// The magnification of the residual vectors: the largest 1-2-5 number
-/// that draws the RMS residual at most 0.4 pitches long.
-fn residual_scale(rms_px: f64, pitch_px: f64) -> f64 {
-    let target = 0.4 * pitch_px / rms_px.max(1e-9);
-    let decade = 10f64.powf(target.log10().floor());
-    [5.0, 2.0, 1.0]
-        .into_iter()
-        .map(|m| m * decade)
-        .find(|&v| v <= target)
-        .unwrap_or(decade)
-}
-
-/// One calibrated screen.
+/// One calibrated screen, as shown.
 #[derive(Clone)]
 pub struct CalibratedScreen {
     /// The pipeline's result (map, residuals, covariance, timing).
@@ -54,82 +38,6 @@ pub struct CalibratedScreen {
     pub after_um: f64,
     /// Residual vectors are drawn this many times their length.
     pub residual_scale: f64,
-}
-
-/// The largest difference between two maps over a screen's active area
-/// (`half_extent_mm`, a 2 mm raster), in µm on the screen: the pixel
-/// difference over the local scale of `truth`.
-fn map_difference_um(
-    a: &ImageFromScreen,
-    truth: &ImageFromScreen,
-    half_extent_mm: [f64; 2],
-) -> f64 {
-    let mut worst = 0.0f64;
-    let steps = |h: f64| (h / 2.0).floor() as i32;
-    for i in -steps(half_extent_mm[0])..=steps(half_extent_mm[0]) {
-        for j in -steps(half_extent_mm[1])..=steps(half_extent_mm[1]) {
-            let s = Vector2::new(2.0 * i as f64, 2.0 * j as f64);
-            let (Some(x), Some((t, jac))) = (a.image_from_screen(s), truth.map_with_jacobian(s))
-            else {
-                continue;
-            };
-            if let Some(inv) = jac.try_inverse() {
-                worst = worst.max((inv * (x - t)).norm() * 1000.0);
-            }
-        }
-    }
-    worst
-}
-
-/// The job: render, calibrate and compare every screen.
-fn calibrate_screens(
-    rig: &VirtualLaserCrossRig,
-    max_side: usize,
-    ctx: &crate::workflows::job::JobContext,
-) -> Result<[CalibratedScreen; 3], JobError> {
-    let spec = DotGridSpec::default();
-    let mut out = Vec::with_capacity(3);
-    for id in ScreenId::ALL {
-        ctx.checkpoint()?;
-        let i = id.index();
-        ctx.progress(
-            i as f32 / 3.0,
-            format!("screen {id}: rendering the dot grid"),
-        );
-        let grid = render_screen_dot_grid(rig, id, &spec, &default_look(), SEED)
-            .map_err(|e| JobError::Failed(format!("screen {id}: {e}")))?;
-        ctx.checkpoint()?;
-        ctx.progress((i as f32 + 0.5) / 3.0, format!("screen {id}: calibrating"));
-        let result = calibrate_screen_from_image(&grid.image, &spec, &DotGridOptions::default())
-            .map_err(|e| JobError::Failed(format!("screen {id}: {e}")))?;
-        let screen = &rig.truth.screens[i];
-        let truth = &screen.image_from_screen;
-        let believed = &rig.nominal.screens[i].image_from_screen;
-        let before_um = map_difference_um(believed, truth, screen.half_extent_mm);
-        let after_um = map_difference_um(
-            &result.calibration.image_from_screen,
-            truth,
-            screen.half_extent_mm,
-        );
-        let bin = display_bin(grid.image.width().max(grid.image.height()), max_side);
-        let image = Arc::new(grid.image);
-        let display = binned(&image, bin).map_or(image, Arc::new);
-        let map = &result.calibration.image_from_screen;
-        let pitch_px = map
-            .map_with_jacobian(Vector2::zeros())
-            .map_or(1.0, |(_, j)| j.determinant().abs().sqrt() * spec.pitch_mm);
-        let residual_scale = residual_scale(result.calibration.rms_px, pitch_px);
-        out.push(CalibratedScreen {
-            result,
-            display,
-            display_bin: bin,
-            before_um,
-            after_um,
-            residual_scale,
-        });
-    }
-    out.try_into()
-        .map_err(|_| JobError::Failed("three screens expected".into()))
 }
 
 /// The dot-grid view of one screen: the image, every dot's residual as a
@@ -170,7 +78,24 @@ impl LaserCrossPanel {
         }
         let max_side = self.max_texture_side;
         self.calibration = Some(Job::spawn("screen calibration", notify, move |ctx| {
-            calibrate_screens(&rig, max_side, ctx)
+            let screens = calibrate_screens(
+                &rig,
+                &DotGridSpec::default(),
+                &DotGridOptions::default(),
+                ctx,
+            )?;
+            Ok(screens.map(|s| {
+                let bin = display_bin(s.image.width().max(s.image.height()), max_side);
+                let display = binned(&s.image, bin).map_or(s.image, Arc::new);
+                CalibratedScreen {
+                    result: s.calibration.result,
+                    display,
+                    display_bin: bin,
+                    before_um: s.before_um,
+                    after_um: s.after_um,
+                    residual_scale: s.calibration.residual_scale,
+                }
+            }))
         }));
     }
 
@@ -215,8 +140,7 @@ impl LaserCrossPanel {
         if let Some(rig) = &mut self.rig {
             for id in ScreenId::ALL {
                 let i = id.index();
-                rig.nominal.screens[i].image_from_screen =
-                    screens[i].result.calibration.image_from_screen.clone();
+                rig.set_believed_map(id, screens[i].result.calibration.image_from_screen.clone());
                 show_grid(&mut self.grid_views[i], &screens[i]);
             }
         }

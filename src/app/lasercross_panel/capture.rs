@@ -1,6 +1,8 @@
-//! Capturing and streaming poses of the virtual rig: rendering and the
-//! cross search run in jobs, the inverse against the reference on the UI
-//! thread (well under a millisecond).
+//! Capturing and streaming poses of the virtual rig: grabbing the three
+//! cameras and the cross search run in jobs
+//! ([`crate::workflows::lasercross_capture::capture_visit`]), the inverse
+//! against the reference on the UI thread (well under a millisecond,
+//! [`crate::workflows::lasercross_capture::measure_sample`]).
 
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::Arc;
@@ -9,45 +11,38 @@ use std::time::Duration;
 use egui::Color32;
 
 use super::views::{binned, display_bin, push_cross_overlays, to_display};
-use super::{Frame, LaserCrossPanel, Sample, Stream, HISTORY_LEN, SEED};
-use crate::pipeline::lasercross::chain::{deviation_from_found, find_crosses, ChainOptions};
+use super::{Frame, LaserCrossPanel, Stream, HISTORY_LEN};
+use crate::devices::CameraSource;
+use crate::pipeline::lasercross::chain::ChainOptions;
 use crate::pipeline::lasercross::ScreenId;
-use crate::sim::lasercross_images::{render_rig_images, true_deviation, CrossLook, PoseScatter};
-use crate::sim::lasercross_rig::VirtualLaserCrossRig;
+use crate::sim::rig::VirtualLaserCross;
 use crate::workflows::job::{Job, JobError, JobState};
+use crate::workflows::lasercross_capture::{capture_visit, measure_sample};
 
-/// Renders and searches one visit of the trajectory.
+/// Grabs and searches one visit of the trajectory, and bins its images
+/// for display.
 fn capture_frame(
-    rig: &VirtualLaserCrossRig,
-    look: &CrossLook,
+    rig: &VirtualLaserCross,
+    cameras: &mut [Box<dyn CameraSource>; 3],
     options: &ChainOptions,
-    scatter: &PoseScatter,
     index: u64,
     max_side: usize,
 ) -> Result<Frame, JobError> {
-    let pose = scatter.pose(index);
-    let images = render_rig_images(
-        rig,
-        &pose,
-        look,
-        SEED.wrapping_mul(1000).wrapping_add(index),
-    )
-    .map_err(|e| JobError::Failed(e.to_string()))?;
-    let found = find_crosses(images.images.each_ref(), options)
+    let pose = capture_visit(rig, cameras, options, index)
         .map_err(|e| JobError::Failed(e.to_string()))?;
-    let images = images.images.map(Arc::new);
-    let largest = images
+    let largest = pose
+        .images
         .iter()
         .map(|i| i.width().max(i.height()))
         .max()
         .unwrap_or(1);
     let bin = display_bin(largest, max_side);
-    let display = images.clone().map(|i| binned(&i, bin).map_or(i, Arc::new));
+    let display = pose
+        .images
+        .clone()
+        .map(|i| binned(&i, bin).map_or(i, Arc::new));
     Ok(Frame {
-        index,
-        true_pose: pose,
-        images,
-        found,
+        pose,
         display,
         display_bin: bin,
     })
@@ -63,16 +58,17 @@ impl LaserCrossPanel {
             return;
         }
         self.started = true;
-        let (look, options, scatter) = (self.look, self.options, self.scatter);
+        let options = self.options;
         let max_side = self.max_texture_side;
         let first = self.next_index;
         self.next_index += 2;
         self.capture = Some(Job::spawn("laser-cross capture", notify, move |ctx| {
+            let mut cameras = rig.cameras();
             ctx.progress(0.0, "rendering and measuring the reference pose");
-            let reference = capture_frame(&rig, &look, &options, &scatter, first, max_side)?;
+            let reference = capture_frame(&rig, &mut cameras, &options, first, max_side)?;
             ctx.checkpoint()?;
             ctx.progress(0.5, "rendering and measuring the current pose");
-            let current = capture_frame(&rig, &look, &options, &scatter, first + 1, max_side)?;
+            let current = capture_frame(&rig, &mut cameras, &options, first + 1, max_side)?;
             Ok((reference, current))
         }));
     }
@@ -85,15 +81,16 @@ impl LaserCrossPanel {
         if self.is_busy() || self.reference.is_none() {
             return;
         }
-        let (look, options, scatter) = (self.look, self.options, self.scatter);
+        let options = self.options;
         let max_side = self.max_texture_side;
         let first = self.next_index;
         let (tx, rx) = mpsc::channel();
         let job = Job::spawn("laser-cross stream", notify, move |ctx| {
+            let mut cameras = rig.cameras();
             let mut index = first;
             loop {
                 ctx.checkpoint()?;
-                let frame = capture_frame(&rig, &look, &options, &scatter, index, max_side)?;
+                let frame = capture_frame(&rig, &mut cameras, &options, index, max_side)?;
                 if tx.send(frame).is_err() {
                     // The panel is gone: nobody wants more frames.
                     return Ok(());
@@ -166,19 +163,12 @@ impl LaserCrossPanel {
 
     /// Measures a frame against the reference and shows it.
     pub(super) fn apply_frame(&mut self, frame: Frame) {
-        self.next_index = self.next_index.max(frame.index + 1);
+        self.next_index = self.next_index.max(frame.pose.index + 1);
         let (Some(rig), Some(reference)) = (&self.rig, &self.reference) else {
             return;
         };
-        match deviation_from_found(&rig.nominal, &reference.found, &frame.found, &self.options) {
-            Ok(measurement) => {
-                let (t, r) = true_deviation(&reference.true_pose, &frame.true_pose);
-                let sample = Sample {
-                    index: frame.index,
-                    measurement,
-                    true_translation_mm: t,
-                    true_rotation_deg: r,
-                };
+        match measure_sample(rig.believed(), &reference.pose, &frame.pose, &self.options) {
+            Ok(sample) => {
                 self.history.push_back(sample.clone());
                 while self.history.len() > HISTORY_LEN {
                     self.history.pop_front();
@@ -194,13 +184,13 @@ impl LaserCrossPanel {
             let bin = frame.display_bin;
             view.set_image(frame.display[i].clone());
             view.overlays.items.clear();
-            let reference_center = reference.found.results[i].geometry;
+            let reference_center = reference.pose.found.results[i].geometry;
             view.overlays.point(
                 to_display(reference_center.center_x_px, bin),
                 to_display(reference_center.center_y_px, bin),
                 Color32::from_rgb(255, 150, 40),
             );
-            push_cross_overlays(view, &frame.found.results[i], bin);
+            push_cross_overlays(view, &frame.pose.found.results[i], bin);
         }
         self.latest_frame = Some(frame);
     }

@@ -5,13 +5,16 @@
 //! of the six components while the virtual robot returns to a taught pose
 //! again and again.
 //!
-//! Every number comes from the pipeline ([`crate::pipeline::lasercross::chain`])
-//! or the virtual rig ([`crate::sim::lasercross_images`]). Rendering and
-//! the cross search (three 5 MP images per pose) run in jobs; only the
-//! inverse (well under a millisecond) runs on the UI thread, so that
-//! "Set reference pose" takes effect at once, also while streaming.
-//! "Calibrate screens" calibrates the three cameras' maps from rendered
-//! dot-grid images in a job and stores them in the rig.
+//! Every number comes from the workflows
+//! ([`crate::workflows::lasercross_capture`]: frames → crosses → deviation;
+//! [`crate::workflows::screen_calibration`]: the dot-grid maps), the
+//! devices from the rig factory ([`crate::sim::rig::VirtualLaserCross`]:
+//! the fixture and its three cameras). Grabbing and the cross search (three
+//! 5 MP images per pose) run in jobs; only the inverse (well under a
+//! millisecond) runs on the UI thread, so that "Set reference pose" takes
+//! effect at once, also while streaming. "Calibrate screens" calibrates the
+//! three cameras' maps from dot-grid images in a job and stores them in
+//! the rig.
 //!
 //! One file per concern: `capture.rs` (jobs: capture, stream, measure),
 //! `views.rs` (the three camera views and their overlays), `readout.rs`
@@ -29,51 +32,33 @@ use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 
 use egui::Color32;
-use nalgebra::Isometry3;
 
 use super::camera_view::CameraView;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::chain::{ChainMeasurement, ChainOptions, FoundCrosses};
-use crate::sim::lasercross_images::{CrossLook, PoseScatter};
-use crate::sim::lasercross_rig::VirtualLaserCrossRig;
+use crate::pipeline::lasercross::chain::{ChainOptions, FoundCrosses};
+use crate::sim::rig::{VirtualLaserCross, VirtualRig};
 use crate::workflows::job::Job;
+use crate::workflows::lasercross_capture::CapturedPose;
 
 pub use calibration::CalibratedScreen;
+/// One measured sample: a frame against the reference.
+pub use crate::workflows::lasercross_capture::DeviationSample as Sample;
 
 /// Samples kept in the rolling plot.
 pub const HISTORY_LEN: usize = 120;
 /// Seed of the virtual rig, its trajectory and its image noise.
 const SEED: u64 = 7;
 
-/// One pose as the cameras saw it.
+/// One pose as the cameras saw it, with its images as shown.
 #[derive(Clone)]
 pub struct Frame {
-    /// Visit number along the trajectory.
-    pub index: u64,
-    /// The actual fixture pose (ground truth of the virtual rig).
-    pub true_pose: Isometry3<f64>,
-    /// The images of screens k, p, q.
-    pub images: [Arc<GrayImage>; 3],
-    /// The crosses found in them.
-    pub found: FoundCrosses,
+    /// The pose: visit number, true pose, images, crosses found.
+    pub pose: CapturedPose,
     /// The images as shown: binned by `display_bin` when a camera image is
     /// larger than the GPU's largest texture.
     pub display: [Arc<GrayImage>; 3],
     /// The display binning factor (1 = full resolution).
     pub display_bin: u32,
-}
-
-/// One measured sample: a frame against the reference.
-#[derive(Clone)]
-pub struct Sample {
-    /// The frame's visit number.
-    pub index: u64,
-    /// The chain's result (deviation with uncertainties, timing).
-    pub measurement: ChainMeasurement,
-    /// The true deviation (mm, deg) from the virtual rig.
-    pub true_translation_mm: [f64; 3],
-    /// The true rotation deviation (deg).
-    pub true_rotation_deg: [f64; 3],
 }
 
 /// What the three camera views show.
@@ -92,12 +77,10 @@ struct Stream {
 
 /// The panel's state.
 pub struct LaserCrossPanel {
-    rig: Option<VirtualLaserCrossRig>,
+    rig: Option<VirtualLaserCross>,
     /// Why there is no rig, or the last failure.
     pub error: Option<String>,
-    look: CrossLook,
     options: ChainOptions,
-    scatter: PoseScatter,
     views: [CameraView; 3],
     /// The reference frame.
     pub reference: Option<Frame>,
@@ -126,16 +109,14 @@ pub struct LaserCrossPanel {
 
 impl Default for LaserCrossPanel {
     fn default() -> Self {
-        let (rig, error) = match VirtualLaserCrossRig::typical(SEED) {
+        let (rig, error) = match VirtualRig::new(SEED).laser_cross() {
             Ok(r) => (Some(r), None),
-            Err(e) => (None, Some(format!("virtual rig: {e}"))),
+            Err(e) => (None, Some(e.to_string())),
         };
         Self {
             rig,
             error,
-            look: CrossLook::default(),
             options: ChainOptions::default(),
-            scatter: PoseScatter::typical(SEED),
             views: Default::default(),
             reference: None,
             latest_frame: None,
@@ -276,7 +257,7 @@ impl LaserCrossPanel {
                 self.history.len()
             ));
             if let Some(r) = &self.reference {
-                ui.label(format!("reference: pose {}", r.index));
+                ui.label(format!("reference: pose {}", r.pose.index));
             }
         });
         if let Some(e) = &self.error {

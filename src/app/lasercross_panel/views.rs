@@ -163,7 +163,7 @@ impl LaserCrossPanel {
         let Some(frame) = &self.latest_frame else {
             return "no image yet".into();
         };
-        let g = &frame.found.results[id.index()].geometry;
+        let g = &frame.pose.found.results[id.index()].geometry;
         format!(
             "centre ({:.3}, {:.3}) px, fit σ ({:.4}, {:.4}) px; h {:.4}°, v {:.4}°",
             g.center_x_px,
