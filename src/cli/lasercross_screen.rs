@@ -1,7 +1,9 @@
 //! `poselab lasercross-screen RIG.ron --screen k|p|q IMAGE --pitch-mm P
 //! [--write] --format json`: one screen's `image_from_screen` (homography
 //! with lens distortion) from a camera image of a dot grid
-//! ([`crate::pipeline::lasercross::dot_grid`]).
+//! ([`crate::pipeline::lasercross::dot_grid`]), through the same step as
+//! the workbench's "Calibrate screens"
+//! ([`crate::workflows::screen_calibration::calibrate_screen_image`]).
 //!
 //! The grid: bright dots of `--dot-diameter-mm` (default 0.4 pitches) at
 //! `--pitch-mm`, with three markers of `--marker-diameter-mm` (default 0.6
@@ -46,13 +48,12 @@ use std::time::Instant;
 
 use super::{CliError, OutputFormat};
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::dot_grid::{
-    calibrate_screen_from_image, DotGridCalibration, DotGridOptions, DotGridSpec,
-};
+use crate::pipeline::lasercross::dot_grid::{DotGridCalibration, DotGridOptions, DotGridSpec};
 use crate::pipeline::lasercross::rig::LaserCrossRig;
 use crate::pipeline::lasercross::ScreenId;
 use crate::pipeline::targets::Method;
 use crate::project::save_text_atomically;
+use crate::workflows::screen_calibration::{calibrate_screen_image, ScreenCalibrationError};
 
 /// The screen argument.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -236,8 +237,14 @@ pub fn run(args: &LaserCrossScreenArgs) -> Result<(), CliError> {
         ..DotGridOptions::default()
     };
     options.calibration.fit_k3 = args.fit_k3;
-    let mut cal = calibrate_screen_from_image(&image, &spec, &options)
-        .map_err(|e| CliError::bad_input(format!("screen {screen}: {image_name}: {e}")))?;
+    let mut cal = calibrate_screen_image(screen, &image, &spec, &options)
+        .map_err(|e| match e {
+            ScreenCalibrationError::Calibration { source, .. } => {
+                CliError::bad_input(format!("screen {screen}: {image_name}: {source}"))
+            }
+            other => CliError::bad_input(format!("{image_name}: {other}")),
+        })?
+        .result;
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
     let camera = &rig.screens[screen.index()].image_from_screen;
     let size_differs = (camera.width_px, camera.height_px) != (image.width(), image.height());

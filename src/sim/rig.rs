@@ -427,7 +427,10 @@ impl VirtualRig {
     /// The demo laser-cross image of the rig's seed: a saturated 8-bit
     /// 1280x960 cross near the image centre; `speckle_contrast` replaces
     /// the scene's laser speckle (relative rms gain) where given.
-    pub fn cross_image(&self, speckle_contrast: Option<f64>) -> Result<CrossImage, VirtualSourceError> {
+    pub fn cross_image(
+        &self,
+        speckle_contrast: Option<f64>,
+    ) -> Result<CrossImage, VirtualSourceError> {
         let mut scene = CrossScene::typical(self.seed);
         if let Some(c) = speckle_contrast {
             scene.sensor.speckle_contrast = c;
@@ -499,7 +502,9 @@ struct FixtureVisit {
 
 fn lock_visit(visit: &Mutex<FixtureVisit>) -> FixtureVisit {
     // The state is one plain value, consistent after any completed write.
-    *visit.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    *visit
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// The virtual laser-cross rig: the fixture (moved visit by visit), the
@@ -682,12 +687,17 @@ impl CameraSource for DotGridCamera {
     }
 
     fn grab(&mut self) -> Result<Frame, CameraError> {
-        let grid =
-            render_screen_dot_grid(&self.rig, self.screen, &self.spec, &default_look(), self.seed)
-                .map_err(|e| CameraError::Acquisition {
-                    camera: camera_name(self.screen),
-                    message: e.to_string(),
-                })?;
+        let grid = render_screen_dot_grid(
+            &self.rig,
+            self.screen,
+            &self.spec,
+            &default_look(),
+            self.seed,
+        )
+        .map_err(|e| CameraError::Acquisition {
+            camera: camera_name(self.screen),
+            message: e.to_string(),
+        })?;
         Ok(Frame {
             image: grid.image,
             timestamp_s: 0.0,

@@ -113,10 +113,16 @@ mod tests {
         println!("{e:?}");
         // A saturated σ = 3 px stripe at noise 3 over ~1000 sections per
         // line: the centre to well below 0.01 px, the tilt to a few ″.
-        assert!(e.center_x_px.abs() < 0.01 && e.center_y_px.abs() < 0.01, "{e:?}");
+        assert!(
+            e.center_x_px.abs() < 0.01 && e.center_y_px.abs() < 0.01,
+            "{e:?}"
+        );
         // Seed 1: 0.0004 / −0.0006 px, tilt 0.24″, h 0.38″, v 0.10″.
         assert!(e.tilt_arcsec.abs() < 2.0, "{e:?}");
-        assert!(e.h_angle_arcsec.abs() < 2.0 && e.v_angle_arcsec.abs() < 2.0, "{e:?}");
+        assert!(
+            e.h_angle_arcsec.abs() < 2.0 && e.v_angle_arcsec.abs() < 2.0,
+            "{e:?}"
+        );
     }
 
     #[test]
@@ -125,7 +131,10 @@ mod tests {
         let e = m.errors.expect("a cross and its truth");
         println!("{e:?}");
         // Seed 1 with 25 % speckle: 0.0036 / 0.0058 px, v line 17″.
-        assert!(e.center_x_px.abs() < 0.02 && e.center_y_px.abs() < 0.02, "{e:?}");
+        assert!(
+            e.center_x_px.abs() < 0.02 && e.center_y_px.abs() < 0.02,
+            "{e:?}"
+        );
         assert!(e.v_angle_arcsec.abs() < 60.0, "{e:?}");
     }
 

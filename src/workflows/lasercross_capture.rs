@@ -90,7 +90,11 @@ pub fn grab_crosses(
             .collect();
         handles
             .into_iter()
-            .map(|h| h.join().map_err(|_| CaptureError::CameraThread)?.map_err(CaptureError::from))
+            .map(|h| {
+                h.join()
+                    .map_err(|_| CaptureError::CameraThread)?
+                    .map_err(CaptureError::from)
+            })
             .collect::<Result<Vec<_>, _>>()
     })?;
     let images: Vec<GrayImage> = frames.into_iter().map(|f| f.image).collect();
@@ -162,7 +166,11 @@ mod tests {
             assert!(e_um.abs() < 1.0 && e_as.abs() < 1.0, "{e_um} µm, {e_as}″");
         }
         // The true motion between two visits is a few µm and arc-seconds.
-        let t = s.true_translation_mm.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let t = s
+            .true_translation_mm
+            .iter()
+            .map(|v| v.abs())
+            .fold(0.0, f64::max);
         assert!(t > 1e-4 && t < 0.03, "{t} mm");
         // The same visit gives the same frames.
         let again = capture_visit(&fixture, &mut cameras, &options, 1).unwrap();
@@ -210,11 +218,13 @@ mod tests {
     #[test]
     fn a_camera_without_a_frame_or_a_frame_without_a_cross_is_an_error() {
         let options = ChainOptions::default();
-        let mut broken: [Box<dyn CameraSource>; 3] = [Box::new(Blank), Box::new(Broken), Box::new(Blank)];
+        let mut broken: [Box<dyn CameraSource>; 3] =
+            [Box::new(Blank), Box::new(Broken), Box::new(Blank)];
         let e = grab_crosses(&mut broken, &options).unwrap_err();
         assert!(matches!(e, CaptureError::Camera(_)), "{e}");
         assert!(e.to_string().contains("unplugged"), "{e}");
-        let mut blank: [Box<dyn CameraSource>; 3] = [Box::new(Blank), Box::new(Blank), Box::new(Blank)];
+        let mut blank: [Box<dyn CameraSource>; 3] =
+            [Box::new(Blank), Box::new(Blank), Box::new(Blank)];
         let e = grab_crosses(&mut blank, &options).unwrap_err();
         assert!(matches!(e, CaptureError::Chain(_)), "{e}");
     }

@@ -108,7 +108,11 @@ pub struct CalibratedScreen {
 /// and `pitch_px` below 1e-9 px or not finite are taken as 1e-9 px and
 /// 1 px.
 pub fn residual_scale(rms_px: f64, pitch_px: f64) -> f64 {
-    let rms = if rms_px.is_finite() { rms_px.max(1e-9) } else { 1e-9 };
+    let rms = if rms_px.is_finite() {
+        rms_px.max(1e-9)
+    } else {
+        1e-9
+    };
     let pitch = if pitch_px.is_finite() && pitch_px > 1e-9 {
         pitch_px
     } else {
@@ -205,7 +209,10 @@ pub fn calibrate_screens(
             .grab()
             .map_err(|source| ScreenCalibrationError::Camera { screen, source })?;
         ctx.checkpoint().map_err(cancelled)?;
-        ctx.progress((i as f32 + 0.5) / 3.0, format!("screen {screen}: calibrating"));
+        ctx.progress(
+            (i as f32 + 0.5) / 3.0,
+            format!("screen {screen}: calibrating"),
+        );
         let calibration = calibrate_screen_image(screen, &frame.image, spec, options)?;
         let (truth, half_extent_mm) = rig.true_map(screen);
         let believed = &rig.believed().screens[i].image_from_screen;
@@ -280,7 +287,12 @@ mod tests {
         assert_eq!(residual_scale(0.01, 100.0), 2000.0);
         assert_eq!(residual_scale(0.02, 100.0), 2000.0);
         assert_eq!(residual_scale(0.04, 100.0), 1000.0);
-        for (rms, pitch) in [(0.0, 100.0), (f64::NAN, 100.0), (0.01, f64::NAN), (0.01, 0.0)] {
+        for (rms, pitch) in [
+            (0.0, 100.0),
+            (f64::NAN, 100.0),
+            (0.01, f64::NAN),
+            (0.01, 0.0),
+        ] {
             let s = residual_scale(rms, pitch);
             assert!(s.is_finite() && s > 0.0, "{rms} {pitch}: {s}");
         }
@@ -296,7 +308,10 @@ mod tests {
             &DotGridOptions::default(),
         )
         .unwrap_err();
-        assert!(matches!(e, ScreenCalibrationError::Calibration { .. }), "{e}");
+        assert!(
+            matches!(e, ScreenCalibrationError::Calibration { .. }),
+            "{e}"
+        );
         assert!(e.to_string().starts_with("screen p"), "{e}");
     }
 
@@ -307,10 +322,21 @@ mod tests {
             pitch_mm: 0.0,
             ..DotGridSpec::default()
         };
-        let e = calibrate_screens(&rig, &bad, &DotGridOptions::default(), &JobContext::foreground())
-            .unwrap_err();
+        let e = calibrate_screens(
+            &rig,
+            &bad,
+            &DotGridOptions::default(),
+            &JobContext::foreground(),
+        )
+        .unwrap_err();
         assert!(
-            matches!(e, ScreenCalibrationError::Camera { screen: ScreenId::K, .. }),
+            matches!(
+                e,
+                ScreenCalibrationError::Camera {
+                    screen: ScreenId::K,
+                    ..
+                }
+            ),
             "{e}"
         );
     }

@@ -28,8 +28,8 @@ fn capture_frame(
     index: u64,
     max_side: usize,
 ) -> Result<Frame, JobError> {
-    let pose = capture_visit(rig, cameras, options, index)
-        .map_err(|e| JobError::Failed(e.to_string()))?;
+    let pose =
+        capture_visit(rig, cameras, options, index).map_err(|e| JobError::Failed(e.to_string()))?;
     let largest = pose
         .images
         .iter()

@@ -35,14 +35,14 @@ use egui::Color32;
 
 use super::camera_view::CameraView;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::chain::{ChainOptions, FoundCrosses};
+use crate::pipeline::lasercross::chain::ChainOptions;
 use crate::sim::rig::{VirtualLaserCross, VirtualRig};
 use crate::workflows::job::Job;
 use crate::workflows::lasercross_capture::CapturedPose;
 
-pub use calibration::CalibratedScreen;
 /// One measured sample: a frame against the reference.
 pub use crate::workflows::lasercross_capture::DeviationSample as Sample;
+pub use calibration::CalibratedScreen;
 
 /// Samples kept in the rolling plot.
 pub const HISTORY_LEN: usize = 120;
