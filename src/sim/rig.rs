@@ -706,3 +706,74 @@ impl CameraSource for DotGridCamera {
         })
     }
 }
+
+#[cfg(test)]
+mod image_source_tests {
+    use super::*;
+    use crate::sim::lasercross_images::render_rig_images;
+
+    #[test]
+    fn the_cameras_render_the_images_the_workbench_always_rendered() {
+        let fixture = VirtualRig::new(7).laser_cross().unwrap();
+        let pose = fixture.move_to_visit(3);
+        assert_eq!(pose, PoseScatter::typical(7).pose(3));
+        let mut cameras = fixture.cameras();
+        let frames: Vec<Frame> = cameras.iter_mut().map(|c| c.grab().unwrap()).collect();
+        let rig = VirtualLaserCrossRig::typical(7).unwrap();
+        let before = render_rig_images(&rig, &pose, &CrossLook::default(), 7 * 1000 + 3).unwrap();
+        for (frame, image) in frames.iter().zip(&before.images) {
+            assert_eq!(&frame.image, image);
+            assert_eq!(frame.timestamp_s, 3.0);
+        }
+        let info = cameras[1].info();
+        assert_eq!((info.width, info.height), (image_size(&before.images[1])));
+        assert_eq!(info.name, "virtual camera p (Y beam)");
+        // A clone is a separate fixture: moving it leaves the original.
+        let other = fixture.clone();
+        other.move_to_visit(9);
+        assert_eq!(cameras[0].grab().unwrap().image, before.images[0]);
+    }
+
+    fn image_size(image: &GrayImage) -> (u32, u32) {
+        (image.width(), image.height())
+    }
+
+    #[test]
+    fn the_dot_grid_camera_and_the_demo_frames_are_the_renderers_own() {
+        let fixture = VirtualRig::new(7).laser_cross().unwrap();
+        let spec = DotGridSpec::default();
+        let grabbed = fixture
+            .dot_grid_camera(ScreenId::Q, &spec)
+            .grab()
+            .unwrap()
+            .image;
+        let rig = VirtualLaserCrossRig::typical(7).unwrap();
+        let direct = render_screen_dot_grid(&rig, ScreenId::Q, &spec, &default_look(), 7).unwrap();
+        assert_eq!(grabbed, direct.image);
+        let frame = VirtualRig::new(1).target_frame().unwrap();
+        let (image, ellipses) = demo_target_frame(1).unwrap();
+        assert_eq!(frame.image, image);
+        assert_eq!(frame.targets.len(), ellipses.len());
+        assert_eq!(frame.targets[4].center_x_px, ellipses[4].x);
+        let cross = VirtualRig::new(1).cross_image(None).unwrap();
+        let scene = CrossScene::typical(1);
+        assert_eq!(cross.image, render_cross(&scene).unwrap());
+        assert_eq!(cross.truth.center_y_px, scene.truth().center_y_px);
+    }
+
+    #[test]
+    fn bad_render_settings_are_errors() {
+        let e = VirtualRig::new(1).cross_image(Some(-1.0)).unwrap_err();
+        assert!(matches!(e, VirtualSourceError::Render(_)), "{e}");
+        let fixture = VirtualRig::new(7).laser_cross().unwrap();
+        let bad = DotGridSpec {
+            pitch_mm: f64::NAN,
+            ..DotGridSpec::default()
+        };
+        let e = fixture
+            .dot_grid_camera(ScreenId::K, &bad)
+            .grab()
+            .unwrap_err();
+        assert!(e.to_string().contains("virtual camera k"), "{e}");
+    }
+}
