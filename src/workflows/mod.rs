@@ -19,11 +19,21 @@
 //!   locate, match, triangulate, remove the perspective bias);
 //! - [`seed_experiments`]: seed 001 §3.2–3.4 on the virtual stereo rig;
 //! - [`project_store`]: a record of a project file, appended and saved
-//!   atomically as samples arrive.
+//!   atomically as samples arrive;
+//! - [`lasercross_capture`]: poses of the laser-cross fixture, their
+//!   crosses and their deviation from a reference;
+//! - [`screen_calibration`]: the laser-cross screens' maps from dot-grid
+//!   images;
+//! - [`cross_measurement`]: the laser cross in one image;
+//! - [`target_measurement`]: circular targets in one image.
 
+pub mod cross_measurement;
 pub mod handeye_capture;
 pub mod job;
+pub mod lasercross_capture;
 pub mod project_store;
 pub mod repeatability_run;
+pub mod screen_calibration;
 pub mod seed_experiments;
 pub mod stereo_capture;
+pub mod target_measurement;
