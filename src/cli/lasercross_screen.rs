@@ -50,7 +50,6 @@ use super::{CliError, OutputFormat};
 use crate::formats::lasercross_rig::{parse_rig, write_rig};
 use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::dot_grid::{DotGridCalibration, DotGridOptions, DotGridSpec};
-use crate::pipeline::lasercross::rig::LaserCrossRig;
 use crate::pipeline::lasercross::ScreenId;
 use crate::pipeline::targets::Method;
 use crate::project::save_text_atomically;
