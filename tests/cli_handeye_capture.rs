@@ -47,7 +47,11 @@ fn the_capture_matches_the_wizards_session_and_its_table_solves_to_the_same_x() 
 
     // The wizard's session with the same settings (its defaults).
     let cell = VirtualRig::new(3)
-        .handeye_cell("ABB IRB 2600", HandEyeTool::SpindleTarget, HandEyeInstrument::VirtualStereo)
+        .handeye_cell(
+            "ABB IRB 2600",
+            HandEyeTool::SpindleTarget,
+            HandEyeInstrument::VirtualStereo,
+        )
         .unwrap();
     let plan = HandEyePlan {
         count: 16,

@@ -36,7 +36,16 @@ fn a_pose_meter_run_prints_the_iso_statistics_with_accuracy_and_drift() {
     let dir = tempfile::tempdir().unwrap();
     let project = demo_copy(&dir, "p.ron");
     let p = project.to_str().unwrap();
-    let args = ["iso9283-run", p, "--meter", "pose-meter", "--cycles", "12", "--seed", "5"];
+    let args = [
+        "iso9283-run",
+        p,
+        "--meter",
+        "pose-meter",
+        "--cycles",
+        "12",
+        "--seed",
+        "5",
+    ];
     let (status, stdout, stderr) = poselab(&args);
     assert_eq!(status, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
@@ -70,7 +79,16 @@ fn a_pose_meter_run_prints_the_iso_statistics_with_accuracy_and_drift() {
     assert!(Project::load(&project).unwrap().runs.is_empty());
 
     let (status, csv, _) = poselab(&[
-        "iso9283-run", p, "--meter", "pose-meter", "--cycles", "12", "--seed", "5", "--format", "csv",
+        "iso9283-run",
+        p,
+        "--meter",
+        "pose-meter",
+        "--cycles",
+        "12",
+        "--seed",
+        "5",
+        "--format",
+        "csv",
     ]);
     assert_eq!(status, 0);
     let lines: Vec<&str> = csv.lines().collect();
@@ -87,7 +105,16 @@ fn save_stores_a_typed_record_with_conditions_commands_samples_and_results() {
     let project = demo_copy(&dir, "p.ron");
     let p = project.to_str().unwrap();
     let (status, stdout, stderr) = poselab(&[
-        "iso9283-run", p, "--meter", "pose-meter", "--robot", "UR5e", "--cycles", "4", "--seed", "9",
+        "iso9283-run",
+        p,
+        "--meter",
+        "pose-meter",
+        "--robot",
+        "UR5e",
+        "--cycles",
+        "4",
+        "--seed",
+        "9",
         "--save",
     ]);
     assert_eq!(status, 0, "{stderr}");
@@ -95,9 +122,15 @@ fn save_stores_a_typed_record_with_conditions_commands_samples_and_results() {
     assert_eq!(v["record"], "run-1");
     let saved = Project::load(&project).unwrap();
     let run = &saved.runs[0];
-    assert_eq!((run.id.as_str(), run.kind), ("run-1", RecordKind::Iso9283PoseTest));
+    assert_eq!(
+        (run.id.as_str(), run.kind),
+        ("run-1", RecordKind::Iso9283PoseTest)
+    );
     let c = run.conditions.as_ref().unwrap();
-    assert_eq!((c.robot.as_str(), c.cycles, c.virtual_rig_seed), ("UR5e", 4, Some(9)));
+    assert_eq!(
+        (c.robot.as_str(), c.cycles, c.virtual_rig_seed),
+        ("UR5e", 4, Some(9))
+    );
     assert!(c.measuring_system.contains("pose meter"));
     assert_eq!(run.commanded.len(), 5);
     assert_eq!(run.samples.len(), 20);
@@ -109,7 +142,15 @@ fn save_stores_a_typed_record_with_conditions_commands_samples_and_results() {
     }
     // A second run gets the next id; the first is kept.
     let (_, stdout, _) = poselab(&[
-        "iso9283-run", p, "--meter", "pose-meter", "--cycles", "2", "--seed", "9", "--save",
+        "iso9283-run",
+        p,
+        "--meter",
+        "pose-meter",
+        "--cycles",
+        "2",
+        "--seed",
+        "9",
+        "--save",
     ]);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["record"], "run-2");
@@ -173,9 +214,16 @@ fn a_killed_session_loses_at_most_the_move_in_flight() {
     let after = Project::load(&killed).expect("a killed session leaves a whole project");
     let run = &after.runs[0];
     let kept = run.samples.len();
-    assert!(kept >= seen, "{kept} samples on disk after kill, {seen} seen before");
+    assert!(
+        kept >= seen,
+        "{kept} samples on disk after kill, {seen} seen before"
+    );
     assert!(kept <= reference.len(), "killed after {kept} moves");
-    assert_eq!(run.samples[..], reference[..kept], "the kept samples are the run's own");
+    assert_eq!(
+        run.samples[..],
+        reference[..kept],
+        "the kept samples are the run's own"
+    );
     assert!(run.results.is_none(), "an interrupted run has no results");
     assert_eq!(run.commanded.len(), 5);
 }
@@ -185,16 +233,35 @@ fn bad_arguments_and_files_exit_2_with_the_reason() {
     let dir = tempfile::tempdir().unwrap();
     let project = demo_copy(&dir, "p.ron");
     let p = project.to_str().unwrap();
-    let (status, _, stderr) = poselab(&["iso9283-run", p, "--robot", "KUKA KR 16", "--meter", "pose-meter"]);
+    let (status, _, stderr) = poselab(&[
+        "iso9283-run",
+        p,
+        "--robot",
+        "KUKA KR 16",
+        "--meter",
+        "pose-meter",
+    ]);
     assert_eq!(status, 2);
-    assert!(stderr.contains("KUKA KR 16") && stderr.contains("UR5e"), "{stderr}");
-    let (status, _, stderr) = poselab(&["iso9283-run", p, "--cycles", "1", "--meter", "pose-meter"]);
+    assert!(
+        stderr.contains("KUKA KR 16") && stderr.contains("UR5e"),
+        "{stderr}"
+    );
+    let (status, _, stderr) =
+        poselab(&["iso9283-run", p, "--cycles", "1", "--meter", "pose-meter"]);
     assert_eq!(status, 2);
     assert!(stderr.contains("cycle"), "{stderr}");
-    let (status, _, stderr) = poselab(&["iso9283-run", p, "--edge-mm", "-3", "--meter", "pose-meter"]);
+    let (status, _, stderr) =
+        poselab(&["iso9283-run", p, "--edge-mm", "-3", "--meter", "pose-meter"]);
     assert_eq!(status, 2);
     assert!(stderr.contains("edge"), "{stderr}");
-    let (status, _, stderr) = poselab(&["iso9283-run", p, "--edge-mm", "5000", "--meter", "pose-meter"]);
+    let (status, _, stderr) = poselab(&[
+        "iso9283-run",
+        p,
+        "--edge-mm",
+        "5000",
+        "--meter",
+        "pose-meter",
+    ]);
     assert_eq!(status, 2, "a cube beyond the reach is refused: {stderr}");
     let missing = dir.path().join("missing.ron");
     let (status, _, stderr) = poselab(&["iso9283-run", missing.to_str().unwrap()]);

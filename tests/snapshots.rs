@@ -299,11 +299,20 @@ fn repeatability_run_on_the_virtual_irb2600() {
     // settings (the panel's defaults: seed 1, 30 cycles, the largest cube,
     // the pose meter) and prints the same numbers, digit for digit.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_poselab"))
-        .args(["iso9283-run", path.to_str().unwrap(), "--meter", "pose-meter"])
+        .args([
+            "iso9283-run",
+            path.to_str().unwrap(),
+            "--meter",
+            "pose-meter",
+        ])
         .args(["--robot", "ABB IRB 2600", "--seed", "1", "--cycles", "30"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let wb = h.state();
     let outcome = wb.panels.repeatability.outcome.as_ref().unwrap();
@@ -311,7 +320,12 @@ fn repeatability_run_on_the_virtual_irb2600() {
         let c = &cli["points"][k];
         assert_eq!(c["point"], p.point.as_str());
         assert_eq!(c["rp_mm"].as_f64().unwrap(), p.rp_mm, "{}", p.point);
-        assert_eq!(c["rpa_deg"].as_f64().unwrap(), p.rp_abc_deg.x, "{}", p.point);
+        assert_eq!(
+            c["rpa_deg"].as_f64().unwrap(),
+            p.rp_abc_deg.x,
+            "{}",
+            p.point
+        );
         assert_eq!(
             c["ap_mm"].as_f64().unwrap(),
             outcome.results.accuracy[k].ap_mm,
@@ -324,7 +338,10 @@ fn repeatability_run_on_the_virtual_irb2600() {
     assert_eq!(run.conditions.as_ref().unwrap().cycles, 30);
     assert_eq!(run.commanded.len(), 5);
     let results = run.results.as_ref().expect("results stored in the record");
-    assert_eq!(results.points[0].rp_mm, outcome.results.repeatability.points[0].rp_mm);
+    assert_eq!(
+        results.points[0].rp_mm,
+        outcome.results.repeatability.points[0].rp_mm
+    );
 }
 
 #[test]

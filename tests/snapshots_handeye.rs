@@ -280,7 +280,10 @@ fn step5_accept_adds_a_record() {
     let mut h = harness(p);
     snapshot(&mut h, "handeye_step5_accept");
     let record = h.state().record().unwrap();
-    assert_eq!(record.kind, poselab::project::RecordKind::HandEyeCalibration);
+    assert_eq!(
+        record.kind,
+        poselab::project::RecordKind::HandEyeCalibration
+    );
     // The typed result holds X and Y with their 1σ, as the summary does.
     let Some(poselab::project::CalibrationResult::HandEye(typed)) = &record.result else {
         panic!("a hand-eye record has a typed result: {:?}", record.result);

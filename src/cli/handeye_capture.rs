@@ -101,7 +101,9 @@ struct Output<'a> {
 /// Runs the subcommand.
 pub fn run(args: &HandeyeCaptureArgs) -> Result<(), CliError> {
     if args.format != OutputFormat::Json {
-        return Err(CliError::bad_input("handeye-capture prints JSON only (--format json)"));
+        return Err(CliError::bad_input(
+            "handeye-capture prints JSON only (--format json)",
+        ));
     }
     if args.stations < 3 {
         return Err(CliError::bad_input(format!(
@@ -167,9 +169,8 @@ pub fn run(args: &HandeyeCaptureArgs) -> Result<(), CliError> {
     let stations_file = match &args.out {
         Some(path) => {
             let stations: Vec<_> = captured.rows.iter().map(|r| r.station).collect();
-            std::fs::write(path, write_stations(&stations)).map_err(|e| {
-                CliError::failure(format!("cannot write {}: {e}", path.display()))
-            })?;
+            std::fs::write(path, write_stations(&stations))
+                .map_err(|e| CliError::failure(format!("cannot write {}: {e}", path.display())))?;
             Some(path.display().to_string())
         }
         None => None,

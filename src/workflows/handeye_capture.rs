@@ -175,8 +175,7 @@ pub fn run_capture(
         let stations: Vec<Station> = rows.iter().map(|r| r.station).collect();
         calibrate(&stations, Method::Refined, &options).map_err(|e| e.to_string())
     };
-    let (total, mut next): (usize, Box<dyn FnMut(usize) -> Option<Outcome> + '_>) = match source
-    {
+    let (total, mut next): (usize, Box<dyn FnMut(usize) -> Option<Outcome> + '_>) = match source {
         StationSource::Devices {
             robot,
             meter,

@@ -6,8 +6,8 @@ use nalgebra::Isometry3;
 use super::{warn_color, warnings_ui, HandEyePanel};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::handeye::PoseUncertainty;
-use crate::workflows::handeye_capture::pose_error;
 use crate::project::{CalibrationRecord, CalibrationResult, HandEyeResult, PoseResult, RecordKind};
+use crate::workflows::handeye_capture::pose_error;
 
 /// Today's UTC date (ISO 8601): the date part of the project's time stamp.
 fn today_iso() -> String {

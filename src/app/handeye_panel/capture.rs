@@ -52,7 +52,9 @@ impl HandEyePanel {
                             base_from_flange: p.base_from_flange,
                         })
                         .collect();
-                    let mut devices = cell.devices().map_err(|e| JobError::Failed(e.to_string()))?;
+                    let mut devices = cell
+                        .devices()
+                        .map_err(|e| JobError::Failed(e.to_string()))?;
                     let source = StationSource::Devices {
                         robot: &mut *devices.robot,
                         meter: &mut *devices.meter,

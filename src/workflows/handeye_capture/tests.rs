@@ -27,7 +27,11 @@ fn moves(planned: &[crate::sim::rig::PlannedStation]) -> Vec<PlannedMove> {
 fn the_device_session_measures_what_the_virtual_cell_measures_and_recovers_x() {
     let rig = VirtualRig::new(4);
     let cell = rig
-        .handeye_cell("ABB IRB 2600", HandEyeTool::SpindleTarget, HandEyeInstrument::VirtualStereo)
+        .handeye_cell(
+            "ABB IRB 2600",
+            HandEyeTool::SpindleTarget,
+            HandEyeInstrument::VirtualStereo,
+        )
         .unwrap();
     let plan = plan(20, 4);
     let planned = moves(&cell.plan(&plan).unwrap());
@@ -78,7 +82,11 @@ fn the_device_session_measures_what_the_virtual_cell_measures_and_recovers_x() {
 fn a_table_streams_every_station_and_cancel_stops_the_session() {
     let rig = VirtualRig::new(2);
     let cell = rig
-        .handeye_cell("UR5e", HandEyeTool::TargetPlate, HandEyeInstrument::VirtualTracker)
+        .handeye_cell(
+            "UR5e",
+            HandEyeTool::TargetPlate,
+            HandEyeInstrument::VirtualTracker,
+        )
         .unwrap();
     let planned = cell.plan(&plan(12, 2)).unwrap();
     let stations: Vec<Station> = planned.iter().map(|p| p.as_station()).collect();
@@ -99,17 +107,21 @@ fn a_table_streams_every_station_and_cancel_stops_the_session() {
     assert!(dt < 1e-6 && da < 1e-6, "{dt} {da}");
 
     // Cancel while the (slowed) session runs: it stops at the next station.
-    let job = Job::spawn("capture", || {}, move |ctx| {
-        run_capture(
-            ctx,
-            StationSource::Table(stations),
-            CaptureSettings {
-                resolve_every: 1,
-                pause_ms: 50,
-            },
-            |_| {},
-        )
-    });
+    let job = Job::spawn(
+        "capture",
+        || {},
+        move |ctx| {
+            run_capture(
+                ctx,
+                StationSource::Table(stations),
+                CaptureSettings {
+                    resolve_every: 1,
+                    pause_ms: 50,
+                },
+                |_| {},
+            )
+        },
+    );
     job.cancel();
     assert_eq!(job.wait(), Err(JobError::Cancelled));
 }
@@ -118,7 +130,11 @@ fn a_table_streams_every_station_and_cancel_stops_the_session() {
 fn unreachable_and_unseen_stations_are_skipped_with_the_reason() {
     let rig = VirtualRig::new(1);
     let cell = rig
-        .handeye_cell("UR5e", HandEyeTool::SpindleTarget, HandEyeInstrument::VirtualStereo)
+        .handeye_cell(
+            "UR5e",
+            HandEyeTool::SpindleTarget,
+            HandEyeInstrument::VirtualStereo,
+        )
         .unwrap();
     let mut devices = cell.devices().unwrap();
     let planned = [
@@ -149,8 +165,16 @@ fn unreachable_and_unseen_stations_are_skipped_with_the_reason() {
     .unwrap();
     assert!(captured.rows.is_empty());
     assert_eq!(captured.skipped.len(), 2);
-    assert!(captured.skipped[0].reason.starts_with("unreachable"), "{:?}", captured.skipped);
-    assert!(captured.skipped[1].reason.contains("visible"), "{:?}", captured.skipped);
+    assert!(
+        captured.skipped[0].reason.starts_with("unreachable"),
+        "{:?}",
+        captured.skipped
+    );
+    assert!(
+        captured.skipped[1].reason.contains("visible"),
+        "{:?}",
+        captured.skipped
+    );
     // Nothing to solve on: the error says so instead of a made-up X.
     assert!(matches!(captured.solution, Some(Err(_))));
 }
