@@ -50,7 +50,10 @@ fn a_pose_meter_run_prints_the_iso_statistics_with_accuracy_and_drift() {
     assert_eq!(status, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["format"], 1);
-    assert_eq!(v["robot"], "ABB IRB 2600", "the demo rig's first robot");
+    assert_eq!(
+        v["robot"], "ABB IRB 2600-12/1.65",
+        "the demo rig's first robot"
+    );
     assert_eq!(v["seed"], 5);
     assert_eq!(v["record"], serde_json::Value::Null);
     let points = v["points"].as_array().unwrap();
@@ -129,7 +132,7 @@ fn save_stores_a_typed_record_with_conditions_commands_samples_and_results() {
     let c = run.conditions.as_ref().unwrap();
     assert_eq!(
         (c.robot.as_str(), c.cycles, c.virtual_rig_seed),
-        ("UR5e", 4, Some(9))
+        ("Universal Robots UR5e", 4, Some(9))
     );
     assert!(c.measuring_system.contains("pose meter"));
     assert_eq!(run.commanded.len(), 5);

@@ -11,7 +11,6 @@ use poselab::pipeline::handeye::{
     calibrate, calibrate_all, HandEyeOptions, Method, Station, Warning,
 };
 use poselab::project::Project;
-use poselab::sim::handeye_capture::{check_planned, plan_stations, HandEyeCapture};
 
 mod common;
 use common::{snapshot, with_fonts};
@@ -49,10 +48,18 @@ fn captured(p: HandEyePanel) -> HandEyePanel {
 fn direct_capture(p: &HandEyePanel) -> (Vec<Station>, Vec<u64>) {
     let mut stations = Vec::new();
     let mut skipped = Vec::new();
-    for o in HandEyeCapture::new(p.cell(), &p.capture_plan()).unwrap() {
-        match o.result {
-            Ok(c) => stations.push(c.station),
-            Err(_) => skipped.push(o.row),
+    let cell = p.cell().unwrap();
+    let planned = cell.plan(&p.capture_plan()).unwrap();
+    // The simulator's own loop, not the device-trait session the panel runs.
+    for (o, planned) in cell
+        .reference_capture(&p.capture_plan())
+        .unwrap()
+        .into_iter()
+        .zip(&planned)
+    {
+        match o {
+            Ok(station) => stations.push(station),
+            Err(_) => skipped.push(planned.row),
         }
     }
     (stations, skipped)
@@ -69,11 +76,11 @@ fn step2_plan_shows_the_pipeline_diagnostics() {
     let mut p = HandEyePanel::default();
     p.step = Step::Plan;
     let mut h = harness(p);
-    let cell = h.state().cell();
-    let planned = plan_stations(&cell, &h.state().capture_plan()).unwrap();
+    let cell = h.state().cell().unwrap();
+    let planned = cell.plan(&h.state().capture_plan()).unwrap();
     let usable: Vec<Station> = planned
         .iter()
-        .filter(|s| check_planned(&cell, s).is_ok())
+        .filter(|s| cell.check(s).is_ok())
         .map(|s| s.as_station())
         .collect();
     let prepared =

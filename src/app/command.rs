@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use super::tabs::Tab;
+use super::tab::Tab;
 
 /// Something the user asked for.
 #[derive(Debug, Clone, PartialEq)]

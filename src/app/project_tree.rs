@@ -1,7 +1,7 @@
 //! The project tree on the left: rig, calibrations, measurement runs.
 
 use super::command::Command;
-use super::tabs::Tab;
+use super::tab::Tab;
 use crate::project::{Project, RigConnection};
 
 /// Draws the tree; clicking an entry opens the tab that shows it.

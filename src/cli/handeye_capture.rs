@@ -18,7 +18,9 @@ use serde::Serialize;
 use super::{CliError, OutputFormat};
 use crate::formats::station_csv::write_stations;
 use crate::pipeline::geometry::pose::PoseRecord;
-use crate::sim::rig::{HandEyeInstrument, HandEyePlan, HandEyeTool, VirtualRig};
+use crate::sim::rig::{
+    resolve_robot_model, HandEyeInstrument, HandEyePlan, HandEyeTool, VirtualRig,
+};
 use crate::workflows::handeye_capture::{run_capture, CaptureSettings, PlannedMove, StationSource};
 use crate::workflows::job::JobContext;
 
@@ -125,8 +127,9 @@ pub fn run(args: &HandeyeCaptureArgs) -> Result<(), CliError> {
         InstrumentArg::Stereo => HandEyeInstrument::VirtualStereo,
         InstrumentArg::Tracker => HandEyeInstrument::VirtualTracker,
     };
+    let robot = resolve_robot_model(&args.robot).map_err(CliError::bad_input)?;
     let cell = VirtualRig::new(args.seed)
-        .handeye_cell(&args.robot, tool, instrument)
+        .handeye_cell(&robot, tool, instrument)
         .map_err(CliError::bad_input)?;
     let plan = HandEyePlan {
         count: args.stations,
@@ -180,7 +183,7 @@ pub fn run(args: &HandeyeCaptureArgs) -> Result<(), CliError> {
     }
     let out = Output {
         format: 1,
-        robot: &args.robot,
+        robot: &robot,
         tool: tool.name(),
         instrument: instrument.name(),
         seed: args.seed,

@@ -12,7 +12,7 @@ use std::time::Instant;
 use super::{CliError, OutputFormat};
 use crate::formats::iso9283_run_report::{self, RunHeader};
 use crate::project::{now_iso8601, Project, RigConnection};
-use crate::sim::rig::{PoseMeterKind, VirtualRig};
+use crate::sim::rig::{resolve_robot_model, PoseMeterKind, VirtualRig};
 use crate::workflows::job::{JobContext, JobError};
 use crate::workflows::project_store::RunStore;
 use crate::workflows::repeatability_run::{
@@ -72,6 +72,7 @@ pub fn run(args: &Iso9283RunArgs) -> Result<(), CliError> {
             )))
         }
     };
+    let model = resolve_robot_model(&model).map_err(CliError::bad_input)?;
     if let Some(edge) = args.edge_mm {
         if !(edge.is_finite() && edge > 0.0) {
             return Err(CliError::bad_input(format!(

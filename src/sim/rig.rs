@@ -77,6 +77,38 @@ pub fn robot_models() -> Vec<String> {
     models::all().into_iter().map(|s| s.name).collect()
 }
 
+/// The virtual robot a project or a user names: its full model name, or a
+/// part of it that names one model only ("UR5e", "ABB IRB 2600"),
+/// compared without regard to case.
+pub fn resolve_robot_model(name: &str) -> Result<String, RigError> {
+    let all = robot_models();
+    if let Some(exact) = all.iter().find(|m| m.as_str() == name) {
+        return Ok(exact.clone());
+    }
+    let wanted = name.trim().to_lowercase();
+    let matching: Vec<&String> = all
+        .iter()
+        .filter(|m| !wanted.is_empty() && m.to_lowercase().contains(&wanted))
+        .collect();
+    match matching.as_slice() {
+        [one] => Ok((*one).clone()),
+        _ => Err(RigError::UnknownRobot(name.to_string())),
+    }
+}
+
+/// The configuration of the virtual robot `name` (see
+/// [`resolve_robot_model`]) with the rig's `seed`.
+fn robot_config(name: &str, seed: u64) -> Result<VirtualRobotConfig, RigError> {
+    let model = resolve_robot_model(name)?;
+    if model == models::ur5e().name {
+        Ok(VirtualRobotConfig::ur5e(seed))
+    } else if model == models::irb2600().name {
+        Ok(VirtualRobotConfig::irb2600(seed))
+    } else {
+        Err(RigError::UnknownRobot(name.to_string()))
+    }
+}
+
 /// Which virtual measuring system observes the robot in an ISO 9283 run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PoseMeterKind {
@@ -117,14 +149,9 @@ impl VirtualRig {
     }
 
     fn shared_robot(&self, model: &str) -> Result<VirtualArm, RigError> {
-        let config = if model == models::ur5e().name {
-            VirtualRobotConfig::ur5e(self.seed)
-        } else if model == models::irb2600().name {
-            VirtualRobotConfig::irb2600(self.seed)
-        } else {
-            return Err(RigError::UnknownRobot(model.to_string()));
-        };
-        Ok(VirtualArm::new(VirtualRobot::new(config)?))
+        Ok(VirtualArm::new(VirtualRobot::new(robot_config(
+            model, self.seed,
+        )?)?))
     }
 
     /// The robot `model` with the measuring system `meter` for an ISO 9283

@@ -16,7 +16,7 @@ use std::sync::mpsc::{self, Receiver};
 use super::command::Command;
 use crate::pipeline::iso9283::{PointRepeatability, TestPlan};
 use crate::project::{now_iso8601, MeasurementRun, PoseSample, Project};
-use crate::sim::rig::{robot_models, PoseMeterKind, VirtualRig};
+use crate::sim::rig::{resolve_robot_model, PoseMeterKind, VirtualRig};
 use crate::workflows::job::{take_finished_tracking, Job, JobError, Progress};
 use crate::workflows::repeatability_run::{
     imported_run, new_run_record, plan_for_robot, results_record, run_iso9283, RunResults,
@@ -89,7 +89,7 @@ pub struct RepeatabilityPanel {
 impl Default for RepeatabilityPanel {
     fn default() -> Self {
         Self {
-            robot: DEFAULT_ROBOT.to_string(),
+            robot: resolve_robot_model(DEFAULT_ROBOT).unwrap_or_else(|_| DEFAULT_ROBOT.into()),
             edge_mm: None,
             cycles: 30,
             seed: 1,

@@ -4,59 +4,24 @@
 
 mod dialogs;
 mod execute;
+mod menu;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use egui_dock::{DockArea, DockState};
 
-use super::camera_view::CameraView;
 use super::command::Command;
+pub use super::panels::Panels;
 use super::recent::RecentProjects;
-use super::tabs::{Tab, Viewer};
+use super::tab::Tab;
+use super::tabs::Viewer;
 use crate::pipeline::image::GrayImage;
 use crate::project::Project;
 use crate::workflows::job::{Job, JobError, JobState, Progress};
 
 /// The project opened when none is named.
 pub const DEMO_PROJECT: &str = "projects/demo.ron";
-
-/// The state of every panel (one field per panel).
-#[derive(Default)]
-pub struct Panels {
-    /// The camera view.
-    pub camera: CameraView,
-    /// ISO 9283 repeatability test.
-    pub repeatability: super::repeatability_panel::RepeatabilityPanel,
-    /// Laser-cross centre and tilt in one image.
-    pub stripe: super::stripe_panel::StripePanel,
-    /// Circular target localisation.
-    pub targets: super::targets_panel::TargetsPanel,
-    /// The hand-eye calibration wizard.
-    pub handeye: super::handeye_panel::HandEyePanel,
-    /// The Stereo panel.
-    pub stereo: super::stereo_panel::StereoPanel,
-    /// The "Laser cross rig" tab.
-    pub lasercross: super::lasercross_panel::LaserCrossPanel,
-}
-
-impl Panels {
-    /// Every job a panel is running, for the status bar.
-    pub fn job_statuses(&self) -> Vec<crate::workflows::job::JobStatus> {
-        let mut jobs: Vec<_> = [
-            self.repeatability.job_status(),
-            self.stripe.job_status(),
-            self.targets.job_status(),
-            self.handeye.job_status(),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        jobs.extend(self.stereo.job_statuses());
-        jobs.extend(self.lasercross.job_statuses());
-        jobs
-    }
-}
 
 /// What a background job hands back to the shell.
 pub enum JobOutput {
@@ -195,7 +160,7 @@ impl Workbench {
         self.handle_dropped_files(&ctx);
         self.handle_close_request(&ctx);
 
-        egui::Panel::top("menu-bar").show(ui, |ui| super::menu::ui(ui, self));
+        egui::Panel::top("menu-bar").show(ui, |ui| menu::ui(ui, self));
         egui::Panel::bottom("status-bar").show(ui, |ui| self.status_bar_ui(ui));
         egui::Panel::left("project-tree")
             .resizable(true)

@@ -110,13 +110,7 @@ impl VirtualRig {
         tool: HandEyeTool,
         instrument: HandEyeInstrument,
     ) -> Result<VirtualHandEyeCell, RigError> {
-        let robot = if model == models::ur5e().name {
-            VirtualRobotConfig::ur5e(self.seed)
-        } else if model == models::irb2600().name {
-            VirtualRobotConfig::irb2600(self.seed)
-        } else {
-            return Err(RigError::UnknownRobot(model.to_string()));
-        };
+        let robot = robot_config(model, self.seed)?;
         Ok(VirtualHandEyeCell {
             cell: HandEyeCell::facing_tool(robot, tool.targets(), instrument.system(self.seed)),
             instrument,

@@ -7,13 +7,27 @@ use crate::sim::robot::virtual_robot::VirtualRobotConfig;
 #[test]
 fn the_meter_observes_the_robot_it_was_built_with() {
     let rig = VirtualRig::new(7);
-    let names = robot_models();
-    assert!(names.contains(&"ABB IRB 2600".to_string()) && names.contains(&"UR5e".to_string()));
+    assert_eq!(
+        robot_models(),
+        vec![
+            "ABB IRB 2600-12/1.65".to_string(),
+            "Universal Robots UR5e".to_string()
+        ]
+    );
+    assert_eq!(
+        resolve_robot_model("ur5E").unwrap(),
+        "Universal Robots UR5e"
+    );
+    assert_eq!(
+        resolve_robot_model("ABB IRB 2600").unwrap(),
+        "ABB IRB 2600-12/1.65"
+    );
+    assert!(resolve_robot_model("").is_err() && resolve_robot_model("R").is_err());
     let mut cell = rig
         .iso9283_devices("UR5e", PoseMeterKind::PoseMeter, &[])
         .unwrap();
     let sheet = cell.robot.data_sheet();
-    assert_eq!(sheet.model, "UR5e");
+    assert_eq!(sheet.model, "Universal Robots UR5e");
     let target = pose_from_centre(&sheet.working_centre_mm, &sheet.test_orientation_abc_deg);
     cell.robot.move_absolute(&target, 250.0).unwrap();
     assert!(cell.robot.last_motion_time_s() > 0.0);

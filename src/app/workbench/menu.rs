@@ -1,8 +1,8 @@
 //! The menu bar: File, View, Help.
 
-use super::command::Command;
-use super::tabs::Tab;
-use super::workbench::Workbench;
+use super::{shown_path, Workbench};
+use crate::app::command::Command;
+use crate::app::tab::Tab;
 
 /// Draws the menu bar; choices become commands.
 pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
@@ -20,7 +20,7 @@ pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
                     ui.label("none yet");
                 }
                 for path in &wb.recent.paths {
-                    if ui.button(super::workbench::shown_path(path)).clicked() {
+                    if ui.button(shown_path(path)).clicked() {
                         out.push(Command::OpenProject(path.clone()));
                     }
                 }
@@ -68,7 +68,7 @@ pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
         });
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             let title = match &wb.project_path {
-                Some(p) => format!("{} — {}", wb.project.name, super::workbench::shown_path(p)),
+                Some(p) => format!("{} — {}", wb.project.name, shown_path(p)),
                 None => format!("{} — not saved yet", wb.project.name),
             };
             ui.label(title);
