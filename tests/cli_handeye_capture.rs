@@ -88,7 +88,13 @@ fn the_capture_matches_the_wizards_session_and_its_table_solves_to_the_same_x() 
     let s = session.solution.unwrap().unwrap();
     let q = s.flange_from_target.rotation.quaternion();
     let t = s.flange_from_target.translation.vector;
-    assert_eq!(pose(&v["x"]), [t.x, t.y, t.z, q.w, q.i, q.j, q.k]);
+    // The same numbers (the pose record's conversion may move the last bit).
+    for (a, b) in pose(&v["x"])
+        .iter()
+        .zip([t.x, t.y, t.z, q.w, q.i, q.j, q.k])
+    {
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} vs {b}");
+    }
     // X against the virtual cell's truth: the robot's uncalibrated
     // kinematics (~0.2 mm) dominate; within a millimetre and 0.2°.
     let (dt, da) = pose_error(&s.flange_from_target, &cell.flange_from_target());

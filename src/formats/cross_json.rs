@@ -87,6 +87,7 @@ mod tests {
             e.to_string(),
             "p.json: a cross needs center, h_line and v_line"
         );
-        assert!(parse_cross("", "p.json").is_err());
+        let e = parse_cross("", "p.json").unwrap_err();
+        assert!(e.to_string().starts_with("p.json"), "{e}");
     }
 }

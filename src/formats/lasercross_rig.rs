@@ -34,6 +34,7 @@ mod tests {
     fn a_broken_rig_names_the_file() {
         let e = parse_rig("(format: 1", "rig.ron").unwrap_err();
         assert!(e.to_string().starts_with("rig.ron: "), "{e}");
-        assert!(parse_rig("", "rig.ron").is_err());
+        let e = parse_rig("", "rig.ron").unwrap_err();
+        assert!(e.to_string().starts_with("rig.ron"), "{e}");
     }
 }

@@ -218,7 +218,12 @@ mod tests {
             "r.csv:2: point: 'Q1' is not a point label P1, P2, ..."
         );
         let zero = table(&["P0,1,0,0,0,0,0,0", "P0,2,0,0,0,0,0,0"]);
-        assert!(samples_from_csv(&zero, "r.csv").is_err());
+        let e = samples_from_csv(&zero, "r.csv").unwrap_err();
+        assert_eq!(
+            (e.line, e.place.as_deref()),
+            (Some(2), Some("point")),
+            "{e}"
+        );
     }
 
     #[test]
@@ -235,8 +240,10 @@ mod tests {
                 "{text:?}"
             );
         }
-        assert!(samples_from_csv(&table(&[]), "m.csv").is_err());
-        assert!(samples_from_csv(&samples_to_csv(&[]), "m.csv").is_err());
+        for text in [table(&[]), samples_to_csv(&[])] {
+            let e = samples_from_csv(&text, "m.csv").unwrap_err();
+            assert!(e.to_string().contains("no rows"), "{e}");
+        }
     }
 
     #[test]

@@ -18,6 +18,12 @@
 //! laser tracker, the calibration grid and the renderings the stereo
 //! sessions need) is [`VirtualRig::stereo_system`], in [`stereo`].
 //!
+//! Also here: the hand-eye cell ([`VirtualRig::handeye_cell`]), the image
+//! sources of the image panels and the laser-cross rig (its three cameras
+//! as `CameraSource`s), and the calibration bench — translation and rotary
+//! stages (`devices::Stage`) read by an interferometer and a theodolite
+//! (`devices::ReferenceInstrument`): [`VirtualRig::translation_stage`].
+//!
 //! Seeds: the robot draws from the rig seed, its measuring system from
 //! seed + 1000, the true-repeatability reference of point k from
 //! seed + 10 + k — the streams the workbench has always used, so a run's
@@ -41,12 +47,14 @@ use crate::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
 
 mod handeye;
 mod image_sources;
+mod stage;
 pub mod stereo;
 
 pub use handeye::{
     HandEyeDevices, HandEyeInstrument, HandEyePlan, HandEyeTool, PlannedStation, VirtualHandEyeCell,
 };
 pub use image_sources::*;
+pub use stage::VirtualStage;
 pub use stereo::StereoSystem;
 
 /// Offset of the measuring system's seed from the rig seed.

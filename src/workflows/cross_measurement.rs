@@ -149,7 +149,11 @@ mod tests {
             tilt_deg: 0.0,
         };
         let m = measure_cross(&blank, CenterMethod::default(), Some(truth));
-        assert!(m.result.is_err());
+        assert!(
+            matches!(&m.result, Err(reason) if reason.contains("cross")),
+            "{:?}",
+            m.result
+        );
         assert!(m.errors.is_none());
         assert_eq!(m.truth, Some(truth));
     }

@@ -407,6 +407,9 @@ mod tests {
             grid_sigma_px: f64::NAN,
             ..StereoSettings::default()
         };
-        assert!(StereoCaptureDevices::virtual_rig(&settings).is_err());
+        assert!(matches!(
+            StereoCaptureDevices::virtual_rig(&settings),
+            Err(JobError::Failed(m)) if m.starts_with("virtual rig")
+        ));
     }
 }

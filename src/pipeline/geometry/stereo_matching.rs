@@ -333,7 +333,10 @@ mod tests {
                 match_detections(&cams, [&first, &second], bad),
                 Err(StereoMatchingError::BadTolerance { .. })
             ));
-            assert!(identify(&points[0], &points, bad).is_err());
+            assert!(matches!(
+                identify(&points[0], &points, bad),
+                Err(StereoMatchingError::BadTolerance { .. })
+            ));
         }
         // Unusable detections and non-finite pixels match nothing.
         let none = vec![None; 4];

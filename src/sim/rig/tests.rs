@@ -22,7 +22,12 @@ fn the_meter_observes_the_robot_it_was_built_with() {
         resolve_robot_model("ABB IRB 2600").unwrap(),
         "ABB IRB 2600-12/1.65"
     );
-    assert!(resolve_robot_model("").is_err() && resolve_robot_model("R").is_err());
+    for vague in ["", "R", "KUKA"] {
+        assert_eq!(
+            resolve_robot_model(vague),
+            Err(RigError::UnknownRobot(vague.into()))
+        );
+    }
     let mut cell = rig
         .iso9283_devices("UR5e", PoseMeterKind::PoseMeter, &[])
         .unwrap();

@@ -405,7 +405,13 @@ mod tests {
     #[test]
     fn method_lists_are_checked() {
         assert!(check_methods(&Method::ALL).is_ok());
-        assert!(check_methods(&[]).is_err());
-        assert!(check_methods(&[Method::Line, Method::Line]).is_err());
+        assert!(matches!(
+            check_methods(&[]),
+            Err(SeedExperimentError::BadOption { name: "methods", reason }) if reason.contains("at least one")
+        ));
+        assert!(matches!(
+            check_methods(&[Method::Line, Method::Line]),
+            Err(SeedExperimentError::BadOption { name: "methods", reason }) if reason.contains("twice")
+        ));
     }
 }

@@ -1,0 +1,277 @@
+//! The calibration bench of the rig factory (seed 000, "System
+//! Calibration"): a precision translation stage read by a laser
+//! interferometer, a rotary stage read by a theodolite.
+//!
+//! # Model
+//!
+//! A stage moved to a commanded position p arrives at p + e with a
+//! positioning error e ~ N(0, σ_pos²) drawn per move (a real stage's
+//! repeatability; the interferometer, not the stage's encoder, is the
+//! reference), and stays there until the next move. The reference
+//! instrument reads the *attained* position with its own noise,
+//! r = p + e + n, n ~ N(0, σ_ref²), drawn per reading. The seed's
+//! instruments: interferometer ±0.5 µm, theodolite ±0.5″, read here as
+//! expanded uncertainties with k = 2 (σ_ref 0.25 µm, 0.25″); stage
+//! repeatability σ_pos 1 µm and 2″.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use super::*;
+use crate::devices::{Stage, StageError, StageInfo, StageKind};
+
+/// Interferometer: ±0.5 µm (k = 2).
+const INTERFEROMETER_SIGMA_MM: f64 = 0.25e-3;
+/// Theodolite: ±0.5″ (k = 2).
+const THEODOLITE_SIGMA_DEG: f64 = 0.25 / 3600.0;
+/// Translation stage repeatability (mm).
+const TRANSLATION_REPEATABILITY_MM: f64 = 1e-3;
+/// Rotary stage repeatability (deg).
+const ROTARY_REPEATABILITY_DEG: f64 = 2.0 / 3600.0;
+
+#[derive(Debug)]
+struct StageState {
+    commanded: f64,
+    attained: f64,
+    rng: ChaCha8Rng,
+}
+
+/// A virtual one-axis stage, shared with the instrument that reads it.
+#[derive(Clone)]
+pub struct VirtualStage {
+    info: StageInfo,
+    repeatability: f64,
+    state: Arc<Mutex<StageState>>,
+}
+
+impl VirtualStage {
+    fn lock(&self) -> MutexGuard<'_, StageState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The reference instrument that reads this stage: a laser
+    /// interferometer for a translation stage, a theodolite for a rotary
+    /// one (seeded apart from the stage).
+    pub fn reference(&self, seed: u64) -> Box<dyn ReferenceInstrument> {
+        let (kind, name, sigma) = match self.info.kind {
+            StageKind::TranslationMm => (
+                InstrumentKind::Interferometer,
+                "virtual laser interferometer (±0.5 µm)",
+                INTERFEROMETER_SIGMA_MM,
+            ),
+            StageKind::RotationDeg => (
+                InstrumentKind::Theodolite,
+                "virtual theodolite (±0.5″)",
+                THEODOLITE_SIGMA_DEG,
+            ),
+        };
+        Box::new(StageReader {
+            stage: self.clone(),
+            info: InstrumentInfo {
+                kind,
+                name: name.into(),
+            },
+            sigma,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        })
+    }
+}
+
+impl Stage for VirtualStage {
+    fn info(&self) -> StageInfo {
+        self.info.clone()
+    }
+
+    fn move_to(&mut self, position: f64) -> Result<(), StageError> {
+        let info = &self.info;
+        if !position.is_finite() {
+            return Err(StageError::BadCommand {
+                stage: info.name.clone(),
+                message: format!("position {position} is not a number"),
+            });
+        }
+        if position < info.min || position > info.max {
+            return Err(StageError::OutOfTravel {
+                stage: info.name.clone(),
+                position,
+                unit: info.kind.unit(),
+                min: info.min,
+                max: info.max,
+            });
+        }
+        let repeatability = self.repeatability;
+        let mut s = self.lock();
+        let error = Normal::new(0.0, repeatability)
+            .map(|n| n.sample(&mut s.rng))
+            .unwrap_or(0.0);
+        s.commanded = position;
+        s.attained = position + error;
+        Ok(())
+    }
+
+    fn commanded_position(&self) -> f64 {
+        self.lock().commanded
+    }
+}
+
+/// The instrument reading a [`VirtualStage`].
+struct StageReader {
+    stage: VirtualStage,
+    info: InstrumentInfo,
+    sigma: f64,
+    rng: ChaCha8Rng,
+}
+
+impl ReferenceInstrument for StageReader {
+    fn info(&self) -> InstrumentInfo {
+        self.info.clone()
+    }
+
+    fn read(&mut self) -> Result<Reading, InstrumentError> {
+        let attained = self.stage.lock().attained;
+        let noise = Normal::new(0.0, self.sigma)
+            .map(|n| n.sample(&mut self.rng))
+            .unwrap_or(0.0);
+        let value = attained + noise;
+        Ok(match self.info.kind {
+            InstrumentKind::Theodolite => Reading::AngleDeg {
+                value_deg: value,
+                sigma_deg: self.sigma,
+            },
+            _ => Reading::DisplacementMm {
+                value_mm: value,
+                sigma_mm: self.sigma,
+            },
+        })
+    }
+}
+
+impl VirtualRig {
+    /// The seed's translation stage: 0–70 mm, at home (0).
+    pub fn translation_stage(&self) -> VirtualStage {
+        self.stage(
+            "virtual translation stage 0–70 mm",
+            StageKind::TranslationMm,
+            (0.0, 70.0),
+            TRANSLATION_REPEATABILITY_MM,
+        )
+    }
+
+    /// The seed's rotary stage: ±5°, at home (0).
+    pub fn rotary_stage(&self) -> VirtualStage {
+        self.stage(
+            "virtual rotary stage ±5°",
+            StageKind::RotationDeg,
+            (-5.0, 5.0),
+            ROTARY_REPEATABILITY_DEG,
+        )
+    }
+
+    fn stage(
+        &self,
+        name: &str,
+        kind: StageKind,
+        travel: (f64, f64),
+        repeatability: f64,
+    ) -> VirtualStage {
+        VirtualStage {
+            info: StageInfo {
+                name: name.into(),
+                kind,
+                min: travel.0,
+                max: travel.1,
+            },
+            repeatability,
+            state: Arc::new(Mutex::new(StageState {
+                commanded: 0.0,
+                attained: 0.0,
+                rng: ChaCha8Rng::seed_from_u64(self.seed.wrapping_add(METER_SEED_OFFSET + 7)),
+            })),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn displacement(r: Reading) -> f64 {
+        match r {
+            Reading::DisplacementMm { value_mm, .. } => value_mm,
+            Reading::AngleDeg { value_deg, .. } => value_deg,
+            other => panic!("a stage reading is one number: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_interferometer_reads_the_attained_position_with_its_stated_noise() {
+        let rig = VirtualRig::new(5);
+        let mut stage = rig.translation_stage();
+        let mut ifm = stage.reference(9);
+        assert_eq!(ifm.info().kind, InstrumentKind::Interferometer);
+        // Repeated readings of one stop scatter by the instrument's σ only.
+        stage.move_to(35.0).unwrap();
+        assert_eq!(stage.commanded_position(), 35.0);
+        let n = 4000;
+        let reads: Vec<f64> = (0..n).map(|_| displacement(ifm.read().unwrap())).collect();
+        let mean = reads.iter().sum::<f64>() / n as f64;
+        let sd = (reads.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        // sd of a sample sd is σ/√(2(n−1)) ≈ 1.1 %: 5 % is > 4 of them.
+        assert!((sd / INTERFEROMETER_SIGMA_MM - 1.0).abs() < 0.05, "{sd}");
+        // The stop itself is off the command by the stage's repeatability
+        // (1 µm): the mean of the readings is within 5 µm, not exactly 35.
+        assert!((mean - 35.0).abs() < 5e-3 && mean != 35.0, "{mean}");
+        // Over many stops the attained position scatters by √(σ_pos² + σ_ref²).
+        let stops: Vec<f64> = (0..2000)
+            .map(|k| {
+                stage.move_to(10.0 + (k % 2) as f64).unwrap();
+                displacement(ifm.read().unwrap()) - (10.0 + (k % 2) as f64)
+            })
+            .collect();
+        let m = stops.iter().sum::<f64>() / stops.len() as f64;
+        let s =
+            (stops.iter().map(|r| (r - m).powi(2)).sum::<f64>() / (stops.len() - 1) as f64).sqrt();
+        let expected = TRANSLATION_REPEATABILITY_MM.hypot(INTERFEROMETER_SIGMA_MM);
+        assert!((s / expected - 1.0).abs() < 0.07, "{s} vs {expected}");
+    }
+
+    #[test]
+    fn the_theodolite_reads_the_rotary_stage_in_degrees() {
+        let rig = VirtualRig::new(2);
+        let mut stage = rig.rotary_stage();
+        let mut theodolite = stage.reference(3);
+        stage.move_to(-4.5).unwrap();
+        match theodolite.read().unwrap() {
+            Reading::AngleDeg {
+                value_deg,
+                sigma_deg,
+            } => {
+                assert!((value_deg + 4.5).abs() < 10.0 / 3600.0, "{value_deg}");
+                assert_eq!(sigma_deg, THEODOLITE_SIGMA_DEG);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn commands_outside_the_travel_or_not_finite_are_refused() {
+        let rig = VirtualRig::new(1);
+        let mut stage = rig.rotary_stage();
+        assert!(matches!(
+            stage.move_to(5.5),
+            Err(StageError::OutOfTravel { unit: "deg", .. })
+        ));
+        assert!(matches!(
+            stage.move_to(f64::NAN),
+            Err(StageError::BadCommand { .. })
+        ));
+        // A refused command leaves the stage where it was.
+        assert_eq!(stage.commanded_position(), 0.0);
+        let mut linear = rig.translation_stage();
+        assert!(matches!(
+            linear.move_to(-0.1),
+            Err(StageError::OutOfTravel { min, max, .. }) if min == 0.0 && max == 70.0
+        ));
+    }
+}
