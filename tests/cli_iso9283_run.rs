@@ -253,8 +253,7 @@ fn bad_arguments_and_files_exit_2_with_the_reason() {
         poselab(&["iso9283-run", p, "--cycles", "1", "--meter", "pose-meter"]);
     assert_eq!(status, 2);
     assert!(stderr.contains("cycle"), "{stderr}");
-    let (status, _, stderr) =
-        poselab(&["iso9283-run", p, "--edge-mm", "-3", "--meter", "pose-meter"]);
+    let (status, _, stderr) = poselab(&["iso9283-run", p, "--edge-mm=-3", "--meter", "pose-meter"]);
     assert_eq!(status, 2);
     assert!(stderr.contains("edge"), "{stderr}");
     let (status, _, stderr) = poselab(&[

@@ -194,11 +194,16 @@ fn scan_text(
 ) {
     let module = module_path(root, file);
     let from = module.first().cloned().unwrap_or_default();
+    // Test-only files by name: `tests.rs`, `*_tests.rs`, `test_support.rs`,
+    // anything under a `tests/` folder.
     let file_is_test = file
         .file_name()
         .and_then(|n| n.to_str())
-        .is_some_and(|n| n == "tests.rs" || n.ends_with("_tests.rs"))
+        .is_some_and(|n| n == "tests.rs" || n.ends_with("_tests.rs") || n.starts_with("test_"))
         || file.components().any(|c| c.as_os_str() == "tests");
+    // Inline `mod name { … }` blocks extend the module path (`super::`
+    // inside `mod tests` names the file's own module).
+    let mut inline: Vec<(String, i64)> = Vec::new();
     // A `#[cfg(test)] mod x { … }` block is test code until its braces close.
     let mut pending_cfg_test = false;
     let mut test_depth: Option<i64> = None;
@@ -217,6 +222,16 @@ fn scan_text(
         } else if !trimmed.is_empty() && !trimmed.starts_with("#[") {
             pending_cfg_test = false;
         }
+        let inline_mod = trimmed
+            .trim_start_matches("pub ")
+            .strip_prefix("mod ")
+            .and_then(|rest| rest.strip_suffix('{'))
+            .map(|name| name.trim().to_string());
+        if let Some(name) = inline_mod {
+            inline.push((name, depth));
+        }
+        let mut module_here = module.clone();
+        module_here.extend(inline.iter().map(|(n, _)| n.clone()));
         let in_test = file_is_test || test_depth.is_some();
         if statement.is_empty() {
             statement_line = i + 1;
@@ -238,7 +253,7 @@ fn scan_text(
                     line: statement_line,
                     in_test,
                     from: from.clone(),
-                    target: resolve(&path, &module),
+                    target: resolve(&path, &module_here),
                 });
             }
             for krate in GUI_CRATES {
@@ -266,6 +281,9 @@ fn scan_text(
                 depth -= 1;
                 if test_depth == Some(depth) {
                     test_depth = None;
+                }
+                if inline.last().is_some_and(|(_, d)| *d == depth) {
+                    inline.pop();
                 }
             }
         }
@@ -420,6 +438,10 @@ fn a_planted_violation_of_each_rule_is_found() {
         ("app/x.rs", "fn f() { crate::cli::repeatability::run(); }"),
         ("formats/x.rs", "use crate::cli::CliError;"),
         ("app/panel/x.rs", "use super::super::super::cli::CliError;"),
+        (
+            "sim/x.rs",
+            "mod inner {\n    fn f() { super::super::super::project::Project::default(); }\n}",
+        ),
         ("app/x.rs", "use crate::sim::stereo_rig::VirtualStereoRig;"),
         (
             "cli/x.rs",
