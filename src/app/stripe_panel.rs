@@ -20,7 +20,7 @@ use crate::pipeline::image::GrayImage;
 use crate::pipeline::stripe::{CenterMethod, CrossResult, LineResult};
 use crate::sim::rig::TrueCross;
 use crate::workflows::cross_measurement::{
-    measure_cross, measure_virtual_cross, CrossErrors, CrossMeasurement,
+    cross_params, measure_cross, measure_virtual_cross, CrossErrors, CrossMeasurement,
 };
 use crate::workflows::job::JobError;
 
@@ -105,7 +105,7 @@ impl StripePanel {
     ) {
         let method = self.method;
         self.measurement.spawn("Laser cross", repaint, move |_| {
-            let m = measure_cross(&image, method, None);
+            let m = measure_cross(&image, &cross_params(method), None);
             Ok(CrossOutcome::new(image, m))
         });
     }

@@ -17,7 +17,7 @@ use super::image_measurement::{ImageMeasurement, Presented};
 use super::image_source_bar::{source_bar, SourceLabels, SourceRequest};
 use super::overlay::{OverlayLayer, Shape};
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::targets::{Method, TargetReport, ThresholdUsed};
+use crate::pipeline::targets::{Method, Params, TargetReport, ThresholdUsed};
 use crate::workflows::job::JobError;
 use crate::workflows::target_measurement::{
     measure_targets, measure_virtual_frame, TargetMeasurement,
@@ -107,7 +107,7 @@ impl TargetsPanel {
     ) {
         let method = self.method;
         self.measurement.spawn("Targets", repaint, move |_| {
-            let m = measure_targets(&image, method, None)
+            let m = measure_targets(&image, method, &Params::default(), None)
                 .map_err(|e| JobError::Failed(e.to_string()))?;
             Ok(TargetsOutcome::new(image, m))
         });

@@ -2,7 +2,9 @@
 //!
 //! Finds the laser cross in one 8- or 16-bit grayscale image and prints its
 //! centre, tilt and per-line angles. `elapsed_ms` is the time of
-//! [`find_cross`] alone: decoding the image and printing are excluded, as
+//! [`crate::pipeline::stripe::find_cross`] alone (through
+//! [`crate::workflows::cross_measurement::measure_cross`], the Laser cross
+//! panel's step): decoding the image and printing are excluded, as
 //! FORMATS.md requires. An undecodable image, or an image in which no cross
 //! can be found (no stripe, one stripe, parallel stripes, no contrast), is
 //! refused with exit status 2 and the reason on stderr.
@@ -14,7 +16,8 @@ use clap::Args;
 
 use super::{CliError, OutputFormat};
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::stripe::{find_cross, CenterMethod, CrossParams, CrossResult};
+use crate::pipeline::stripe::{CenterMethod, CrossParams, CrossResult};
+use crate::workflows::cross_measurement::measure_cross;
 
 /// The section-centre method on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -130,7 +133,7 @@ pub fn cross_from_image(
         ..Default::default()
     };
     let start = Instant::now();
-    let result = find_cross(image, &params);
+    let result = measure_cross(image, &params, None).result;
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
     let result = result.map_err(|e| CliError::bad_input(format!("{e}: {name}")))?;
     cross_json(name, &result, elapsed_ms)

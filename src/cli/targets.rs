@@ -17,10 +17,8 @@ use serde::Serialize;
 
 use super::{CliError, OutputFormat};
 use crate::pipeline::image::{GrayImage, ImageError};
-use crate::pipeline::targets::{
-    locate_all_methods, locate_targets, Method, Params, PartialReason, Target, TargetReport,
-    Threshold,
-};
+use crate::pipeline::targets::{Method, Params, PartialReason, Target, TargetReport, Threshold};
+use crate::workflows::target_measurement::{measure_targets, TargetMeasurementError};
 
 /// Arguments of `poselab targets`.
 #[derive(Debug, Clone, clap::Args)]
@@ -70,12 +68,12 @@ pub fn output(args: &TargetsArgs, image: &GrayImage) -> Result<String, CliError>
     }
     let name = args.image.display().to_string();
     let start = Instant::now();
-    let reports = if args.all_methods {
-        locate_all_methods(image, &params)
-    } else {
-        locate_targets(image, args.method, &params).map(|r| vec![r])
-    }
-    .map_err(CliError::bad_input)?;
+    let method = (!args.all_methods).then_some(args.method);
+    let reports = match measure_targets(image, method, &params, None) {
+        Ok(m) => m.reports,
+        Err(TargetMeasurementError::Locate(e)) => return Err(CliError::bad_input(e)),
+        Err(e) => return Err(CliError::bad_input(e)),
+    };
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
     for r in &reports {
         for w in &r.warnings {

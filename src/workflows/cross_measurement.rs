@@ -66,18 +66,23 @@ pub fn cross_errors(result: &CrossResult, truth: &TrueCross) -> CrossErrors {
     }
 }
 
-/// Finds the cross of `image` with `method` (default parameters otherwise)
-/// and compares it with `truth` where given.
-pub fn measure_cross(
-    image: &GrayImage,
-    method: CenterMethod,
-    truth: Option<TrueCross>,
-) -> CrossMeasurement {
-    let params = CrossParams {
+/// The stripe parameters with `method` and the defaults otherwise (the
+/// panel's).
+pub fn cross_params(method: CenterMethod) -> CrossParams {
+    CrossParams {
         method,
         ..CrossParams::default()
-    };
-    let result = find_cross(image, &params).map_err(|e| e.to_string());
+    }
+}
+
+/// Finds the cross of `image` with `params` and compares it with `truth`
+/// where given (the panel's and the `cross` subcommand's step).
+pub fn measure_cross(
+    image: &GrayImage,
+    params: &CrossParams,
+    truth: Option<TrueCross>,
+) -> CrossMeasurement {
+    let result = find_cross(image, params).map_err(|e| e.to_string());
     let errors = match (&result, &truth) {
         (Ok(r), Some(t)) => Some(cross_errors(r, t)),
         _ => None,
@@ -97,7 +102,7 @@ pub fn measure_virtual_cross(
     method: CenterMethod,
 ) -> Result<(GrayImage, CrossMeasurement), CrossMeasurementError> {
     let rendered = VirtualRig::new(seed).cross_image(speckle_contrast)?;
-    let measurement = measure_cross(&rendered.image, method, Some(rendered.truth));
+    let measurement = measure_cross(&rendered.image, &cross_params(method), Some(rendered.truth));
     Ok((rendered.image, measurement))
 }
 
@@ -148,7 +153,7 @@ mod tests {
             v_angle_deg: 0.0,
             tilt_deg: 0.0,
         };
-        let m = measure_cross(&blank, CenterMethod::default(), Some(truth));
+        let m = measure_cross(&blank, &cross_params(CenterMethod::default()), Some(truth));
         assert!(m.result.is_err());
         assert!(m.errors.is_none());
         assert_eq!(m.truth, Some(truth));

@@ -73,18 +73,18 @@ pub fn truth_rms_px(report: &TargetReport, truth: &[TrueTarget]) -> Option<f64> 
         .then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt())
 }
 
-/// Locates the targets of `image` with `method` (all methods for `None`),
-/// with the default parameters, and compares each report with `truth`
-/// when the image has one.
+/// Locates the targets of `image` with `method` (all methods for `None`)
+/// and `params`, and compares each report with `truth` when the image has
+/// one (the panel's and the `targets` subcommand's step).
 pub fn measure_targets(
     image: &GrayImage,
     method: Option<Method>,
+    params: &Params,
     truth: Option<&[TrueTarget]>,
 ) -> Result<TargetMeasurement, TargetMeasurementError> {
-    let params = Params::default();
     let reports = match method {
-        Some(m) => vec![locate_targets(image, m, &params)?],
-        None => locate_all_methods(image, &params)?,
+        Some(m) => vec![locate_targets(image, m, params)?],
+        None => locate_all_methods(image, params)?,
     };
     let truth_rms_px = reports
         .iter()
@@ -97,14 +97,19 @@ pub fn measure_targets(
     })
 }
 
-/// The virtual rig's demo target frame of `seed`, measured: the image and
-/// its measurement against the truth.
+/// The virtual rig's demo target frame of `seed`, measured with the
+/// default parameters: the image and its measurement against the truth.
 pub fn measure_virtual_frame(
     seed: u64,
     method: Option<Method>,
 ) -> Result<(GrayImage, TargetMeasurement), TargetMeasurementError> {
     let frame = VirtualRig::new(seed).target_frame()?;
-    let measurement = measure_targets(&frame.image, method, Some(&frame.targets))?;
+    let measurement = measure_targets(
+        &frame.image,
+        method,
+        &Params::default(),
+        Some(&frame.targets),
+    )?;
     Ok((frame.image, measurement))
 }
 
@@ -137,7 +142,13 @@ mod tests {
     #[test]
     fn an_image_without_truth_has_no_truth_error() {
         let frame = VirtualRig::new(2).target_frame().unwrap();
-        let m = measure_targets(&frame.image, Some(Method::PointLine), None).unwrap();
+        let m = measure_targets(
+            &frame.image,
+            Some(Method::PointLine),
+            &Params::default(),
+            None,
+        )
+        .unwrap();
         assert_eq!(m.reports.len(), 1);
         assert_eq!(m.truth_rms_px, vec![None]);
         assert!(!m.has_truth);
@@ -147,7 +158,13 @@ mod tests {
     #[test]
     fn a_truth_far_from_every_target_matches_nothing() {
         let frame = VirtualRig::new(1).target_frame().unwrap();
-        let m = measure_targets(&frame.image, Some(Method::PointLine), None).unwrap();
+        let m = measure_targets(
+            &frame.image,
+            Some(Method::PointLine),
+            &Params::default(),
+            None,
+        )
+        .unwrap();
         let far = [TrueTarget {
             center_x_px: -1e6,
             center_y_px: f64::NAN,
@@ -162,7 +179,7 @@ mod tests {
     #[test]
     fn a_blank_image_gives_no_targets_or_an_error_but_no_nan() {
         let blank = GrayImage::filled(64, 48, BitDepth::Eight, 0).unwrap();
-        match measure_targets(&blank, None, Some(&[])) {
+        match measure_targets(&blank, None, &Params::default(), Some(&[])) {
             Ok(m) => {
                 assert!(m.reports.iter().all(|r| r.targets.is_empty()));
                 assert!(m.truth_rms_px.iter().all(Option::is_none));
