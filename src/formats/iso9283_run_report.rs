@@ -59,15 +59,9 @@ struct DriftJson {
 
 #[derive(Serialize)]
 struct PointJson<'a> {
-    point: &'a str,
-    n: usize,
-    barycenter: Xyz,
-    l_mean_mm: f64,
-    s_l_mm: f64,
-    rp_mm: f64,
-    rpa_deg: f64,
-    rpb_deg: f64,
-    rpc_deg: f64,
+    /// The `repeatability` keys, first and in their order.
+    #[serde(flatten)]
+    statistics: repeatability_report::PointJson<'a>,
     ap_mm: Option<f64>,
     ap_xyz_mm: Option<Xyz>,
     ap_abc_deg: Option<Abc>,
@@ -119,40 +113,25 @@ pub fn to_json(
 ) -> Result<String, serde_json::Error> {
     let points = rows(report, accuracy, drift)
         .into_iter()
-        .map(|r| {
-            let p = r.rp;
-            PointJson {
-                point: &p.point,
-                n: p.n,
-                barycenter: Xyz {
-                    x: p.barycenter_mm.x,
-                    y: p.barycenter_mm.y,
-                    z: p.barycenter_mm.z,
-                },
-                l_mean_mm: p.l_mean_mm,
-                s_l_mm: p.s_l_mm,
-                rp_mm: p.rp_mm,
-                rpa_deg: p.rp_abc_deg.x,
-                rpb_deg: p.rp_abc_deg.y,
-                rpc_deg: p.rp_abc_deg.z,
-                ap_mm: r.ap.map(|a| a.ap_mm),
-                ap_xyz_mm: r.ap.map(|a| Xyz {
-                    x: a.ap_xyz_mm.x,
-                    y: a.ap_xyz_mm.y,
-                    z: a.ap_xyz_mm.z,
-                }),
-                ap_abc_deg: r.ap.map(|a| Abc {
-                    a: a.ap_abc_deg.x,
-                    b: a.ap_abc_deg.y,
-                    c: a.ap_abc_deg.z,
-                }),
-                drift: r.drift.map(|d| DriftJson {
-                    d_barycenter_mm: d.d_barycenter_mm,
-                    d_rp_mm: d.d_rp_mm,
-                    d_ap_mm: d.d_ap_mm,
-                    trend_over_run_mm: d.trend_over_run_mm,
-                }),
-            }
+        .map(|r| PointJson {
+            statistics: repeatability_report::point_json(r.rp),
+            ap_mm: r.ap.map(|a| a.ap_mm),
+            ap_xyz_mm: r.ap.map(|a| Xyz {
+                x: a.ap_xyz_mm.x,
+                y: a.ap_xyz_mm.y,
+                z: a.ap_xyz_mm.z,
+            }),
+            ap_abc_deg: r.ap.map(|a| Abc {
+                a: a.ap_abc_deg.x,
+                b: a.ap_abc_deg.y,
+                c: a.ap_abc_deg.z,
+            }),
+            drift: r.drift.map(|d| DriftJson {
+                d_barycenter_mm: d.d_barycenter_mm,
+                d_rp_mm: d.d_rp_mm,
+                d_ap_mm: d.d_ap_mm,
+                trend_over_run_mm: d.trend_over_run_mm,
+            }),
         })
         .collect();
     serde_json::to_string(&RunJson {
@@ -186,7 +165,7 @@ pub fn to_csv(
         let (b, a) = (p.barycenter_mm, p.rp_abc_deg);
         out.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            p.point,
+            repeatability_report::csv_field(&p.point),
             p.n,
             b.x,
             b.y,

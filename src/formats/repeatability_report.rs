@@ -30,8 +30,10 @@ struct Barycenter {
     z: f64,
 }
 
+/// One point of the `repeatability` document (also the first keys of a
+/// point of `iso9283-run`).
 #[derive(Serialize)]
-struct PointJson<'a> {
+pub(crate) struct PointJson<'a> {
     point: &'a str,
     n: usize,
     barycenter: Barycenter,
@@ -50,7 +52,8 @@ struct ReportJson<'a> {
     rp_max_mm: Option<f64>,
 }
 
-fn point_json(p: &PointRepeatability) -> PointJson<'_> {
+/// The JSON keys of one point's statistics.
+pub(crate) fn point_json(p: &PointRepeatability) -> PointJson<'_> {
     PointJson {
         point: &p.point,
         n: p.n,
@@ -69,7 +72,7 @@ fn point_json(p: &PointRepeatability) -> PointJson<'_> {
 }
 
 /// Quotes a CSV field if it holds a comma, quote or line break.
-fn csv_field(text: &str) -> String {
+pub(crate) fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", text.replace('"', "\"\""))
     } else {
