@@ -8,12 +8,16 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Isometry3;
 use poselab::cli::repeatability::repeatability_output;
 use poselab::cli::OutputFormat;
+use poselab::devices::{InstrumentInfo, InstrumentKind};
 use poselab::formats::measurement_csv::samples_to_csv;
 use poselab::pipeline::iso9283::{plan_test, TestPlan, TestPlanRequest};
 use poselab::project::PoseSample;
 use poselab::sim::pose_meter::VirtualPoseMeter;
-use poselab::sim::robot::run::{evaluate_run, execute_run, samples_by_point, RunObserver};
+use poselab::sim::rig::VirtualArm;
 use poselab::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
+use poselab::workflows::repeatability_run::{
+    evaluate_run, execute_run, samples_by_point, RunObserver,
+};
 
 struct Keep(Vec<PoseSample>);
 
@@ -40,22 +44,26 @@ fn plan(robot: &VirtualRobot) -> TestPlan {
     plan_test(&request, spec).expect("plan")
 }
 
-fn run(robot: &mut VirtualRobot, plan: &TestPlan) -> Vec<PoseSample> {
-    let mut meter = VirtualPoseMeter::seed_000(1);
+/// The session on a fresh copy of `robot`, measured by the seed-000 pose
+/// meter through the device traits.
+fn run(robot: &VirtualRobot, plan: &TestPlan) -> Vec<PoseSample> {
+    let arm = VirtualArm::new(robot.clone());
+    let mut tracker = VirtualPoseMeter::seed_000(1);
+    let info = InstrumentInfo {
+        kind: InstrumentKind::LaserTracker,
+        name: "bench meter".into(),
+    };
+    let mut meter = arm.observer(info, 0.75e-3, 1.0 / 3600.0, move |r| {
+        Ok(tracker.measure(&r.actual_flange_pose()))
+    });
     let mut keep = Keep(Vec::with_capacity(150));
-    execute_run(
-        plan,
-        robot,
-        &mut |r: &VirtualRobot| Ok(meter.measure(&r.actual_flange_pose())),
-        &mut keep,
-    )
-    .expect("run")
+    execute_run(plan, &mut arm.clone(), &mut meter, &mut keep).expect("run")
 }
 
 fn benches(c: &mut Criterion) {
     let robot = VirtualRobot::new(VirtualRobotConfig::irb2600(1)).expect("robot");
     let the_plan = plan(&robot);
-    let samples = run(&mut robot.clone(), &the_plan);
+    let samples = run(&robot, &the_plan);
 
     c.bench_function("iso9283/statistics_5x30", |b| {
         let points = samples_by_point(&samples);
@@ -83,8 +91,7 @@ fn benches(c: &mut Criterion) {
 
     c.bench_function("iso9283/virtual_run_5x30_with_evaluation", |b| {
         b.iter(|| {
-            let mut r = robot.clone();
-            let s = run(&mut r, &the_plan);
+            let s = run(&robot, &the_plan);
             evaluate_run(&the_plan, &s, 10).expect("evaluate")
         })
     });
