@@ -12,6 +12,7 @@
 
 use serde::Serialize;
 
+use super::repeatability_report;
 use crate::pipeline::iso9283::{
     PointAccuracy, PointDrift, PointRepeatability, RepeatabilityReport,
 };
