@@ -220,6 +220,10 @@ pub struct StationOutcome {
     pub result: Result<CapturedStation, SkipReason>,
 }
 
+/// What one measurement of the target frame gives: the measured pose, the
+/// targets used (`None` for the tracker's probe) and the fit RMS (mm).
+pub(crate) type TargetMeasurement = (Isometry3<f64>, Option<usize>, Option<f64>);
+
 /// The cell's measuring system, switched on.
 pub(crate) enum Meter {
     Stereo(VirtualStereoRig, CentreModel),
@@ -261,7 +265,7 @@ impl Meter {
         &mut self,
         cell: &HandEyeCell,
         truth: &Isometry3<f64>,
-    ) -> Result<(Isometry3<f64>, Option<usize>, Option<f64>), SkipReason> {
+    ) -> Result<TargetMeasurement, SkipReason> {
         match self {
             Meter::Stereo(rig, model) => {
                 let (pose, n, rms) = measure_target_set(cell, rig, *model, truth)?;
