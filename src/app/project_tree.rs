@@ -51,13 +51,14 @@ pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
                     ui.weak("none yet");
                 }
                 for r in &project.runs {
-                    ui.label(format!(
-                        "{}  {} — {} samples",
-                        r.id,
-                        r.name,
-                        r.samples.len()
-                    ))
-                    .on_hover_text(&r.description);
+                    // A record named by its id is shown once.
+                    let title = if r.name == r.id {
+                        r.id.clone()
+                    } else {
+                        format!("{}  {}", r.id, r.name)
+                    };
+                    ui.label(format!("{title} — {} samples", r.samples.len()))
+                        .on_hover_text(&r.description);
                 }
             });
         ui.separator();
