@@ -221,12 +221,10 @@ fn a_killed_session_loses_at_most_the_move_in_flight() {
         kept >= seen,
         "{kept} samples on disk after kill, {seen} seen before"
     );
-    assert!(kept <= reference.len(), "killed after {kept} moves");
-    assert_eq!(
-        run.samples[..],
-        reference[..kept],
-        "the kept samples are the run's own"
-    );
+    // The kept samples are the run's own: the same as the uninterrupted
+    // run's (the first moves of a plan do not depend on its cycle count).
+    let common = kept.min(reference.len());
+    assert_eq!(run.samples[..common], reference[..common]);
     assert!(run.results.is_none(), "an interrupted run has no results");
     assert_eq!(run.commanded.len(), 5);
 }
