@@ -5,9 +5,7 @@
 use std::process::Command;
 
 use poselab::sim::rig::{HandEyeInstrument, HandEyePlan, HandEyeTool, VirtualRig};
-use poselab::workflows::handeye_capture::{
-    pose_error, run_capture, CaptureSettings, PlannedMove, StationSource,
-};
+use poselab::workflows::handeye_capture::{pose_error, run_virtual_capture, CaptureSettings};
 use poselab::workflows::job::JobContext;
 
 fn poselab(args: &[&str]) -> (i32, String, String) {
@@ -59,24 +57,10 @@ fn the_capture_matches_the_wizards_session_and_its_table_solves_to_the_same_x() 
         volume_half_extent_mm: HandEyeInstrument::VirtualStereo.volume_half_extent_mm(),
         seed: 3,
     };
-    let planned: Vec<PlannedMove> = cell
-        .plan(&plan)
-        .unwrap()
-        .iter()
-        .map(|p| PlannedMove {
-            row: p.row,
-            base_from_flange: p.base_from_flange,
-        })
-        .collect();
-    let mut devices = cell.devices().unwrap();
-    let session = run_capture(
+    let session = run_virtual_capture(
         &JobContext::foreground(),
-        StationSource::Devices {
-            robot: &mut *devices.robot,
-            meter: &mut *devices.meter,
-            planned: &planned,
-            speed_mm_s: cell.speed_mm_s(),
-        },
+        &cell,
+        &plan,
         CaptureSettings {
             resolve_every: 4,
             pause_ms: 0,

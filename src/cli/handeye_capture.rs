@@ -21,7 +21,7 @@ use crate::pipeline::geometry::pose::PoseRecord;
 use crate::sim::rig::{
     resolve_robot_model, HandEyeInstrument, HandEyePlan, HandEyeTool, VirtualRig,
 };
-use crate::workflows::handeye_capture::{run_capture, CaptureSettings, PlannedMove, StationSource};
+use crate::workflows::handeye_capture::{run_virtual_capture, CaptureSettings};
 use crate::workflows::job::JobContext;
 
 /// The tool on the flange.
@@ -137,25 +137,10 @@ pub fn run(args: &HandeyeCaptureArgs) -> Result<(), CliError> {
         volume_half_extent_mm: instrument.volume_half_extent_mm(),
         seed: args.seed,
     };
-    let planned: Vec<PlannedMove> = cell
-        .plan(&plan)
-        .map_err(CliError::bad_input)?
-        .iter()
-        .map(|p| PlannedMove {
-            row: p.row,
-            base_from_flange: p.base_from_flange,
-        })
-        .collect();
-    let mut devices = cell.devices().map_err(CliError::failure)?;
-    let ctx = JobContext::foreground();
-    let captured = run_capture(
-        &ctx,
-        StationSource::Devices {
-            robot: &mut *devices.robot,
-            meter: &mut *devices.meter,
-            planned: &planned,
-            speed_mm_s: cell.speed_mm_s(),
-        },
+    let captured = run_virtual_capture(
+        &JobContext::foreground(),
+        &cell,
+        &plan,
         // The wizard's default; the final solve uses every station anyway.
         CaptureSettings {
             resolve_every: 4,
@@ -187,7 +172,8 @@ pub fn run(args: &HandeyeCaptureArgs) -> Result<(), CliError> {
         tool: tool.name(),
         instrument: instrument.name(),
         seed: args.seed,
-        planned: planned.len(),
+        // Every planned station is either captured or skipped.
+        planned: captured.rows.len() + captured.skipped.len(),
         captured: captured.rows.len(),
         skipped: captured
             .skipped

@@ -18,6 +18,7 @@ use crate::pipeline::handeye::convergence::{convergence_study, ConvergencePoint}
 use crate::pipeline::handeye::{
     calibrate, calibrate_all, HandEyeOptions, HandEyeSolution, Method, MethodResults, Station,
 };
+use crate::sim::rig::{HandEyePlan, VirtualHandEyeCell};
 use crate::workflows::job::{JobContext, JobError};
 
 /// A planned station: its row and the flange command.
@@ -241,6 +242,37 @@ pub fn run_capture(
         skipped,
         solution: last,
     })
+}
+
+/// The capture on the virtual hand-eye cell: the cell's planned stations
+/// visited by its robot and measured by its measuring system, through the
+/// device traits ([`run_capture`]). The wizard and `poselab
+/// handeye-capture` both run this.
+pub fn run_virtual_capture(
+    ctx: &JobContext,
+    cell: &VirtualHandEyeCell,
+    plan: &HandEyePlan,
+    settings: CaptureSettings,
+    on_update: impl FnMut(CaptureUpdate),
+) -> Result<Captured, JobError> {
+    let failed = |e: crate::sim::rig::RigError| JobError::Failed(e.to_string());
+    let planned: Vec<PlannedMove> = cell
+        .plan(plan)
+        .map_err(failed)?
+        .iter()
+        .map(|p| PlannedMove {
+            row: p.row,
+            base_from_flange: p.base_from_flange,
+        })
+        .collect();
+    let mut devices = cell.devices().map_err(failed)?;
+    let source = StationSource::Devices {
+        robot: &mut *devices.robot,
+        meter: &mut *devices.meter,
+        planned: &planned,
+        speed_mm_s: cell.speed_mm_s(),
+    };
+    run_capture(ctx, source, settings, on_update)
 }
 
 /// Every method on the captured stations and the seed's e_m against the

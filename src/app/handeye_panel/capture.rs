@@ -9,8 +9,8 @@ use std::sync::mpsc;
 use super::{warn_color, warnings_ui, HandEyePanel, JobOutput, Source};
 use crate::pipeline::handeye::HandEyeSolution;
 use crate::workflows::handeye_capture::{
-    run_capture, CaptureRow, CaptureSettings, CaptureUpdate, Captured, Outcome, PlannedMove,
-    StationSource,
+    run_capture, run_virtual_capture, CaptureRow, CaptureSettings, CaptureUpdate, Captured,
+    Outcome, StationSource,
 };
 use crate::workflows::job::{Job, JobError, Progress};
 
@@ -43,25 +43,7 @@ impl HandEyePanel {
             let captured = match source {
                 Source::Virtual => {
                     let cell = cell.map_err(|e| JobError::Failed(e.to_string()))?;
-                    let planned: Vec<PlannedMove> = cell
-                        .plan(&plan)
-                        .map_err(|e| JobError::Failed(e.to_string()))?
-                        .iter()
-                        .map(|p| PlannedMove {
-                            row: p.row,
-                            base_from_flange: p.base_from_flange,
-                        })
-                        .collect();
-                    let mut devices = cell
-                        .devices()
-                        .map_err(|e| JobError::Failed(e.to_string()))?;
-                    let source = StationSource::Devices {
-                        robot: &mut *devices.robot,
-                        meter: &mut *devices.meter,
-                        planned: &planned,
-                        speed_mm_s: cell.speed_mm_s(),
-                    };
-                    run_capture(ctx, source, settings, send)?
+                    run_virtual_capture(ctx, &cell, &plan, settings, send)?
                 }
                 Source::Csv(path) => {
                     let text = crate::formats::text::read_text(std::path::Path::new(&path))

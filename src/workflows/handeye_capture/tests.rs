@@ -13,16 +13,6 @@ fn plan(count: usize, seed: u64) -> HandEyePlan {
     }
 }
 
-fn moves(planned: &[crate::sim::rig::PlannedStation]) -> Vec<PlannedMove> {
-    planned
-        .iter()
-        .map(|p| PlannedMove {
-            row: p.row,
-            base_from_flange: p.base_from_flange,
-        })
-        .collect()
-}
-
 #[test]
 fn the_device_session_measures_what_the_virtual_cell_measures_and_recovers_x() {
     let rig = VirtualRig::new(4);
@@ -34,17 +24,11 @@ fn the_device_session_measures_what_the_virtual_cell_measures_and_recovers_x() {
         )
         .unwrap();
     let plan = plan(20, 4);
-    let planned = moves(&cell.plan(&plan).unwrap());
-    let mut devices = cell.devices().unwrap();
     let mut streamed = Vec::new();
-    let captured = run_capture(
+    let captured = run_virtual_capture(
         &JobContext::foreground(),
-        StationSource::Devices {
-            robot: &mut *devices.robot,
-            meter: &mut *devices.meter,
-            planned: &planned,
-            speed_mm_s: cell.speed_mm_s(),
-        },
+        &cell,
+        &plan,
         CaptureSettings {
             resolve_every: 5,
             pause_ms: 0,
