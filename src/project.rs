@@ -58,6 +58,15 @@ pub enum ProjectError {
         /// What is wrong.
         message: String,
     },
+    /// The records break the project's own rules (an id missing or used
+    /// twice); no position in the file names that.
+    #[error("{path}: {message}")]
+    BadRecords {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
     /// The file was written by a newer poselab.
     #[error("{path}: project format {found} is newer than this poselab supports ({PROJECT_FORMAT_VERSION}); update poselab to open it")]
     NewerFormat {
@@ -210,10 +219,8 @@ impl Project {
             .chain(self.calibrations.iter().map(|c| c.id.as_str()));
         for id in ids {
             if id.trim().is_empty() || !seen.insert(id) {
-                return Err(ProjectError::Parse {
+                return Err(ProjectError::BadRecords {
                     path: path.to_string(),
-                    line: 1,
-                    column: 1,
                     message: if id.trim().is_empty() {
                         "a record has an empty id".into()
                     } else {
@@ -598,7 +605,7 @@ mod tests {
         p.calibrations[0].id = "run-1".into();
         let text = p.to_ron().unwrap();
         match Project::from_ron(&text, "p.ron") {
-            Err(ProjectError::Parse { message, .. }) => {
+            Err(ProjectError::BadRecords { message, .. }) => {
                 assert!(message.contains("\"run-1\" is used twice"), "{message}")
             }
             other => panic!("expected a duplicate-id error, got {other:?}"),
@@ -606,7 +613,7 @@ mod tests {
         p.calibrations[0].id = " ".into();
         assert!(matches!(
             Project::from_ron(&p.to_ron().unwrap(), "p.ron"),
-            Err(ProjectError::Parse { message, .. }) if message.contains("empty id")
+            Err(ProjectError::BadRecords { message, .. }) if message.contains("empty id")
         ));
     }
 

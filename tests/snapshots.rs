@@ -335,7 +335,10 @@ fn repeatability_run_on_the_virtual_irb2600() {
     }
     // The panel's record keeps the conditions, commands and results.
     let run = wb.project.runs.last().unwrap();
-    assert_eq!(run.conditions.as_ref().unwrap().cycles, 30);
+    let conditions = run.conditions.as_ref().unwrap();
+    assert_eq!(conditions.cycles, 30);
+    // The same instrument name in the panel's record and the subcommand's.
+    assert_eq!(conditions.measuring_system, cli["meter"].as_str().unwrap());
     assert_eq!(run.commanded.len(), 5);
     let results = run.results.as_ref().expect("results stored in the record");
     assert_eq!(

@@ -128,6 +128,16 @@ pub enum PoseMeterKind {
     PoseMeter,
 }
 
+impl PoseMeterKind {
+    /// The instrument's name, as its readings and the run records give it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PoseMeterKind::LaserCross => "virtual laser-cross fixture (three cameras, image chain)",
+            PoseMeterKind::PoseMeter => "virtual pose meter (σ 0.75 µm, 1″)",
+        }
+    }
+}
+
 /// The virtual rig of a project: builds its devices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct VirtualRig {
@@ -179,7 +189,7 @@ impl VirtualRig {
                 Box::new(arm.observer(
                     InstrumentInfo {
                         kind: InstrumentKind::LaserTracker,
-                        name: "virtual pose meter (σ 0.75 µm, 1″)".into(),
+                        name: PoseMeterKind::PoseMeter.name().into(),
                     },
                     tracker.sigma_position_mm,
                     tracker.sigma_rotation_rad.to_degrees(),
@@ -192,7 +202,7 @@ impl VirtualRig {
                 Box::new(arm.observer(
                     InstrumentInfo {
                         kind: InstrumentKind::LaserCrossFixture,
-                        name: "virtual laser-cross fixture (three cameras, image chain)".into(),
+                        name: PoseMeterKind::LaserCross.name().into(),
                     },
                     LASER_CROSS_SIGMA_MM,
                     LASER_CROSS_SIGMA_DEG,

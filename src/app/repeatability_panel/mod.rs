@@ -132,13 +132,7 @@ impl RepeatabilityPanel {
         let pace = std::time::Duration::from_millis(self.pace_ms);
         let (tx, rx) = mpsc::channel();
         let id = project.new_record_id("run");
-        let mut record = new_run_record(
-            &plan,
-            &model,
-            meter_label(meter),
-            Some(seed),
-            &now_iso8601(),
-        );
+        let mut record = new_run_record(&plan, &model, meter.name(), Some(seed), &now_iso8601());
         record.id = id.clone();
         record.name = id.clone();
         project.runs.push(record);
