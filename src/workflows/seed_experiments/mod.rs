@@ -1,6 +1,6 @@
 //! Seed 001 §3.2–3.4 reproduced on the virtual stereo rig at the image
 //! level, as plain deterministic functions (the integration tests in
-//! `tests/seed_experiments/` and `poselab seed-experiments` both call
+//! `tests/measurement/seed_experiments.rs` and `poselab seed-experiments` both call
 //! these). Every target is rendered in both 2048x1536 cameras as the exact
 //! perspective image of a 12 mm circle (blur σ 1 px, noise 1.5 gray levels
 //! over 200, rendered by the virtual rig's stereo system

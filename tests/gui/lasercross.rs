@@ -7,8 +7,7 @@ use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use poselab::app::lasercross_panel::LaserCrossPanel;
 
-mod common;
-use common::{snapshot, with_fonts};
+use crate::common::{snapshot, with_fonts};
 
 #[test]
 fn lasercross_panel_measures_and_streams() {

@@ -12,8 +12,7 @@ use poselab::app::tabs::Tab;
 use poselab::workflows::job::JobContext;
 use poselab::workflows::stereo_capture::run_capture;
 
-mod common;
-use common::{snapshot, with_fonts};
+use crate::common::{snapshot, with_fonts};
 
 /// The panel after its first frame started the capture and the capture
 /// finished.
@@ -93,7 +92,7 @@ fn images_and_triangulated_points() {
     ));
     h.get_by_label("bias cam 0\n(px)");
     // The panel's numbers are the workflow's (`poselab stereo-capture`
-    // prints the same, tests/cli_stereo_capture.rs): the first target's
+    // prints the same, tests/cli/stereo_capture.rs): the first target's
     // coordinates as the table shows them.
     let direct = run_capture(h.state().settings, &JobContext::foreground()).unwrap();
     let first = direct.points[0].shown(true);

@@ -16,8 +16,7 @@ use poselab::app::Workbench;
 use poselab::pipeline::image::{BitDepth, GrayImage};
 use poselab::project::Project;
 
-mod common;
-use common::{manifest, snapshot, with_fonts};
+use crate::common::{manifest, snapshot, with_fonts};
 
 fn demo_workbench() -> Workbench {
     Workbench::open(

@@ -6,9 +6,9 @@
 //! The experiments themselves are `poselab::workflows::seed_experiments` (also
 //! `poselab seed-experiments`); these tests run them and check the
 //! numbers. Print the tables with
-//! `cargo test --no-default-features --test seed_experiments -- --nocapture`;
+//! `cargo test --no-default-features --test measurement seed_experiments -- --nocapture`;
 //! the seed's full counts (100 pairs, 100 poses) run with
-//! `cargo test --release --no-default-features --test seed_experiments -- --ignored --nocapture`.
+//! `cargo test --release --no-default-features --test measurement seed_experiments -- --ignored --nocapture`.
 //!
 //! - §3.2: each camera is calibrated from the 5x5x5 grid (400 mm cube,
 //!   ~2 m away) with the nine-target end effector, the tracker's SMR

@@ -12,8 +12,7 @@ use poselab::pipeline::handeye::{
 };
 use poselab::project::Project;
 
-mod common;
-use common::{snapshot, with_fonts};
+use crate::common::{snapshot, with_fonts};
 
 fn harness(panel: HandEyePanel) -> Harness<'static, HandEyePanel> {
     let mut h = Harness::builder()

@@ -1,5 +1,5 @@
 //! The snapshot tests' shared harness helpers (one copy for every
-//! `tests/snapshots*.rs`).
+//! module of `tests/gui/`).
 
 use std::path::{Path, PathBuf};
 
