@@ -21,8 +21,10 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 mod format1;
+pub mod record_edit;
 pub mod records;
 
+pub use record_edit::{RecordEditError, RemovedRecord};
 pub use records::{
     CalibrationRecord, CalibrationResult, CommandedPose, HandEyeResult, Iso9283Conditions,
     Iso9283PointResult, Iso9283Results, MeasurementRun, PoseResult, PoseSample, RecordKind,
@@ -398,6 +400,7 @@ mod tests {
                 settings: vec![("cameras".into(), "2".into())],
                 result: None,
                 summary: vec![("rms_px".into(), "0.031".into())],
+                notes: String::new(),
             }],
             runs: vec![MeasurementRun {
                 id: "run-1".into(),

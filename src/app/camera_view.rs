@@ -54,6 +54,11 @@ pub struct CameraView {
     pub display: DisplayRange,
     transform: Option<ViewTransform>,
     fit_pending: bool,
+    /// The view is at "fit" (not zoomed or panned by the user since), so
+    /// it fits again when the view changes size.
+    fitted: bool,
+    /// The view's size at the last frame (points).
+    last_size: Option<Vec2>,
     pending_zoom: Option<f32>,
     pending_look: Option<(f64, f64, f32)>,
     /// The latest cursor readout (None when the cursor is outside).
@@ -187,11 +192,17 @@ impl CameraView {
             return;
         };
         let (width, height) = (texture.size()[0] as u32, texture.size()[1] as u32);
+        let resized = self.last_size.is_some_and(|s| s != rect.size());
+        self.last_size = Some(rect.size());
         let mut t = match self.transform {
-            Some(t) if !self.fit_pending => t,
-            _ => ViewTransform::fit(rect, width, height),
+            Some(t) if !self.fit_pending && !(self.fitted && resized) => t,
+            _ => {
+                self.fitted = true;
+                ViewTransform::fit(rect, width, height)
+            }
         };
         self.fit_pending = false;
+        let before_user = t;
         if let Some(zoom) = self.pending_zoom.take() {
             t = t.zoomed_about(rect.center(), zoom / t.zoom);
         }
@@ -218,8 +229,12 @@ impl CameraView {
         } else {
             self.cursor = None;
         }
+        if t != before_user {
+            self.fitted = false;
+        }
         if response.double_clicked() {
             t = ViewTransform::fit(rect, width, height);
+            self.fitted = true;
         }
         if self.transform != Some(t) {
             // The toolbar above shows the zoom of the previous transform.

@@ -31,10 +31,27 @@ pub enum Command {
     ExportRunsDialog,
     /// Write the measurement runs to this CSV file.
     ExportRuns(PathBuf),
+    /// The Repeatability tab's export of its run as raw samples or results
+    /// (file dialog).
+    ExportRepeatabilityDialog {
+        /// The results table rather than the raw samples.
+        results: bool,
+    },
+    /// Write the Repeatability tab's run to this CSV file.
+    ExportRepeatability {
+        /// Where.
+        path: PathBuf,
+        /// The results table rather than the raw samples.
+        results: bool,
+    },
+    /// Open a stored record (`run-N`, `cal-N`) in the tab that shows it.
+    OpenRecord(String),
     /// Show or focus a tab.
     ShowTab(Tab),
     /// Switch between dark and light.
     SetDarkTheme(bool),
+    /// Help → a page (`None` = quick start).
+    ShowHelp(Option<Tab>),
     /// Help → About.
     ShowAbout,
     /// Open the "open by path" window (for machines without file dialogs).

@@ -4,16 +4,20 @@
 
 pub mod camera_view;
 pub mod command;
+pub mod file_dialog;
 pub mod fonts;
 pub mod handeye_panel;
+pub mod help;
 pub mod image_measurement;
 pub mod image_source_bar;
 pub mod lasercross_panel;
 pub mod overlay;
 pub mod panels;
+pub mod plot_style;
 pub mod project_panel;
 pub mod project_tree;
 pub mod recent;
+pub mod records_panel;
 pub mod repeatability_panel;
 pub mod stereo_panel;
 pub mod stripe_panel;

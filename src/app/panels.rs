@@ -20,6 +20,8 @@ pub struct Panels {
     pub stereo: super::stereo_panel::StereoPanel,
     /// The "Laser cross rig" tab.
     pub lasercross: super::lasercross_panel::LaserCrossPanel,
+    /// The record browser (Project tab).
+    pub records: super::records_panel::RecordsPanel,
 }
 
 impl Panels {

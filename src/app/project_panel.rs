@@ -1,12 +1,19 @@
-//! The "Project" tab: what the project holds and the certificate metadata
+//! The "Project" tab: what the project holds (the record browser) and the
+//! certificate metadata
 //! (customer, operator, instruments, reference instruments with their
 //! calibration dates), editable in place.
 
 use super::command::Command;
+use super::records_panel::RecordsPanel;
 use crate::project::{Project, ReferenceInstrument, RigConnection};
 
 /// Draws the project overview.
-pub fn ui(ui: &mut egui::Ui, project: &mut Project, commands: &mut Vec<Command>) {
+pub fn ui(
+    ui: &mut egui::Ui,
+    project: &mut Project,
+    records: &mut RecordsPanel,
+    commands: &mut Vec<Command>,
+) {
     egui::ScrollArea::vertical().show(ui, |ui| {
         ui.heading(&project.name);
         ui.horizontal(|ui| {
@@ -23,6 +30,8 @@ pub fn ui(ui: &mut egui::Ui, project: &mut Project, commands: &mut Vec<Command>)
             project.runs.len(),
             project.runs.iter().map(|r| r.samples.len()).sum::<usize>()
         ));
+        ui.separator();
+        records.ui(ui, project, commands);
         ui.separator();
         ui.strong("Test certificate");
         let c = &mut project.certificate;

@@ -1,4 +1,5 @@
-//! The project tree on the left: rig, calibrations, measurement runs.
+//! The project tree on the left: rig, calibrations, measurement runs;
+//! clicking a record opens it.
 
 use super::command::Command;
 use super::tab::Tab;
@@ -35,13 +36,14 @@ pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
                     ui.weak("none yet");
                 }
                 for c in &project.calibrations {
-                    ui.label(format!(
-                        "{}  {} — {} ({})",
-                        c.id,
-                        c.name,
-                        c.kind.label(),
-                        c.date
-                    ));
+                    let line = format!("{}  {} — {} ({})", c.id, c.name, c.kind.label(), c.date);
+                    if ui
+                        .selectable_label(false, line)
+                        .on_hover_text("Open the record")
+                        .clicked()
+                    {
+                        commands.push(Command::OpenRecord(c.id.clone()));
+                    }
                 }
             });
         egui::CollapsingHeader::new(format!("Measurement runs ({})", project.runs.len()))
@@ -57,8 +59,14 @@ pub fn ui(ui: &mut egui::Ui, project: &Project, commands: &mut Vec<Command>) {
                     } else {
                         format!("{}  {}", r.id, r.name)
                     };
-                    ui.label(format!("{title} — {} samples", r.samples.len()))
-                        .on_hover_text(&r.description);
+                    let line = format!("{title} — {} samples", r.samples.len());
+                    if ui
+                        .selectable_label(false, line)
+                        .on_hover_text(format!("{}\nClick to open its results", r.description))
+                        .clicked()
+                    {
+                        commands.push(Command::OpenRecord(r.id.clone()));
+                    }
                 }
             });
         ui.separator();

@@ -207,17 +207,29 @@ impl StripePanel {
                 row(
                     "tilt (°)",
                     format!("{:.5} ± {:.5}", g.tilt_deg, g.sigma_tilt_deg),
-                    e.map(|e| format!("{:+.1}″", e.tilt_arcsec)),
+                    e.map(|e| format!("{:+.5} ({:+.1}″)", e.tilt_arcsec / 3600.0, e.tilt_arcsec)),
                 );
                 row(
                     "h line (° from +x)",
                     format!("{:.5} ± {:.5}", g.h_angle_deg, g.sigma_h_angle_deg),
-                    e.map(|e| format!("{:+.1}″", e.h_angle_arcsec)),
+                    e.map(|e| {
+                        format!(
+                            "{:+.5} ({:+.1}″)",
+                            e.h_angle_arcsec / 3600.0,
+                            e.h_angle_arcsec
+                        )
+                    }),
                 );
                 row(
                     "v line (° from +y)",
                     format!("{:.5} ± {:.5}", g.v_angle_deg, g.sigma_v_angle_deg),
-                    e.map(|e| format!("{:+.1}″", e.v_angle_arcsec)),
+                    e.map(|e| {
+                        format!(
+                            "{:+.5} ({:+.1}″)",
+                            e.v_angle_arcsec / 3600.0,
+                            e.v_angle_arcsec
+                        )
+                    }),
                 );
                 row(
                     "perpendicularity (″)",
@@ -327,22 +339,24 @@ fn residual_plot(ui: &mut egui::Ui, id: &str, name: &str, line: &LineResult, alo
         .filter(|p| !p.inlier)
         .map(|p| [coordinate(p), p.residual_px])
         .collect();
-    Plot::new(id)
-        .height(150.0)
-        .legend(Legend::default())
-        .x_axis_label(if along_x { "x (px)" } else { "y (px)" })
-        .y_axis_label("residual (px)")
-        .allow_scroll(false)
-        .show(ui, |plot| {
-            plot.points(
-                Points::new(format!("{name} inliers"), inliers)
-                    .color(INLIER)
-                    .radius(1.2),
-            );
-            plot.points(
-                Points::new(format!("{name} rejected"), outliers)
-                    .color(OUTLIER)
-                    .radius(2.0),
-            );
-        });
+    crate::app::plot_style::readable(
+        Plot::new(id)
+            .height(150.0)
+            .legend(Legend::default())
+            .allow_scroll(false),
+        if along_x { "x (px)" } else { "y (px)" },
+        "residual (px)",
+    )
+    .show(ui, |plot| {
+        plot.points(
+            Points::new(format!("{name} inliers"), inliers)
+                .color(INLIER)
+                .radius(1.2),
+        );
+        plot.points(
+            Points::new(format!("{name} rejected"), outliers)
+                .color(OUTLIER)
+                .radius(2.0),
+        );
+    });
 }

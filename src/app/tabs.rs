@@ -31,7 +31,9 @@ impl TabViewer for Viewer<'_> {
     fn ui(&mut self, ui: &mut egui::Ui, tab: &mut Tab) {
         match tab {
             Tab::Camera => self.panels.camera.ui(ui),
-            Tab::Project => super::project_panel::ui(ui, self.project, self.commands),
+            Tab::Project => {
+                super::project_panel::ui(ui, self.project, &mut self.panels.records, self.commands)
+            }
             Tab::Repeatability => self
                 .panels
                 .repeatability

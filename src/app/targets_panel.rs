@@ -205,8 +205,8 @@ impl TargetsPanel {
                             "b (px)",
                             "angle (°)",
                             "σ centre (px)",
-                            "area",
-                            "",
+                            "area (px²)",
+                            "at the border",
                         ] {
                             ui.strong(h);
                         }
@@ -220,7 +220,7 @@ impl TargetsPanel {
                             ui.monospace(format!("{:.2}", t.angle_deg));
                             ui.monospace(t.sigma_px.map_or("-".into(), |s| format!("{s:.4}")));
                             ui.monospace(t.area_px.to_string());
-                            ui.monospace(if t.partial.is_some() { "partial" } else { "" });
+                            ui.monospace(if t.partial.is_some() { "partial" } else { "no" });
                             ui.end_row();
                         }
                     });
@@ -236,7 +236,7 @@ impl TargetsPanel {
 /// Per target, each method's centre minus the point-line centre (px), and,
 /// for a virtual frame, each method's RMS error against the truth.
 fn comparison_ui(ui: &mut egui::Ui, outcome: &TargetsOutcome, main: &TargetReport) {
-    ui.strong("Method comparison: centre minus point-line (px)");
+    ui.strong("Method comparison: each method's centre minus the point-line centre, Δx Δy (px)");
     egui::Grid::new("targets-compare")
         .striped(true)
         .show(ui, |ui| {
@@ -246,7 +246,7 @@ fn comparison_ui(ui: &mut egui::Ui, outcome: &TargetsOutcome, main: &TargetRepor
             }
             ui.end_row();
             if outcome.has_truth {
-                ui.strong("RMS vs truth");
+                ui.strong("RMS vs truth (px)");
                 for rms in &outcome.truth_rms_px {
                     ui.monospace(rms.map_or("-".into(), |e| format!("{e:.4}")));
                 }

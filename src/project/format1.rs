@@ -88,6 +88,7 @@ impl ProjectV1 {
                 settings: Vec::new(),
                 result: None,
                 summary: c.summary,
+                notes: String::new(),
             })
             .collect();
         Project {

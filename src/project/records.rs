@@ -226,6 +226,9 @@ pub struct CalibrationRecord {
     pub result: Option<CalibrationResult>,
     /// The result as key/value lines for display.
     pub summary: Vec<(String, String)>,
+    /// The engineer's annotation (free text).
+    #[serde(default)]
+    pub notes: String,
 }
 
 /// A record of either list, found by id.

@@ -22,6 +22,8 @@
 //!   atomically as samples arrive;
 //! - [`lasercross_capture`]: poses of the laser-cross fixture, their
 //!   crosses and their deviation from a reference;
+//! - [`lasercross_stream`]: the live stream of such poses, binned for
+//!   display;
 //! - [`screen_calibration`]: the laser-cross screens' maps from dot-grid
 //!   images;
 //! - [`cross_measurement`]: the laser cross in one image;
@@ -31,6 +33,7 @@ pub mod cross_measurement;
 pub mod handeye_capture;
 pub mod job;
 pub mod lasercross_capture;
+pub mod lasercross_stream;
 pub mod project_store;
 pub mod repeatability_run;
 pub mod screen_calibration;

@@ -315,24 +315,59 @@ pub fn evaluate_run(
     samples: &[PoseSample],
     drift_window_cycles: usize,
 ) -> Result<RunResults, Iso9283Error> {
+    evaluate_against(samples, drift_window_cycles, |label| {
+        plan.points
+            .iter()
+            .find(|q| q.label == label)
+            .map(|q| (q.position_mm, q.abc_deg))
+    })
+}
+
+/// The results of a stored run, recomputed from its samples and the
+/// commanded poses its record keeps (with the session's drift windows), so
+/// that a run reopened next week shows what it showed when it ended. A
+/// record without commanded poses (an imported table) gets repeatability
+/// only, as [`imported_run`] gives it.
+pub fn stored_run_results(run: &MeasurementRun) -> Result<RunResults, Iso9283Error> {
+    if run.commanded.is_empty() {
+        return Ok(RunResults {
+            repeatability: repeatability(&samples_by_point(&run.samples))?,
+            accuracy: Vec::new(),
+            drift: Vec::new(),
+        });
+    }
+    evaluate_against(&run.samples, DRIFT_WINDOW_CYCLES, |label| {
+        run.commanded.iter().find(|c| c.label == label).map(|c| {
+            (
+                Vector3::new(c.x_mm, c.y_mm, c.z_mm),
+                Vector3::new(c.a_deg, c.b_deg, c.c_deg),
+            )
+        })
+    })
+}
+
+/// ISO 9283 statistics of `samples`, with accuracy and drift against the
+/// commanded position (mm) and orientation (deg) that `commanded` gives
+/// for each point label.
+fn evaluate_against(
+    samples: &[PoseSample],
+    drift_window_cycles: usize,
+    commanded: impl Fn(&str) -> Option<(Vector3<f64>, Vector3<f64>)>,
+) -> Result<RunResults, Iso9283Error> {
     let points = samples_by_point(samples);
     let report = repeatability(&points)?;
     let mut accuracy = Vec::with_capacity(points.len());
     let mut drift = Vec::with_capacity(points.len());
     for (p, r) in points.iter().zip(&report.points) {
-        let planned = plan
-            .points
-            .iter()
-            .find(|q| q.label == p.point)
-            .ok_or_else(|| {
-                Iso9283Error::BadParameter(format!("{} is not a point of the plan", p.point))
-            })?;
-        accuracy.push(point_accuracy(r, &planned.position_mm, &planned.abc_deg)?);
+        let (position_mm, abc_deg) = commanded(&p.point).ok_or_else(|| {
+            Iso9283Error::BadParameter(format!("{} is not a point of the plan", p.point))
+        })?;
+        accuracy.push(point_accuracy(r, &position_mm, &abc_deg)?);
         drift.push(point_drift(
             &p.point,
             &p.samples,
             drift_window_cycles,
-            Some((&planned.position_mm, &planned.abc_deg)),
+            Some((&position_mm, &abc_deg)),
         )?);
     }
     Ok(RunResults {

@@ -62,6 +62,7 @@ fn lasercross_panel_calibrates_the_screens_from_dot_grids() {
         .build_ui_state(|ui, p: &mut LaserCrossPanel| p.ui(ui), panel);
     h.run();
     let before = h.state().latest.clone().expect("a sample");
+    let history_before = h.state().history.len();
     h.get_by_label("Calibrate screens").click();
     // A running job repaints on every progress report, so the frames
     // do not settle while it runs: step a fixed number instead.
@@ -85,10 +86,12 @@ fn lasercross_panel_calibrates_the_screens_from_dot_grids() {
             s.after_um
         );
     }
-    // The calibrated rig measures the same pose again (the plot restarts).
+    // The calibrated rig measures the same pose again; the history keeps
+    // the samples before the calibration, marked where it changed.
     let after = p.latest.clone().expect("a sample");
     assert_eq!(after.index, before.index);
-    assert_eq!(p.history.len(), 1);
+    assert_eq!(p.history.len(), history_before + 1);
+    assert_eq!(p.calibration_marks, [before.index as f64]);
     let d = &after.measurement.deviation;
     for k in 0..3 {
         let e_um = (d.translation_mm[k] - after.true_translation_mm[k]) * 1e3;

@@ -5,6 +5,7 @@
 //! the README's `screenshots/`.
 
 mod common;
+mod daily;
 mod handeye;
 mod lasercross;
 mod panels;

@@ -132,6 +132,7 @@ impl HandEyePanel {
             settings,
             result: Some(CalibrationResult::HandEye(result)),
             summary,
+            notes: String::new(),
         })
     }
 

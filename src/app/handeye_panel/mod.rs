@@ -163,6 +163,23 @@ impl Default for HandEyePanel {
     }
 }
 
+impl HandEyePanel {
+    /// Why "Next" is disabled on the current step, if it is: a step needs
+    /// what the one before it produces.
+    fn next_blocked(&self) -> Option<&'static str> {
+        match self.step {
+            Step::Capture if self.job.is_some() => Some("The capture is still running"),
+            Step::Capture if self.captured.is_empty() => {
+                Some("Capture stations first (or import a station table)")
+            }
+            Step::Compare if self.solution.is_none() => {
+                Some("No solution yet: the stations could not be solved")
+            }
+            _ => None,
+        }
+    }
+}
+
 fn warn_color(ui: &egui::Ui) -> egui::Color32 {
     ui.visuals().warn_fg_color
 }
@@ -250,10 +267,14 @@ impl HandEyePanel {
             if ui.add_enabled(i > 0, egui::Button::new("◀ Back")).clicked() {
                 self.step = Step::ALL[i - 1];
             }
-            if ui
-                .add_enabled(i + 1 < Step::ALL.len(), egui::Button::new("Next ▶"))
-                .clicked()
-            {
+            let blocked = self.next_blocked();
+            let next = ui
+                .add_enabled(
+                    i + 1 < Step::ALL.len() && blocked.is_none(),
+                    egui::Button::new("Next ▶"),
+                )
+                .on_disabled_hover_text(blocked.unwrap_or("This is the last step"));
+            if next.clicked() {
                 self.step = Step::ALL[i + 1];
             }
         });

@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use egui::Color32;
 
-use super::views::{binned, display_bin, to_display};
+use super::views::to_display;
 use super::{LaserCrossPanel, ViewMode};
 use crate::app::camera_view::CameraView;
 use crate::app::overlay::Shape;
@@ -20,6 +20,7 @@ use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::dot_grid::{DotGridCalibration, DotGridOptions, DotGridSpec};
 use crate::pipeline::lasercross::ScreenId;
 use crate::workflows::job::{Job, JobError, JobState};
+use crate::workflows::lasercross_stream::binned_for_display;
 use crate::workflows::screen_calibration::calibrate_screens;
 
 /// One calibrated screen, as shown.
@@ -85,8 +86,7 @@ impl LaserCrossPanel {
                 ctx,
             )?;
             Ok(screens.map(|s| {
-                let bin = display_bin(s.image.width().max(s.image.height()), max_side);
-                let display = binned(&s.image, bin).map_or(s.image, Arc::new);
+                let (display, bin) = binned_for_display(s.image, max_side);
                 CalibratedScreen {
                     result: s.calibration.result,
                     display,
@@ -146,7 +146,10 @@ impl LaserCrossPanel {
         }
         self.screens_calibrated = Some(screens);
         self.view_mode = ViewMode::DotGrids;
-        self.history.clear();
+        // The history stays: later samples use the new calibration, and the
+        // plots mark where it changed.
+        self.calibration_marks
+            .push(self.next_index.saturating_sub(1) as f64);
         if let Some(frame) = self.latest_frame.clone() {
             self.apply_frame(frame);
         }

@@ -1,52 +1,20 @@
 //! Capturing and streaming poses of the virtual rig: grabbing the three
 //! cameras and the cross search run in jobs
-//! ([`crate::workflows::lasercross_capture::capture_visit`]), the inverse
+//! ([`crate::workflows::lasercross_stream`]), the inverse
 //! against the reference on the UI thread (well under a millisecond,
 //! [`crate::workflows::lasercross_capture::measure_sample`]).
 
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::Arc;
 use std::time::Duration;
 
 use egui::Color32;
 
-use super::views::{binned, display_bin, push_cross_overlays, to_display};
+use super::views::{push_cross_overlays, to_display};
 use super::{Frame, LaserCrossPanel, Stream, HISTORY_LEN};
-use crate::devices::CameraSource;
-use crate::pipeline::lasercross::chain::ChainOptions;
 use crate::pipeline::lasercross::ScreenId;
-use crate::sim::rig::VirtualLaserCross;
 use crate::workflows::job::{Job, JobError, JobState};
-use crate::workflows::lasercross_capture::{capture_visit, measure_sample};
-
-/// Grabs and searches one visit of the trajectory, and bins its images
-/// for display.
-fn capture_frame(
-    rig: &VirtualLaserCross,
-    cameras: &mut [Box<dyn CameraSource>; 3],
-    options: &ChainOptions,
-    index: u64,
-    max_side: usize,
-) -> Result<Frame, JobError> {
-    let pose =
-        capture_visit(rig, cameras, options, index).map_err(|e| JobError::Failed(e.to_string()))?;
-    let largest = pose
-        .images
-        .iter()
-        .map(|i| i.width().max(i.height()))
-        .max()
-        .unwrap_or(1);
-    let bin = display_bin(largest, max_side);
-    let display = pose
-        .images
-        .clone()
-        .map(|i| binned(&i, bin).map_or(i, Arc::new));
-    Ok(Frame {
-        pose,
-        display,
-        display_bin: bin,
-    })
-}
+use crate::workflows::lasercross_capture::measure_sample;
+use crate::workflows::lasercross_stream::{capture_for_display, stream_visits};
 
 impl LaserCrossPanel {
     /// Starts the capture of a reference and a first pose.
@@ -65,10 +33,10 @@ impl LaserCrossPanel {
         self.capture = Some(Job::spawn("laser-cross capture", notify, move |ctx| {
             let mut cameras = rig.cameras();
             ctx.progress(0.0, "rendering and measuring the reference pose");
-            let reference = capture_frame(&rig, &mut cameras, &options, first, max_side)?;
+            let reference = capture_for_display(&rig, &mut cameras, &options, first, max_side)?;
             ctx.checkpoint()?;
             ctx.progress(0.5, "rendering and measuring the current pose");
-            let current = capture_frame(&rig, &mut cameras, &options, first + 1, max_side)?;
+            let current = capture_for_display(&rig, &mut cameras, &options, first + 1, max_side)?;
             Ok((reference, current))
         }));
     }
@@ -86,18 +54,10 @@ impl LaserCrossPanel {
         let first = self.next_index;
         let (tx, rx) = mpsc::channel();
         let job = Job::spawn("laser-cross stream", notify, move |ctx| {
-            let mut cameras = rig.cameras();
-            let mut index = first;
-            loop {
-                ctx.checkpoint()?;
-                let frame = capture_frame(&rig, &mut cameras, &options, index, max_side)?;
-                if tx.send(frame).is_err() {
-                    // The panel is gone: nobody wants more frames.
-                    return Ok(());
-                }
-                index += 1;
-                ctx.progress(0.0, format!("pose {index}"));
-            }
+            // A failed send means the panel is gone: nobody wants more frames.
+            stream_visits(ctx, &rig, &options, first, max_side, |frame| {
+                tx.send(frame).is_ok()
+            })
         });
         self.stream = Some(Stream { job, frames: rx });
     }
@@ -119,6 +79,7 @@ impl LaserCrossPanel {
         if let Some(frame) = self.latest_frame.clone() {
             self.reference = Some(frame.clone());
             self.history.clear();
+            self.calibration_marks.clear();
             self.apply_frame(frame);
         }
     }
@@ -154,6 +115,7 @@ impl LaserCrossPanel {
             Ok((reference, current)) => {
                 self.reference = Some(reference);
                 self.history.clear();
+                self.calibration_marks.clear();
                 self.apply_frame(current);
             }
             Err(JobError::Cancelled) => {}

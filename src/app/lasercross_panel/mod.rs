@@ -50,16 +50,7 @@ pub const HISTORY_LEN: usize = 120;
 const SEED: u64 = 7;
 
 /// One pose as the cameras saw it, with its images as shown.
-#[derive(Clone)]
-pub struct Frame {
-    /// The pose: visit number, true pose, images, crosses found.
-    pub pose: CapturedPose,
-    /// The images as shown: binned by `display_bin` when a camera image is
-    /// larger than the GPU's largest texture.
-    pub display: [Arc<GrayImage>; 3],
-    /// The display binning factor (1 = full resolution).
-    pub display_bin: u32,
-}
+pub use crate::workflows::lasercross_stream::DisplayedPose as Frame;
 
 /// What the three camera views show.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,6 +81,9 @@ pub struct LaserCrossPanel {
     pub latest: Option<Sample>,
     /// The rolling history (oldest first).
     pub history: VecDeque<Sample>,
+    /// Pose indices where the screens were calibrated: that pose is
+    /// measured before and after, later ones with the new calibration.
+    pub calibration_marks: Vec<f64>,
     capture: Option<Job<(Frame, Frame)>>,
     capture_progress: (f32, String),
     max_texture_side: usize,
@@ -122,6 +116,7 @@ impl Default for LaserCrossPanel {
             latest_frame: None,
             latest: None,
             history: VecDeque::new(),
+            calibration_marks: Vec::new(),
             capture: None,
             capture_progress: (0.0, String::new()),
             // The smallest common GPU limit until the first frame tells.

@@ -6,39 +6,8 @@ use egui::Color32;
 use super::{LaserCrossPanel, ViewMode};
 use crate::app::camera_view::CameraView;
 use crate::app::overlay::Shape;
-use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::ScreenId;
 use crate::pipeline::stripe::CrossResult;
-
-/// The mean of every `bin` x `bin` block, for display only (a texture
-/// larger than the GPU allows would abort the frame). `None` for bin 1.
-pub(super) fn binned(image: &GrayImage, bin: u32) -> Option<GrayImage> {
-    if bin <= 1 {
-        return None;
-    }
-    let (w, h) = (image.width() / bin, image.height() / bin);
-    let mut data = Vec::with_capacity(w as usize * h as usize);
-    let n = bin * bin;
-    for y in 0..h {
-        for x in 0..w {
-            let mut sum = 0u32;
-            for dy in 0..bin {
-                let row = image.row(y * bin + dy);
-                for dx in 0..bin {
-                    sum += row[(x * bin + dx) as usize] as u32;
-                }
-            }
-            data.push(((sum + n / 2) / n) as u16);
-        }
-    }
-    GrayImage::from_vec(w, h, image.depth(), data).ok()
-}
-
-/// The binning factor that brings an image's longer side (px) within the
-/// GPU's largest texture.
-pub(super) fn display_bin(longest_side_px: u32, max_side: usize) -> u32 {
-    (longest_side_px as usize).div_ceil(max_side.max(1)).max(1) as u32
-}
 
 /// A camera pixel coordinate in the binned display image (pixel centres
 /// at integers in both, FORMATS.md).

@@ -5,12 +5,48 @@ use egui::Color32;
 use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints, Points};
 
 use super::RepeatabilityPanel;
+use crate::app::plot_style::{point_color, readable, title};
 use crate::pipeline::iso9283::PointRepeatability;
 use crate::project::Project;
 
 impl RepeatabilityPanel {
+    /// "Compare with": the project's other ISO 9283 runs, any one shown
+    /// beside this one in the table and the RP bars.
+    fn compare_ui(&mut self, ui: &mut egui::Ui, project: &Project) {
+        let own = self.run(project).map(|r| r.id.clone());
+        let others: Vec<(String, String)> = project
+            .runs
+            .iter()
+            .filter(|r| Some(&r.id) != own.as_ref() && !r.samples.is_empty())
+            .map(|r| {
+                (
+                    r.id.clone(),
+                    format!("{}  {} ({})", r.id, r.name, r.started),
+                )
+            })
+            .collect();
+        if others.is_empty() {
+            return;
+        }
+        let current = self.compare.as_ref().map(|(id, _)| id.clone());
+        let mut chosen = current.clone();
+        egui::ComboBox::new("repeatability-compare", "compare with")
+            .selected_text(current.as_deref().unwrap_or("none"))
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut chosen, None, "none");
+                for (id, line) in &others {
+                    ui.selectable_value(&mut chosen, Some(id.clone()), line);
+                }
+            });
+        if chosen != current {
+            if let Err(e) = self.compare_with(project, chosen.as_deref()) {
+                self.error = Some(e);
+            }
+        }
+    }
+
     pub(super) fn results_ui(&mut self, ui: &mut egui::Ui, project: &Project) {
-        let Some(outcome) = &self.outcome else {
+        if self.outcome.is_none() {
             let n = self.run(project).map_or(0, |r| r.samples.len());
             if n > 0 {
                 ui.label(format!("{n} poses measured so far"));
@@ -18,9 +54,17 @@ impl RepeatabilityPanel {
                 ui.label("Plan a test and run it; results appear here.");
             }
             return;
+        }
+        ui.heading("Results (ISO 9283)");
+        if let Some(stored) = &self.stored {
+            ui.label(egui::RichText::new(stored).strong());
+        }
+        self.compare_ui(ui, project);
+        let Some(outcome) = &self.outcome else {
+            return;
         };
         let report = &outcome.results.repeatability;
-        ui.heading("Results (ISO 9283)");
+        let compared = self.compare.as_ref();
         egui::Grid::new("repeatability-results")
             .striped(true)
             .show(ui, |ui| {
@@ -37,6 +81,9 @@ impl RepeatabilityPanel {
                     "drift (µm)",
                 ] {
                     ui.strong(h);
+                }
+                if let Some((id, _)) = compared {
+                    ui.strong(format!("RP {id} (µm)"));
                 }
                 ui.end_row();
                 for (k, p) in report.points.iter().enumerate() {
@@ -70,6 +117,14 @@ impl RepeatabilityPanel {
                             .get(k)
                             .map_or("-".into(), |d| format!("{:.1}", d.trend_over_run_mm * 1e3)),
                     );
+                    if let Some((_, other)) = compared {
+                        let rp = other
+                            .repeatability
+                            .points
+                            .iter()
+                            .find(|q| q.point == p.point);
+                        ui.monospace(rp.map_or("-".into(), |q| format!("{:.1}", q.rp_mm * 1e3)));
+                    }
                     ui.end_row();
                 }
             });
@@ -83,8 +138,9 @@ impl RepeatabilityPanel {
         });
         if let Some(p) = report.points.get(self.selected_point) {
             ui.horizontal(|ui| {
-                scatter_plot(ui, "scatter-xy", p, (0, 1), "x (µm)", "y (µm)");
-                scatter_plot(ui, "scatter-xz", p, (0, 2), "x (µm)", "z (µm)");
+                let color = point_color(self.selected_point);
+                scatter_plot(ui, "scatter-xy", p, (0, 1), "x (µm)", "y (µm)", color);
+                scatter_plot(ui, "scatter-xz", p, (0, 2), "x (µm)", "z (µm)", color);
             });
         }
         ui.horizontal(|ui| {
@@ -92,21 +148,42 @@ impl RepeatabilityPanel {
                 .points
                 .iter()
                 .enumerate()
-                .map(|(k, p)| Bar::new(k as f64 + 1.0 - 0.18, p.rp_mm * 1e3).width(0.34))
+                .map(|(k, p)| Bar::new(k as f64 + 1.0 - 0.2, p.rp_mm * 1e3).width(0.2))
                 .collect();
             let reference: Vec<Bar> = outcome
                 .reference
                 .iter()
                 .enumerate()
-                .map(|(k, p)| Bar::new(k as f64 + 1.0 + 0.18, p.rp_mm * 1e3).width(0.34))
+                .map(|(k, p)| Bar::new(k as f64 + 1.0, p.rp_mm * 1e3).width(0.2))
                 .collect();
-            Plot::new("rp-bars")
-                .width(360.0)
-                .height(220.0)
-                .legend(Legend::default())
-                .x_axis_label("point")
-                .y_axis_label("RP (µm)")
-                .allow_scroll(false)
+            let other: Vec<Bar> = compared.map_or(Vec::new(), |(_, o)| {
+                o.repeatability
+                    .points
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| Bar::new(k as f64 + 1.0 + 0.2, p.rp_mm * 1e3).width(0.2))
+                    .collect()
+            });
+            // Headroom above the tallest bar keeps the legend off the bars.
+            let tallest_um = report
+                .points
+                .iter()
+                .map(|p| p.rp_mm * 1e3)
+                .chain(outcome.reference.iter().map(|p| p.rp_mm * 1e3))
+                .fold(0.0, f64::max);
+            ui.vertical(|ui| {
+                title(ui, "Position repeatability RP per point");
+                readable(
+                    Plot::new("rp-bars")
+                        .width(360.0)
+                        .height(220.0)
+                        .legend(Legend::default())
+                        .include_y(0.0)
+                        .include_y(tallest_um * 1.45)
+                        .allow_scroll(false),
+                    "pose point",
+                    "RP (µm)",
+                )
                 .show(ui, |plot| {
                     plot.bar_chart(
                         BarChart::new("measured RP", measured)
@@ -115,19 +192,37 @@ impl RepeatabilityPanel {
                     plot.bar_chart(
                         BarChart::new("true RP", reference).color(Color32::from_rgb(250, 170, 60)),
                     );
+                    if let Some((id, _)) = compared {
+                        plot.bar_chart(
+                            BarChart::new(format!("RP {id}"), other)
+                                .color(Color32::from_rgb(170, 120, 230)),
+                        );
+                    }
                 });
+            });
             let colors = [
                 Color32::from_rgb(230, 90, 90),
                 Color32::from_rgb(90, 200, 120),
                 Color32::from_rgb(120, 140, 255),
             ];
-            Plot::new("rpabc-bars")
-                .width(360.0)
-                .height(220.0)
-                .legend(Legend::default())
-                .x_axis_label("point")
-                .y_axis_label("RPa, RPb, RPc (″)")
-                .allow_scroll(false)
+            let tallest_arcsec = report
+                .points
+                .iter()
+                .flat_map(|p| (0..3).map(move |a| p.rp_abc_deg[a] * 3600.0))
+                .fold(0.0, f64::max);
+            ui.vertical(|ui| {
+                title(ui, "Orientation repeatability RPa, RPb, RPc per point");
+                readable(
+                    Plot::new("rpabc-bars")
+                        .width(360.0)
+                        .height(220.0)
+                        .legend(Legend::default())
+                        .include_y(0.0)
+                        .include_y(tallest_arcsec * 1.45)
+                        .allow_scroll(false),
+                    "pose point",
+                    "RPa, RPb, RPc (″)",
+                )
                 .show(ui, |plot| {
                     for (axis, name) in ["RPa", "RPb", "RPc"].into_iter().enumerate() {
                         let bars: Vec<Bar> = report
@@ -145,23 +240,37 @@ impl RepeatabilityPanel {
                         plot.bar_chart(BarChart::new(name, bars).color(colors[axis]));
                     }
                 });
-        });
-        Plot::new("drift")
-            .height(200.0)
-            .legend(Legend::default())
-            .x_axis_label("cycle")
-            .y_axis_label("l (µm)")
-            .allow_scroll(false)
-            .show(ui, |plot| {
-                for p in &report.points {
-                    let series: PlotPoints = p
-                        .deviations
-                        .iter()
-                        .map(|d| [d.cycle as f64, d.l_mm * 1e3])
-                        .collect();
-                    plot.line(Line::new(p.point.clone(), series));
-                }
             });
+        });
+        let farthest_um = report
+            .points
+            .iter()
+            .flat_map(|p| p.deviations.iter().map(|d| d.l_mm * 1e3))
+            .fold(0.0, f64::max);
+        title(
+            ui,
+            "Distance of each attained position from its barycentre, in cycle order",
+        );
+        readable(
+            Plot::new("drift")
+                .height(220.0)
+                .legend(Legend::default())
+                .include_y(0.0)
+                .include_y(farthest_um * 1.3)
+                .allow_scroll(false),
+            "cycle",
+            "l (µm)",
+        )
+        .show(ui, |plot| {
+            for (k, p) in report.points.iter().enumerate() {
+                let series: PlotPoints = p
+                    .deviations
+                    .iter()
+                    .map(|d| [d.cycle as f64, d.l_mm * 1e3])
+                    .collect();
+                plot.line(Line::new(p.point.clone(), series).color(point_color(k)));
+            }
+        });
     }
 }
 
@@ -174,6 +283,7 @@ fn scatter_plot(
     axes: (usize, usize),
     x: &str,
     y: &str,
+    color: Color32,
 ) {
     let points: PlotPoints = p
         .deviations
@@ -187,16 +297,30 @@ fn scatter_plot(
             [rp_um * t.cos(), rp_um * t.sin()]
         })
         .collect();
-    Plot::new(id)
-        .width(300.0)
-        .height(260.0)
-        .data_aspect(1.0)
-        .legend(Legend::default())
-        .x_axis_label(x)
-        .y_axis_label(y)
-        .allow_scroll(false)
+    ui.vertical(|ui| {
+        title(
+            ui,
+            format!("{} attained positions about the barycentre", p.point),
+        );
+        readable(
+            Plot::new(id)
+                .width(300.0)
+                .height(260.0)
+                .data_aspect(1.0)
+                .legend(Legend::default())
+                .allow_scroll(false),
+            x,
+            y,
+        )
         .show(ui, |plot| {
-            plot.points(Points::new(format!("{} attained", p.point), points).radius(2.5));
-            plot.line(Line::new(format!("RP = {rp_um:.1} µm"), circle));
+            plot.points(
+                Points::new(format!("{} attained", p.point), points)
+                    .radius(2.5)
+                    .color(color),
+            );
+            plot.line(
+                Line::new(format!("RP = {rp_um:.1} µm"), circle).color(Color32::from_gray(160)),
+            );
         });
+    });
 }

@@ -2,11 +2,19 @@
 //! cancel, and the exports.
 
 use super::{meter_description, meter_label, RepeatabilityPanel};
-use crate::project::{PoseSample, Project};
+use std::path::Path;
+
+use crate::app::command::Command;
+use crate::project::Project;
 use crate::sim::rig::{robot_models, PoseMeterKind};
 
 impl RepeatabilityPanel {
-    pub(super) fn controls_ui(&mut self, ui: &mut egui::Ui, project: &mut Project) {
+    pub(super) fn controls_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        project: &mut Project,
+        commands: &mut Vec<Command>,
+    ) {
         ui.heading("ISO 9283 test");
         let running = self.job.is_some();
         ui.add_enabled_ui(!running, |ui| {
@@ -91,19 +99,15 @@ impl RepeatabilityPanel {
             }
         }
         let finished = self.job.is_none() && self.outcome.is_some();
-        if let (true, Some(run)) = (finished, self.run(project)) {
-            let samples = run.samples.clone();
+        if finished && self.run(project).is_some() {
             ui.horizontal(|ui| {
                 if ui.button("Export raw CSV…").clicked() {
-                    self.export(&samples, false);
+                    commands.push(Command::ExportRepeatabilityDialog { results: false });
                 }
                 if ui.button("Export results CSV…").clicked() {
-                    self.export(&samples, true);
+                    commands.push(Command::ExportRepeatabilityDialog { results: true });
                 }
             });
-            if let Some(m) = &self.export_message {
-                ui.label(m);
-            }
         }
         ui.weak(meter_description(self.meter));
         if let Some(e) = &self.error {
@@ -112,30 +116,18 @@ impl RepeatabilityPanel {
     }
 
     /// Writes the run's raw samples (`point,cycle,x,y,z,a,b,c`) or its
-    /// results (the `poselab repeatability --format csv` table) to a file
-    /// chosen in a dialog.
-    fn export(&mut self, samples: &[PoseSample], results: bool) {
+    /// results (the `poselab repeatability --format csv` table) to `path`.
+    pub fn export(&self, project: &Project, path: &Path, results: bool) -> Result<(), String> {
+        let Some(run) = self.run(project) else {
+            return Err("no run to export".into());
+        };
         let text = match (&self.outcome, results) {
             (Some(outcome), true) => {
                 crate::formats::repeatability_report::report_csv(&outcome.results.repeatability)
             }
-            _ => crate::formats::measurement_csv::samples_to_csv(samples),
+            (None, true) => return Err("the run has no results yet".into()),
+            _ => crate::formats::measurement_csv::samples_to_csv(&run.samples),
         };
-        let name = if results {
-            "repeatability-results.csv"
-        } else {
-            "repeatability-raw.csv"
-        };
-        let Some(path) = rfd::FileDialog::new()
-            .set_file_name(name)
-            .add_filter("CSV", &["csv"])
-            .save_file()
-        else {
-            return;
-        };
-        self.export_message = Some(match std::fs::write(&path, text) {
-            Ok(()) => format!("Exported {}", path.display()),
-            Err(e) => format!("cannot write {}: {e}", path.display()),
-        });
+        std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 }

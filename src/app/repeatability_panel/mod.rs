@@ -19,7 +19,8 @@ use crate::project::{now_iso8601, MeasurementRun, PoseSample, Project};
 use crate::sim::rig::{resolve_robot_model, PoseMeterKind, VirtualRig};
 use crate::workflows::job::{take_finished_tracking, Job, JobError, Progress};
 use crate::workflows::repeatability_run::{
-    imported_run, new_run_record, plan_for_robot, results_record, run_iso9283, RunResults,
+    imported_run, new_run_record, plan_for_robot, results_record, run_iso9283, stored_run_results,
+    RunResults,
 };
 
 /// Arrivals per point for the simulator's true (reference) values: their
@@ -83,7 +84,11 @@ pub struct RepeatabilityPanel {
     /// The last error.
     pub error: Option<String>,
     selected_point: usize,
-    export_message: Option<String>,
+    /// Set while the tab shows a stored run reopened from the project
+    /// (what it was: id, date, robot, meter, seed).
+    pub stored: Option<String>,
+    /// A second stored run shown beside this one (its id and results).
+    pub compare: Option<(String, RunResults)>,
 }
 
 impl Default for RepeatabilityPanel {
@@ -103,7 +108,8 @@ impl Default for RepeatabilityPanel {
             outcome: None,
             error: None,
             selected_point: 0,
-            export_message: None,
+            stored: None,
+            compare: None,
         }
     }
 }
@@ -131,6 +137,7 @@ impl RepeatabilityPanel {
         let seed = self.seed;
         let pace = std::time::Duration::from_millis(self.pace_ms);
         let (tx, rx) = mpsc::channel();
+        self.stored = None;
         let id = project.new_record_id("run");
         let mut record = new_run_record(&plan, &model, meter.name(), Some(seed), &now_iso8601());
         record.id = id.clone();
@@ -234,6 +241,60 @@ impl RepeatabilityPanel {
         }
     }
 
+    /// Shows the stored run `id` of `project` (read-only): its results are
+    /// recomputed from its samples and commanded poses; the simulator's
+    /// true values are not part of a record, so they are not shown.
+    pub fn show_stored(&mut self, project: &Project, id: &str) -> Result<(), String> {
+        if self.job.is_some() {
+            return Err("a run is in progress; cancel it first".into());
+        }
+        let run = project
+            .runs
+            .iter()
+            .find(|r| r.id == id)
+            .ok_or_else(|| format!("no run {id} in the project"))?;
+        let results = stored_run_results(run).map_err(|e| format!("{id}: {e}"))?;
+        let conditions = run.conditions.as_ref().map_or(String::new(), |c| {
+            let seed = c
+                .virtual_rig_seed
+                .map_or(String::new(), |s| format!(", virtual rig seed {s}"));
+            format!(
+                ", {}, {}, {} cycles{seed}",
+                c.robot, c.measuring_system, c.cycles
+            )
+        });
+        self.stored = Some(format!(
+            "Stored run {id} \"{}\", started {}{conditions}: {} poses (read-only)",
+            run.name,
+            run.started,
+            run.samples.len()
+        ));
+        self.run_id = Some(id.to_string());
+        self.outcome = Some(RunOutcome {
+            results,
+            reference: Vec::new(),
+        });
+        self.error = None;
+        self.selected_point = 0;
+        Ok(())
+    }
+
+    /// Shows stored run `id` beside the tab's run (`None` clears it).
+    pub fn compare_with(&mut self, project: &Project, id: Option<&str>) -> Result<(), String> {
+        let Some(id) = id else {
+            self.compare = None;
+            return Ok(());
+        };
+        let run = project
+            .runs
+            .iter()
+            .find(|r| r.id == id)
+            .ok_or_else(|| format!("no run {id} in the project"))?;
+        let results = stored_run_results(run).map_err(|e| format!("{id}: {e}"))?;
+        self.compare = Some((id.to_string(), results));
+        Ok(())
+    }
+
     /// The run record of the tab, if any.
     fn run<'a>(&self, project: &'a Project) -> Option<&'a MeasurementRun> {
         let id = self.run_id.as_deref()?;
@@ -276,7 +337,7 @@ impl RepeatabilityPanel {
         egui::Panel::left("repeatability-controls")
             .resizable(false)
             .default_size(260.0)
-            .show(ui, |ui| self.controls_ui(ui, project));
+            .show(ui, |ui| self.controls_ui(ui, project, commands));
         egui::CentralPanel::default().show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.results_ui(ui, project));
         });

@@ -40,26 +40,28 @@ pub(super) fn top_and_side_views(
     ] {
         ui.vertical(|ui| {
             ui.strong(title);
-            Plot::new(id)
-                .width(width)
-                .height(height)
-                .data_aspect(1.0)
-                .x_axis_label(x_label)
-                .y_axis_label(y_label)
-                .allow_scroll(false)
-                .show(ui, |plot| {
-                    for (p, l) in data.iter().zip(&labels) {
-                        plot.text(
-                            Text::new("ids", PlotPoint::new(p[0] + 12.0, p[1] + 12.0), l.as_str())
-                                .color(MATCHED),
-                        );
-                    }
-                    plot.points(
-                        Points::new("triangulated", PlotPoints::from(data.clone()))
-                            .radius(3.5)
+            crate::app::plot_style::readable(
+                Plot::new(id)
+                    .width(width)
+                    .height(height)
+                    .data_aspect(1.0)
+                    .allow_scroll(false),
+                x_label,
+                y_label,
+            )
+            .show(ui, |plot| {
+                for (p, l) in data.iter().zip(&labels) {
+                    plot.text(
+                        Text::new("ids", PlotPoint::new(p[0] + 12.0, p[1] + 12.0), l.as_str())
                             .color(MATCHED),
                     );
-                });
+                }
+                plot.points(
+                    Points::new("triangulated", PlotPoints::from(data.clone()))
+                        .radius(3.5)
+                        .color(MATCHED),
+                );
+            });
         });
     }
 }

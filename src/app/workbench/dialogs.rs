@@ -1,13 +1,29 @@
-//! The workbench's windows and native dialogs: About, open by path, the
+//! The workbench's windows: the file dialog, About, open by path, the
 //! unsaved-changes question, window close and dropped files.
 
 use std::path::PathBuf;
 
 use super::{is_project_file, Pending, Workbench};
 use crate::app::command::Command;
+use crate::app::file_dialog::{DialogOutcome, FileDialog, FileDialogMode, FilePurpose};
 
 impl Workbench {
     pub(super) fn dialogs_ui(&mut self, ctx: &egui::Context) {
+        self.help.show(ctx);
+        if let Some(dialog) = &mut self.file_dialog {
+            match dialog.show(ctx, system_dialog) {
+                DialogOutcome::Open => {}
+                DialogOutcome::Cancelled => {
+                    self.file_dialog = None;
+                    self.after_save = None;
+                }
+                DialogOutcome::Chosen(path) => {
+                    let purpose = dialog.purpose;
+                    self.file_dialog = None;
+                    self.commands.push(command_for(purpose, path));
+                }
+            }
+        }
         if self.about_open {
             let mut open = true;
             egui::Window::new("About poselab")
@@ -18,7 +34,7 @@ impl Workbench {
                     ui.heading(format!("poselab {}", crate::VERSION));
                     ui.label("Metrology workbench for industrial-robot pose measurement:");
                     ui.label("laser-cross 6-DoF repeatability (ISO 9283), IR stereo targets,");
-                    ui.label("camera and hand-eye calibration, online pose correction.");
+                    ui.label("camera and hand-eye calibration, on the built-in virtual rig.");
                     ui.add_space(4.0);
                     ui.label("Units: mm and degrees in files; µm and arc-seconds on screen.");
                 });
@@ -60,6 +76,9 @@ impl Workbench {
                         self.pending = None;
                         if self.save_current() {
                             self.resume(pending.clone(), ctx);
+                        } else if self.file_dialog.is_some() {
+                            // A new project: resume once it is saved.
+                            self.after_save = Some(pending.clone());
                         }
                     }
                     if ui.button("Discard").clicked() {
@@ -75,7 +94,7 @@ impl Workbench {
         }
     }
 
-    fn resume(&mut self, pending: Pending, ctx: &egui::Context) {
+    pub(super) fn resume(&mut self, pending: Pending, ctx: &egui::Context) {
         match pending {
             Pending::Command(c) => self.execute(c, ctx),
             Pending::Close => {
@@ -114,27 +133,29 @@ impl Workbench {
     }
 }
 
-/// A native open dialog; `None` if cancelled or no dialog backend exists
-/// (then the "Open file by path" window and drag-and-drop still work).
-pub(super) fn pick_file(title: &str, filters: &[(&str, &[&str])]) -> Option<PathBuf> {
-    let mut dialog = rfd::FileDialog::new().set_title(title);
-    for (name, ext) in filters {
-        dialog = dialog.add_filter(*name, ext);
+/// The desktop's own dialog for `dialog`'s purpose (rfd, through the XDG
+/// portal); `None` if cancelled or there is no portal.
+fn system_dialog(dialog: &FileDialog) -> Option<PathBuf> {
+    let extensions = dialog.purpose.extensions();
+    let rfd_dialog = rfd::FileDialog::new()
+        .set_title(dialog.purpose.title())
+        .set_directory(&dialog.dir)
+        .add_filter("files", &extensions);
+    match dialog.purpose.mode() {
+        FileDialogMode::Open => rfd_dialog.pick_file(),
+        FileDialogMode::Save => rfd_dialog.set_file_name(dialog.name.as_str()).save_file(),
     }
-    dialog.pick_file()
 }
 
-/// A native save dialog; `None` if cancelled or unavailable.
-pub(super) fn save_file(
-    title: &str,
-    default_name: &str,
-    filters: &[(&str, &[&str])],
-) -> Option<PathBuf> {
-    let mut dialog = rfd::FileDialog::new()
-        .set_title(title)
-        .set_file_name(default_name);
-    for (name, ext) in filters {
-        dialog = dialog.add_filter(*name, ext);
+/// The command that does what the chosen file was asked for.
+fn command_for(purpose: FilePurpose, path: PathBuf) -> Command {
+    match purpose {
+        FilePurpose::OpenProject => Command::OpenProject(path),
+        FilePurpose::SaveProjectAs => Command::SaveAs(path),
+        FilePurpose::OpenImage => Command::OpenImage(path),
+        FilePurpose::ExportRuns => Command::ExportRuns(path),
+        FilePurpose::ExportRepeatability { results } => {
+            Command::ExportRepeatability { path, results }
+        }
     }
-    dialog.save_file()
 }

@@ -1,11 +1,12 @@
 //! What the workbench does with a [`Command`]: project files, images and
 //! exports, and the shell's own state (tabs, theme, windows).
 
-use super::dialogs::{pick_file, save_file};
 use super::{file_name, shown_path, JobOutput, Pending, Workbench};
 use crate::app::command::Command;
+use crate::app::file_dialog::FilePurpose;
+use crate::app::tab::Tab;
 use crate::pipeline::image::GrayImage;
-use crate::project::Project;
+use crate::project::{Project, RecordKind};
 use crate::workflows::job::{Job, JobError};
 
 impl Workbench {
@@ -31,7 +32,9 @@ impl Workbench {
             Command::OpenImageDialog
             | Command::OpenImage(_)
             | Command::ExportRunsDialog
-            | Command::ExportRuns(_) => self.execute_file(command, ctx),
+            | Command::ExportRuns(_)
+            | Command::ExportRepeatabilityDialog { .. }
+            | Command::ExportRepeatability { .. } => self.execute_file(command, ctx),
             Command::ShowTab(tab) => {
                 if let Some(found) = self.dock.find_tab(&tab) {
                     // The tab was just found, so activating it cannot fail.
@@ -40,8 +43,13 @@ impl Workbench {
                     self.dock.push_to_focused_leaf(tab);
                 }
             }
+            Command::OpenRecord(id) => self.open_record(&id, ctx),
             Command::SetDarkTheme(dark) => self.dark_theme = dark,
             Command::ShowAbout => self.about_open = true,
+            Command::ShowHelp(page) => {
+                self.help.open = true;
+                self.help.page = page;
+            }
             Command::ShowOpenPath => self.open_path_window = Some(String::new()),
             Command::CancelJob => {
                 if let Some((_, job)) = &self.job {
@@ -52,22 +60,41 @@ impl Workbench {
         }
     }
 
+    /// A run opens in the Repeatability tab; a calibration (and anything
+    /// else) in the Project tab's record view.
+    fn open_record(&mut self, id: &str, ctx: &egui::Context) {
+        let is_run = self
+            .project
+            .runs
+            .iter()
+            .any(|r| r.id == id && r.kind == RecordKind::Iso9283PoseTest);
+        if is_run {
+            match self.panels.repeatability.show_stored(&self.project, id) {
+                Ok(()) => self.execute(Command::ShowTab(Tab::Repeatability), ctx),
+                Err(e) => self.error(e),
+            }
+        } else {
+            self.panels.records.selected = Some(id.to_string());
+            self.execute(Command::ShowTab(Tab::Project), ctx);
+        }
+    }
+
     /// New, open and save.
     fn execute_project(&mut self, command: Command, ctx: &egui::Context) {
         match command {
             Command::NewProject => {
+                self.panels = Default::default();
                 self.project = Project::default();
                 self.saved = self.project.clone();
                 self.project_path = None;
                 self.info("New project");
             }
-            Command::OpenProjectDialog => {
-                if let Some(path) = pick_file("Open project", &[("poselab project", &["ron"])]) {
-                    self.execute(Command::OpenProject(path), ctx);
-                }
-            }
+            Command::OpenProjectDialog => self.open_file_dialog(FilePurpose::OpenProject),
             Command::OpenProject(path) => match Project::load(&path) {
                 Ok(project) => {
+                    // Panels show the old project's results and messages
+                    // otherwise.
+                    self.panels = Default::default();
                     self.saved = project.clone();
                     self.project = project;
                     self.recent.add(&path);
@@ -87,18 +114,16 @@ impl Workbench {
                     }
                 }
             }
-            Command::SaveAsDialog => {
-                if let Some(path) = save_file(
-                    "Save project as",
-                    "project.ron",
-                    &[("poselab project", &["ron"])],
-                ) {
-                    self.execute(Command::SaveAs(path), ctx);
-                }
-            }
+            Command::SaveAsDialog => self.open_file_dialog(FilePurpose::SaveProjectAs),
             Command::SaveAs(path) => {
-                self.project_path = Some(path);
-                self.save_current();
+                let previous = self.project_path.replace(path);
+                if self.save_current() {
+                    if let Some(pending) = self.after_save.take() {
+                        self.resume(pending, ctx);
+                    }
+                } else {
+                    self.project_path = previous;
+                }
             }
             _ => {}
         }
@@ -107,14 +132,7 @@ impl Workbench {
     /// Images in, measurement runs out.
     fn execute_file(&mut self, command: Command, ctx: &egui::Context) {
         match command {
-            Command::OpenImageDialog => {
-                if let Some(path) = pick_file(
-                    "Open image",
-                    &[("Images", &crate::pipeline::image::IMAGE_EXTENSIONS)],
-                ) {
-                    self.execute(Command::OpenImage(path), ctx);
-                }
-            }
+            Command::OpenImageDialog => self.open_file_dialog(FilePurpose::OpenImage),
             Command::OpenImage(path) => {
                 let repaint = ctx.clone();
                 let name = format!("Loading {}", file_name(&path));
@@ -130,11 +148,18 @@ impl Workbench {
                 );
                 self.start_job(name, job);
             }
-            Command::ExportRunsDialog => {
-                if let Some(path) =
-                    save_file("Export measurement runs", "runs.csv", &[("CSV", &["csv"])])
+            Command::ExportRunsDialog => self.open_file_dialog(FilePurpose::ExportRuns),
+            Command::ExportRepeatabilityDialog { results } => {
+                self.open_file_dialog(FilePurpose::ExportRepeatability { results })
+            }
+            Command::ExportRepeatability { path, results } => {
+                match self
+                    .panels
+                    .repeatability
+                    .export(&self.project, &path, results)
                 {
-                    self.execute(Command::ExportRuns(path), ctx);
+                    Ok(()) => self.info(format!("Exported {}", shown_path(&path))),
+                    Err(e) => self.error(e),
                 }
             }
             Command::ExportRuns(path) => {

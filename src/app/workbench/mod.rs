@@ -12,6 +12,8 @@ use std::sync::Arc;
 use egui_dock::{DockArea, DockState};
 
 use super::command::Command;
+use super::file_dialog::{FileDialog, FilePurpose};
+use super::help::HelpWindow;
 pub use super::panels::Panels;
 use super::recent::RecentProjects;
 use super::tab::Tab;
@@ -58,6 +60,8 @@ pub struct Workbench {
     pub recent: RecentProjects,
     /// Dark (true) or light theme.
     pub dark_theme: bool,
+    /// Whether the project tree is shown (View → Project tree).
+    pub show_tree: bool,
     dock: DockState<Tab>,
     /// Panel state.
     pub panels: Panels,
@@ -67,8 +71,17 @@ pub struct Workbench {
     job_progress: Progress,
     /// Whether the About window is open.
     pub about_open: bool,
+    /// The help window.
+    pub help: HelpWindow,
     open_path_window: Option<String>,
     pending: Option<Pending>,
+    /// What to do once the project has a file (Save on a new project opens
+    /// the file dialog first).
+    after_save: Option<Pending>,
+    /// The open file dialog, if any.
+    pub file_dialog: Option<FileDialog>,
+    /// The title last sent to the window (`*` while unsaved).
+    shown_title: String,
     close_confirmed: bool,
     commands: Vec<Command>,
 }
@@ -85,14 +98,19 @@ impl Workbench {
             project_path: path,
             recent,
             dark_theme: true,
+            show_tree: true,
             dock,
             panels: Panels::default(),
             status: None,
             job: None,
             job_progress: Progress::default(),
             about_open: false,
+            help: HelpWindow::default(),
             open_path_window: None,
             pending: None,
+            after_save: None,
+            file_dialog: None,
+            shown_title: String::new(),
             close_confirmed: false,
             commands: Vec::new(),
         }
@@ -120,6 +138,42 @@ impl Workbench {
     /// Whether the project differs from its file.
     pub fn has_unsaved_changes(&self) -> bool {
         self.project != self.saved
+    }
+
+    /// The project's name and file, with `*` while it has unsaved changes.
+    pub fn title(&self) -> String {
+        let star = if self.has_unsaved_changes() { "*" } else { "" };
+        match &self.project_path {
+            Some(p) => format!("{star}{} — {}", self.project.name, shown_path(p)),
+            None => format!("{star}{} — not saved yet", self.project.name),
+        }
+    }
+
+    fn update_window_title(&mut self, ctx: &egui::Context) {
+        let title = format!("{} — poselab {}", self.title(), crate::VERSION);
+        if title != self.shown_title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.shown_title = title;
+        }
+    }
+
+    /// Opens the workbench's file dialog for `purpose`, in the project's
+    /// folder (else the working directory).
+    fn open_file_dialog(&mut self, purpose: FilePurpose) {
+        let dir = self
+            .project_path
+            .as_ref()
+            .and_then(|p| p.parent())
+            .filter(|p| !p.as_os_str().is_empty())
+            .map(Path::to_path_buf)
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_else(|| PathBuf::from("."));
+        self.file_dialog = Some(FileDialog::new(purpose, dir));
+    }
+
+    /// The tab with keyboard focus (for F1).
+    pub fn focused_tab(&mut self) -> Option<Tab> {
+        self.dock.find_active_focused().map(|(_, tab)| *tab)
     }
 
     /// Queues a command for this frame.
@@ -160,14 +214,18 @@ impl Workbench {
         self.handle_dropped_files(&ctx);
         self.handle_close_request(&ctx);
 
+        menu::shortcuts(&ctx, self);
+        self.update_window_title(&ctx);
         egui::Panel::top("menu-bar").show(ui, |ui| menu::ui(ui, self));
         egui::Panel::bottom("status-bar").show(ui, |ui| self.status_bar_ui(ui));
-        egui::Panel::left("project-tree")
-            .resizable(true)
-            .default_size(220.0)
-            .show(ui, |ui| {
-                super::project_tree::ui(ui, &self.project, &mut self.commands)
-            });
+        if self.show_tree {
+            egui::Panel::left("project-tree")
+                .resizable(true)
+                .default_size(220.0)
+                .show(ui, |ui| {
+                    super::project_tree::ui(ui, &self.project, &mut self.commands)
+                });
+        }
         egui::CentralPanel::default().show(ui, |ui| {
             let mut viewer = Viewer {
                 panels: &mut self.panels,
@@ -277,21 +335,16 @@ impl Workbench {
     fn save_current(&mut self) -> bool {
         let path = match self.project_path.clone() {
             Some(p) => p,
-            None => match dialogs::save_file(
-                "Save project as",
-                "project.ron",
-                &[("poselab project", &["ron"])],
-            ) {
-                Some(p) => p,
-                None => {
-                    self.error("not saved: no file chosen");
-                    return false;
-                }
-            },
+            None => {
+                self.open_file_dialog(FilePurpose::SaveProjectAs);
+                return false;
+            }
         };
         match self.project.save(&path) {
             Ok(()) => {
                 self.saved = self.project.clone();
+                // Deleted records are gone for good once the file is written.
+                self.panels.records.trash.clear();
                 self.recent.add(&path);
                 self.info(format!("Saved {}", shown_path(&path)));
                 self.project_path = Some(path);

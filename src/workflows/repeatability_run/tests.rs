@@ -361,6 +361,21 @@ fn a_run_in_a_background_job_reports_progress_and_results() {
         evaluate_run(&plan, &stored, DRIFT_WINDOW_CYCLES).unwrap(),
         results
     );
+    // And the same as reopening the saved record: its commanded poses stand
+    // in for the plan.
+    let mut record = new_run_record(&plan, "ABB IRB 2600", "pose meter", Some(8), "2026-12-21");
+    record.samples = stored.clone();
+    let text = ron::to_string(&record).unwrap();
+    let reopened: MeasurementRun = ron::from_str(&text).unwrap();
+    assert_eq!(stored_run_results(&reopened).unwrap(), results);
+    // An imported table (no commanded poses) reopens with repeatability only.
+    record.commanded.clear();
+    let imported = stored_run_results(&record).unwrap();
+    assert_eq!(imported.repeatability, results.repeatability);
+    assert!(imported.accuracy.is_empty() && imported.drift.is_empty());
+    // A run with too few samples is an error, not a panic.
+    record.samples.truncate(1);
+    assert!(stored_run_results(&record).is_err());
 }
 
 #[test]
