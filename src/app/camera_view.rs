@@ -194,8 +194,9 @@ impl CameraView {
         let (width, height) = (texture.size()[0] as u32, texture.size()[1] as u32);
         let resized = self.last_size.is_some_and(|s| s != rect.size());
         self.last_size = Some(rect.size());
+        let refit = self.fit_pending || (self.fitted && resized);
         let mut t = match self.transform {
-            Some(t) if !self.fit_pending && !(self.fitted && resized) => t,
+            Some(t) if !refit => t,
             _ => {
                 self.fitted = true;
                 ViewTransform::fit(rect, width, height)

@@ -220,8 +220,15 @@ impl FileDialog {
             self.problem = Some("type or pick a file name".into());
             return DialogOutcome::Open;
         };
-        if path.is_dir() {
-            self.dir = path;
+        // A typed folder is entered (before any extension is added).
+        let typed = Path::new(self.name.trim());
+        let as_typed = if typed.is_absolute() {
+            typed.to_path_buf()
+        } else {
+            self.dir.join(typed)
+        };
+        if as_typed.is_dir() || path.is_dir() {
+            self.dir = if as_typed.is_dir() { as_typed } else { path };
             self.name = self.purpose.default_name().to_string();
             self.refresh();
             return DialogOutcome::Open;
@@ -261,7 +268,7 @@ impl FileDialog {
         let mut outcome = DialogOutcome::Open;
         let mut window_open = true;
         egui::Window::new(self.purpose.title())
-            .id(egui::Id::new("poselab-file-dialog"))
+            .id(egui::Id::unique("poselab-file-dialog"))
             .collapsible(false)
             .open(&mut window_open)
             .default_width(520.0)
@@ -281,11 +288,7 @@ impl FileDialog {
     ) -> DialogOutcome {
         let mut outcome = DialogOutcome::Open;
         ui.horizontal(|ui| {
-            if ui
-                .button("⬆ Up")
-                .on_hover_text("The parent folder")
-                .clicked()
-            {
+            if ui.button("Up").on_hover_text("The parent folder").clicked() {
                 self.enter("..");
             }
             if let Some(home) = std::env::var_os("HOME") {
@@ -313,7 +316,7 @@ impl FileDialog {
                 }
                 for entry in &self.entries {
                     let text = if entry.is_dir {
-                        format!("📁 {}/", entry.name)
+                        format!("{}/", entry.name)
                     } else {
                         format!("    {}", entry.name)
                     };
@@ -338,12 +341,13 @@ impl FileDialog {
         ui.separator();
         let typed = ui
             .horizontal(|ui| {
-                ui.label("File:");
+                let label = ui.label("File:");
                 ui.add(
                     egui::TextEdit::singleline(&mut self.name)
                         .desired_width(380.0)
                         .hint_text("a name here, or a full path"),
                 )
+                .labelled_by(label.id)
                 .on_hover_text("A name in the folder above, or any full path")
             })
             .inner;

@@ -8,14 +8,17 @@
 //! "0". Steps of 1, 2 and 5 × 10ᵏ give a label every 60–150 px instead.
 
 use egui::Color32;
-use egui_plot::{uniform_grid_spacer, AxisHints, GridInput, Plot};
+use std::ops::RangeInclusive;
+
+use egui_plot::{uniform_grid_spacer, AxisHints, GridInput, GridMark, Plot};
 
 /// Pixels between x labels: labels fade in from 40 px and are full at
 /// 50 px (egui_plot's default is 60–80 px, too wide for short numbers;
 /// it still skips a label that does not fit).
-const X_LABEL_PX: f64 = 50.0;
-/// Pixels between y labels (full strength from 26 px).
-const Y_LABEL_PX: f64 = 26.0;
+const X_LABEL_PX: f64 = 46.0;
+/// Pixels between y labels (full strength from 20 px; a label is about
+/// 14 px high).
+const Y_LABEL_PX: f64 = 20.0;
 /// Pixels per `GridInput::base_step_size` (egui_plot's minimum grid
 /// spacing, 8 px).
 const BASE_STEP_PX: f64 = 8.0;
@@ -47,14 +50,37 @@ fn steps(input: GridInput, label_px: f64) -> [f64; 3] {
 pub fn readable<'a>(plot: Plot<'a>, x_label: &str, y_label: &str) -> Plot<'a> {
     let x = AxisHints::new_x()
         .label(x_label)
+        .formatter(tick_label)
         .label_spacing((X_LABEL_PX as f32 - 10.0)..=X_LABEL_PX as f32);
     let y = AxisHints::new_y()
         .label(y_label)
+        .formatter(tick_label)
         .label_spacing((Y_LABEL_PX as f32 - 6.0)..=Y_LABEL_PX as f32);
     plot.custom_x_axes(vec![x])
         .custom_y_axes(vec![y])
         .x_grid_spacer(uniform_grid_spacer(|i| steps(i, X_LABEL_PX)))
         .y_grid_spacer(uniform_grid_spacer(|i| steps(i, Y_LABEL_PX)))
+}
+
+/// A tick's value with as many decimals as its step needs (0.5 → one,
+/// 20 → none), so that neighbouring labels never read alike.
+fn tick_label(mark: GridMark, _range: &RangeInclusive<f64>) -> String {
+    let decimals = if mark.step_size > 0.0 && mark.step_size.is_finite() {
+        (-mark.step_size.log10().floor()).clamp(0.0, 6.0) as usize
+    } else {
+        0
+    };
+    let text = format!("{:.*}", decimals, mark.value);
+    // "-0" reads as a different value from "0".
+    if text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        text.trim_start_matches('-').to_string()
+    } else {
+        text
+    }
 }
 
 /// The colour of pose point `k` (0 = P1), the same in every chart.
@@ -96,6 +122,18 @@ mod tests {
         for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
             assert_eq!(nice_step(bad), 1.0);
         }
+    }
+
+    #[test]
+    fn tick_labels_carry_the_decimals_of_their_step() {
+        let r = 0.0..=10.0;
+        let label = |value, step_size| tick_label(GridMark { value, step_size }, &r);
+        assert_eq!(label(1.5, 0.5), "1.5");
+        assert_eq!(label(2.0, 0.5), "2.0");
+        assert_eq!(label(40.0, 20.0), "40");
+        assert_eq!(label(0.004, 0.002), "0.004");
+        assert_eq!(label(-0.0, 5.0), "0");
+        assert_eq!(label(-1e-17, 0.1), "0.0");
     }
 
     #[test]

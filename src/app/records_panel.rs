@@ -154,8 +154,8 @@ impl RecordsPanel {
             .filter(|(i, _)| i == id)
             .unwrap_or_else(|| (id.to_string(), name.clone()));
         ui.horizontal(|ui| {
-            ui.label("Name");
-            let response = ui.text_edit_singleline(&mut edit);
+            let label = ui.label("Name");
+            let response = ui.text_edit_singleline(&mut edit).labelled_by(label.id);
             if response.lost_focus() && edit != name {
                 match project.rename_record(id, &edit) {
                     Ok(()) => self.problem = None,
@@ -165,9 +165,10 @@ impl RecordsPanel {
         });
         self.name_edit = Some((edit_id, edit));
         let mut note = annotation;
-        ui.label("Notes");
+        let label = ui.label("Notes");
         if ui
             .add(egui::TextEdit::multiline(&mut note).desired_rows(2))
+            .labelled_by(label.id)
             .changed()
         {
             // The id was just found, so annotating cannot fail.

@@ -116,6 +116,9 @@ fn a_run_is_exported_and_reopened_from_the_tree_next_week() {
         let (panel, project) = (&mut wb.panels.repeatability, &mut wb.project);
         panel.finish_jobs_blocking(project);
     }
+    // A fixed start time, so that the reopened run's snapshot is the same
+    // on every machine.
+    h.state_mut().project.runs.last_mut().unwrap().started = "2026-12-14T09:00:00Z".into();
     h.state_mut().command(Command::SaveQuietly);
     h.run();
     let measured = h

@@ -29,16 +29,13 @@ mod views;
 
 use std::collections::VecDeque;
 use std::sync::mpsc::Receiver;
-use std::sync::Arc;
 
 use egui::Color32;
 
 use super::camera_view::CameraView;
-use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::chain::ChainOptions;
 use crate::sim::rig::{VirtualLaserCross, VirtualRig};
 use crate::workflows::job::Job;
-use crate::workflows::lasercross_capture::CapturedPose;
 
 /// One measured sample: a frame against the reference.
 pub use crate::workflows::lasercross_capture::DeviationSample as Sample;

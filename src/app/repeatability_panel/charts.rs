@@ -300,7 +300,12 @@ fn scatter_plot(
     ui.vertical(|ui| {
         title(
             ui,
-            format!("{} attained positions about the barycentre", p.point),
+            format!(
+                "{} attained positions about the barycentre, {}{} plane",
+                p.point,
+                &x[..1],
+                &y[..1]
+            ),
         );
         readable(
             Plot::new(id)

@@ -46,7 +46,7 @@ fn meter_description(meter: PoseMeterKind) -> &'static str {
              systematic errors uncompensated)."
         }
         PoseMeterKind::PoseMeter => {
-            "Measured by the virtual pose meter (σ 0.75 µm, 1″), seed 000's stated accuracy."
+            "Measured by the virtual pose meter (σ 0.75 µm, 1″), the accuracy the laser-cross paper states for its fixture."
         }
     }
 }
@@ -263,9 +263,13 @@ impl RepeatabilityPanel {
                 c.robot, c.measuring_system, c.cycles
             )
         });
+        let name = if run.name == run.id {
+            String::new()
+        } else {
+            format!(" \"{}\"", run.name)
+        };
         self.stored = Some(format!(
-            "Stored run {id} \"{}\", started {}{conditions}: {} poses (read-only)",
-            run.name,
+            "Stored run {id}{name}, started {}{conditions}: {} poses (read-only)",
             run.started,
             run.samples.len()
         ));
