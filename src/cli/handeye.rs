@@ -16,8 +16,8 @@ use super::{CliError, OutputFormat};
 use crate::formats::station_csv::read_stations;
 use crate::pipeline::geometry::pose::PoseRecord;
 use crate::pipeline::handeye::{
-    calibrate, calibrate_all, HandEyeError, HandEyeOptions, HandEyeSolution, Method, PairSelection,
-    ResidualSummary,
+    calibrate, calibrate_all, EivOptions, HandEyeError, HandEyeOptions, HandEyeSolution, Method,
+    NoiseEstimate, PairSelection, ResidualSummary,
 };
 
 /// Parses a FORMATS.md method name.
@@ -43,7 +43,7 @@ pub struct HandeyeArgs {
     /// The station table (FORMATS.md `handeye` header).
     pub poses: PathBuf,
     /// The method: tsai, park, horaud, andreff, daniilidis, chou-kamel,
-    /// lu-chou, li, shah or refined.
+    /// lu-chou, li, shah, refined or eiv.
     #[arg(
         long,
         value_parser = parse_method,
@@ -63,6 +63,18 @@ pub struct HandeyeArgs {
     /// Pairs rotating less than this are dropped (deg).
     #[arg(long, default_value_t = 1.0)]
     pub min_pair_rotation_deg: f64,
+    /// `eiv`: the robot's translation noise, 1σ per axis (mm), if known.
+    #[arg(long)]
+    pub robot_sigma_mm: Option<f64>,
+    /// `eiv`: the robot's rotation noise, 1σ per axis (deg), if known.
+    #[arg(long)]
+    pub robot_sigma_deg: Option<f64>,
+    /// `eiv`: the measuring system's translation noise, 1σ per axis (mm).
+    #[arg(long)]
+    pub meas_sigma_mm: Option<f64>,
+    /// `eiv`: the measuring system's rotation noise, 1σ per axis (deg).
+    #[arg(long)]
+    pub meas_sigma_deg: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -81,6 +93,9 @@ struct SingleJson<'a> {
     x: PoseRecord,
     y: PoseRecord,
     residual: ResidualSummary,
+    /// `eiv` only: the noise levels used, with their σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    noise: Option<&'a NoiseEstimate>,
 }
 
 #[derive(Serialize)]
@@ -142,6 +157,12 @@ pub fn render(
             PairsArg::All => PairSelection::AllPairs,
         },
         min_pair_rotation_deg: args.min_pair_rotation_deg,
+        eiv: EivOptions {
+            robot_sigma_mm: args.robot_sigma_mm,
+            robot_sigma_deg: args.robot_sigma_deg,
+            meas_sigma_mm: args.meas_sigma_mm,
+            meas_sigma_deg: args.meas_sigma_deg,
+        },
         ..HandEyeOptions::default()
     };
     let n = stations.len();
@@ -161,6 +182,7 @@ pub fn render(
                     x: PoseRecord::from_isometry(&s.flange_from_target),
                     y: PoseRecord::from_isometry(&s.meas_from_base),
                     residual: s.residual,
+                    noise: s.noise.as_ref(),
                 })?,
                 OutputFormat::Csv => format!("{CSV_HEADER}\n{}\n", csv_line(&s, n)),
             };
@@ -267,6 +289,10 @@ mod tests {
             format,
             pairs: PairsArg::Consecutive,
             min_pair_rotation_deg: 1.0,
+            robot_sigma_mm: None,
+            robot_sigma_deg: None,
+            meas_sigma_mm: None,
+            meas_sigma_deg: None,
         }
     }
 
@@ -330,9 +356,10 @@ mod tests {
         assert_eq!(names, Method::ALL.map(|m| m.name()));
         let (csv, _) = render(&text, "poses.csv", &args(None, OutputFormat::Csv)).unwrap();
         let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(lines.len(), 11);
+        assert_eq!(lines.len(), 12);
         assert_eq!(lines[0], CSV_HEADER);
         assert!(lines[10].starts_with("refined,10,"));
+        assert!(lines[11].starts_with("eiv,10,"));
         assert_eq!(lines[1].split(',').count(), 19);
     }
 

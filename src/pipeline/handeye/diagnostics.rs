@@ -83,6 +83,12 @@ pub enum Warning {
         /// |d_A − d_B| (mm).
         pitch_diff_mm: f64,
     },
+    /// Noise components (`eiv`) the stations cannot tell apart; they
+    /// share their estimated total equally.
+    InseparableNoise {
+        /// The components, "robot translation and measurement translation".
+        components: String,
+    },
     /// A station that does not fit the solution.
     OutlierStation {
         /// The station's row.
@@ -123,6 +129,10 @@ impl fmt::Display for Warning {
             } => write!(
                 f,
                 "rows {from_row}-{to_row}: robot and measured motions disagree (|θA−θB| = {angle_diff_deg:.4}°, |dA−dB| = {pitch_diff_mm:.4} mm)"
+            ),
+            Warning::InseparableNoise { components } => write!(
+                f,
+                "eiv: the stations cannot separate the {components} noise (only their sum is determined); each is reported at the fixed ratio 1:1 of variances (give one with --robot-sigma-mm/--meas-sigma-mm etc. to split them)"
             ),
             Warning::OutlierStation {
                 row,

@@ -31,12 +31,16 @@
 //! | `li` | AX=YB, Kronecker, X and Y at once | [`li`] |
 //! | `shah` | AX=YB, Kronecker singular vectors | [`shah`] |
 //! | `refined` | AX=YB, nonlinear robust LS from `li` | [`refined`], [`refined_jacobian`] |
+//! | `eiv` | AX=YB, errors-in-variables ML over X, Y and the true robot poses, noise levels by REML | [`eiv`], [`eiv_blocks`], [`eiv_variance`] |
 //!
 //! AX = XB methods find X from relative motions; Y then follows as the
 //! SE(3) mean of meas_i X⁻¹ robot_i⁻¹ ([`separable`]). `refined` models
 //! the measurement noise as isotropic either in the measurement or in the
 //! target frame and picks the more likely one ([`refined::NoiseFrame`]);
 //! its covariance gives the uncertainty of X and Y ([`uncertainty`]).
+//! `eiv` also treats the reported robot poses as noisy (the n true poses
+//! are unknowns, eliminated per station) and estimates the four noise
+//! levels from the data unless they are given ([`EivOptions`]).
 //!
 //! # What is observable
 //!
@@ -63,6 +67,9 @@ pub mod chou_kamel;
 pub mod convergence;
 pub mod daniilidis;
 pub mod diagnostics;
+pub mod eiv;
+pub mod eiv_blocks;
+pub mod eiv_variance;
 pub mod horaud;
 pub mod li;
 pub mod lu_chou;
@@ -81,6 +88,8 @@ pub mod tsai;
 pub mod uncertainty;
 
 pub use diagnostics::{MotionDiagnostics, Warning};
+pub use eiv::EivOptions;
+pub use eiv_variance::NoiseEstimate;
 pub use motions::{PairSelection, RelativeMotion};
 pub use residuals::{ResidualSummary, StationResidual};
 pub use stations::{stations_from_poses, validate_stations, Station};
@@ -188,6 +197,14 @@ pub enum HandEyeError {
     /// A solver produced NaN or infinity.
     #[error("the solution is not finite")]
     NotFinite,
+    /// A given noise level that is not a positive number.
+    #[error("the given {which} noise sigma {value} must be a finite, positive number")]
+    BadNoiseSigma {
+        /// Which component.
+        which: &'static str,
+        /// The value given.
+        value: f64,
+    },
     /// The nonlinear refinement failed.
     #[error("refinement failed: {0}")]
     Refinement(LmError),
@@ -216,11 +233,14 @@ pub enum Method {
     Shah,
     /// Nonlinear robust least squares over X and Y from `li`.
     Refined,
+    /// Errors-in-variables maximum likelihood over X, Y and the true
+    /// robot poses, the noise levels estimated (REML) or given.
+    Eiv,
 }
 
 impl Method {
     /// Every method, in FORMATS.md order.
-    pub const ALL: [Method; 10] = [
+    pub const ALL: [Method; 11] = [
         Method::Tsai,
         Method::Park,
         Method::Horaud,
@@ -231,6 +251,7 @@ impl Method {
         Method::Li,
         Method::Shah,
         Method::Refined,
+        Method::Eiv,
     ];
 
     /// The FORMATS.md name.
@@ -246,6 +267,7 @@ impl Method {
             Method::Li => "li",
             Method::Shah => "shah",
             Method::Refined => "refined",
+            Method::Eiv => "eiv",
         }
     }
 
@@ -256,7 +278,10 @@ impl Method {
 
     /// Whether the method solves X and Y together from absolute poses.
     pub fn is_simultaneous(self) -> bool {
-        matches!(self, Method::Li | Method::Shah | Method::Refined)
+        matches!(
+            self,
+            Method::Li | Method::Shah | Method::Refined | Method::Eiv
+        )
     }
 }
 
@@ -269,8 +294,10 @@ pub struct HandEyeOptions {
     pub min_pair_rotation_deg: f64,
     /// Huber loss in `refined` (otherwise plain least squares).
     pub robust: bool,
-    /// Where `refined` models the measurement noise as isotropic.
+    /// Where `refined` and `eiv` model the measurement noise as isotropic.
     pub noise_frame: refined::NoiseFrame,
+    /// The noise levels `eiv` takes as given (the rest it estimates).
+    pub eiv: EivOptions,
 }
 
 impl Default for HandEyeOptions {
@@ -280,6 +307,7 @@ impl Default for HandEyeOptions {
             min_pair_rotation_deg: 1.0,
             robust: true,
             noise_frame: refined::NoiseFrame::Auto,
+            eiv: EivOptions::default(),
         }
     }
 }
@@ -301,10 +329,12 @@ pub struct HandEyeSolution {
     pub diagnostics: MotionDiagnostics,
     /// Warnings (degenerate but solvable sets, outliers).
     pub warnings: Vec<Warning>,
-    /// The uncertainty of X and Y (`refined` only).
+    /// The uncertainty of X and Y (`refined` and `eiv`).
     pub uncertainty: Option<Uncertainty>,
-    /// The noise frame `refined` chose (`None` for the other methods).
+    /// The noise frame `refined` or `eiv` chose (`None` for the others).
     pub noise_frame: Option<refined::NoiseFrame>,
+    /// The noise levels `eiv` estimated or was given, with their σ.
+    pub noise: Option<NoiseEstimate>,
 }
 
 /// Validated stations and their motions, shared by all methods.
@@ -382,12 +412,14 @@ pub fn prepare<'a>(
     })
 }
 
-/// X, Y and (for `refined`) their uncertainty.
+/// X, Y and (for `refined` and `eiv`) their uncertainty, noise frame and
+/// (`eiv`) noise levels.
 type Solved = (
     Isometry3<f64>,
     Isometry3<f64>,
     Option<Uncertainty>,
     Option<refined::NoiseFrame>,
+    Option<NoiseEstimate>,
 );
 
 /// Each method with its solution or its error, in [`Method::ALL`] order.
@@ -405,7 +437,7 @@ fn solve_method(
     let stations = prepared.stations;
     let x_only = |x: Isometry3<f64>| -> Result<_, HandEyeError> {
         let y = separable::meas_from_base_given_x(stations, &x)?;
-        Ok((x, y, None, None))
+        Ok((x, y, None, None, None))
     };
     match method {
         Method::Tsai => x_only(tsai::solve(motions)?),
@@ -417,11 +449,11 @@ fn solve_method(
         Method::LuChou => x_only(lu_chou::solve(motions)?),
         Method::Li => {
             let (x, y) = li::solve(stations)?;
-            Ok((x, y, None, None))
+            Ok((x, y, None, None, None))
         }
         Method::Shah => {
             let (x, y) = shah::solve(stations)?;
-            Ok((x, y, None, None))
+            Ok((x, y, None, None, None))
         }
         Method::Refined => {
             let (x0, y0) = match li_start {
@@ -438,17 +470,48 @@ fn solve_method(
                 fit.meas_from_base,
                 uncertainty,
                 Some(fit.frame),
+                None,
+            ))
+        }
+        Method::Eiv => {
+            let (x0, y0) = match li_start {
+                Some(start) => start,
+                None => li::solve(stations)?,
+            };
+            let fit = eiv::fit(
+                stations,
+                &x0,
+                &y0,
+                options.robust,
+                options.noise_frame,
+                &options.eiv,
+            )?;
+            let uncertainty = fit
+                .covariance
+                .as_ref()
+                .and_then(uncertainty::from_covariance);
+            Ok((
+                fit.flange_from_target,
+                fit.meas_from_base,
+                uncertainty,
+                Some(fit.frame),
+                Some(fit.noise),
             ))
         }
     }
 }
 
 fn finish(prepared: &Prepared<'_>, method: Method, solved: Solved) -> HandEyeSolution {
-    let (x, y, uncertainty, noise_frame) = solved;
+    let (x, y, uncertainty, noise_frame, noise) = solved;
     let (residual, mut per_station) =
         residuals::evaluate(prepared.stations, &prepared.motions, &x, &y);
     let mut warnings = prepared.warnings.clone();
     warnings.extend(diagnostics::flag_outliers(&mut per_station));
+    if let Some(n) = &noise {
+        warnings.extend(n.inseparable.iter().map(|set| Warning::InseparableNoise {
+            components: set.join(" and "),
+        }));
+    }
     HandEyeSolution {
         method,
         flange_from_target: x,
@@ -459,6 +522,7 @@ fn finish(prepared: &Prepared<'_>, method: Method, solved: Solved) -> HandEyeSol
         warnings,
         uncertainty,
         noise_frame,
+        noise,
     }
 }
 
@@ -485,7 +549,7 @@ pub fn calibrate_all(
     let mut out = Vec::with_capacity(Method::ALL.len());
     for method in Method::ALL {
         let solved = solve_method(&prepared, method, options, li_start);
-        if let (Method::Li, Ok((x, y, _, _))) = (method, &solved) {
+        if let (Method::Li, Ok((x, y, _, _, _))) = (method, &solved) {
             li_start = Some((*x, *y));
         }
         out.push((method, solved.map(|s| finish(&prepared, method, s))));
@@ -495,6 +559,8 @@ pub fn calibrate_all(
 
 #[cfg(test)]
 mod degenerate_tests;
+#[cfg(test)]
+mod eiv_tests;
 #[cfg(test)]
 mod exact_tests;
 #[cfg(test)]
