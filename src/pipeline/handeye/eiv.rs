@@ -42,7 +42,7 @@
 //! as they are. The others are estimated by REML, alternating a fit with
 //! one Fisher-scoring step of the variances ([`super::eiv_variance`],
 //! which also says which components the data cannot separate and then
-//! uses a fixed 1:1 ratio) until they change by less than 1e-4 relative.
+//! uses a fixed 1:1 ratio) until they change by less than 1e-6 relative.
 //! The covariance of X and Y is the θθ block of the inverse information
 //! matrix, S⁻¹ of the eliminated system at the solution, with the
 //! estimated variances (in mm and rad, X in the flange frame, Y in the
@@ -56,11 +56,12 @@
 use nalgebra::{DMatrix, Isometry3};
 
 use super::eiv_blocks::{
-    linearize, projector_block, raw_groups, reduce, retract, step, theta_covariance,
-    whitened_norm_squared, StationBlocks,
+    linearize, predicted_decrease, projector_block, raw_groups, reduce, retract, step,
+    theta_covariance, whitened_norm_squared, StationBlocks,
 };
 use super::eiv_variance::{
-    equalize, grouping, report, scoring_step, Grouping, NoiseEstimate, RemlSums, MIN_VARIANCE,
+    equalize, floor_of, grouping, report, scoring_step, Grouping, NoiseEstimate, RemlSums,
+    MIN_VARIANCE,
 };
 pub use super::noise_frame::NoiseFrame;
 use super::refined::HUBER_K;
@@ -72,8 +73,19 @@ use crate::pipeline::robust_stats::mad_sigma_about_zero;
 const MAX_ROUNDS: usize = 40;
 /// LM iterations per fit at most.
 const MAX_LM_ITERATIONS: usize = 60;
+/// Converged when no Huber weight changes by more than this.
+const WEIGHT_TOLERANCE: f64 = 1e-9;
+/// Relative (predicted) cost decrease that ends a fit between variance
+/// steps, and the last one: ½χ² ≈ 3n at the optimum, so 1e-14 is a
+/// parameter change of ~1e-7 σ, small enough that the variance steps are
+/// not driven by the fits' own stopping noise.
+const ROUND_TOLERANCE: f64 = 1e-14;
+const FINAL_TOLERANCE: f64 = 1e-16;
 /// Converged when the variances change by less than this (relative).
-const VARIANCE_TOLERANCE: f64 = 1e-4;
+/// 1e-6: the REML sums carry the leverages 1 − h of nearly exactly
+/// fitted rows (a small component's), whose rounding makes the variances
+/// jitter at about this level; X and Y move by ~1e-7 of their σ with it.
+const VARIANCE_TOLERANCE: f64 = 1e-6;
 
 /// The noise levels the user knows (1σ per axis); `None` = estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -173,11 +185,16 @@ fn least_squares(
     frame: NoiseFrame,
     inv: &[f64; 4],
     w: &[f64],
+    tolerance: f64,
 ) -> Result<(), HandEyeError> {
     let mut lambda = 1e-6;
     for _ in 0..MAX_LM_ITERATIONS {
         let blocks = linearize_all(stations, st, frame, inv, w);
-        let cost0 = 0.5 * blocks.iter().map(|b| b.residual.norm_squared()).sum::<f64>();
+        let cost0 = 0.5
+            * blocks
+                .iter()
+                .map(|b| b.residual.norm_squared())
+                .sum::<f64>();
         if !cost0.is_finite() {
             return Err(HandEyeError::NotFinite);
         }
@@ -185,14 +202,29 @@ fn least_squares(
             if lambda > 1e12 {
                 break None;
             }
-            let Some((d_theta, d_pose)) = reduce(&blocks, lambda).as_ref().and_then(step) else {
+            let Some(reduced) = reduce(&blocks, lambda) else {
                 lambda *= 10.0;
                 continue;
             };
+            let Some((d_theta, d_pose)) = step(&reduced) else {
+                lambda *= 10.0;
+                continue;
+            };
+            if predicted_decrease(&reduced, &d_theta, &d_pose) <= tolerance * cost0 {
+                // At the minimum to the tolerance: no trial point needed
+                // (at the floor of double precision every trial would be
+                // rejected and λ raised a dozen times, each a full pass).
+                break None;
+            }
             let trial = State {
                 x: retract(&st.x, &d_theta.fixed_rows::<6>(0).into_owned()),
                 y: retract(&st.y, &d_theta.fixed_rows::<6>(6).into_owned()),
-                poses: st.poses.iter().zip(&d_pose).map(|(p, d)| retract(p, d)).collect(),
+                poses: st
+                    .poses
+                    .iter()
+                    .zip(&d_pose)
+                    .map(|(p, d)| retract(p, d))
+                    .collect(),
             };
             let c = cost(stations, &trial, frame, inv, w);
             if c.is_finite() && c <= cost0 {
@@ -206,9 +238,7 @@ fn least_squares(
             return Ok(());
         };
         *st = trial;
-        // ½χ² ≈ 3n at the optimum: a relative decrease of 1e-12 moves the
-        // solution by ~1e-6 σ (as `refined`'s LM options).
-        if cost0 - c <= 1e-12 * cost0 + 1e-300 {
+        if cost0 - c <= tolerance * cost0 + 1e-300 {
             return Ok(());
         }
     }
@@ -231,8 +261,12 @@ fn initial_variances(
         r.extend(g[3].iter());
     }
     let mut scratch = Vec::new();
-    let total_t = mad_sigma_about_zero(&t, &mut scratch).unwrap_or(0.0).powi(2);
-    let total_r = mad_sigma_about_zero(&r, &mut scratch).unwrap_or(0.0).powi(2);
+    let total_t = mad_sigma_about_zero(&t, &mut scratch)
+        .unwrap_or(0.0)
+        .powi(2);
+    let total_r = mad_sigma_about_zero(&r, &mut scratch)
+        .unwrap_or(0.0)
+        .powi(2);
     let mut v = [0.0; 4];
     for (pair, total) in [((0, 2), total_t), ((1, 3), total_r)] {
         let (a, b) = pair;
@@ -243,7 +277,7 @@ fn initial_variances(
             (None, None) => (v[a], v[b]) = (0.5 * total, 0.5 * total),
         }
     }
-    std::array::from_fn(|k| v[k].max(MIN_VARIANCE[k]))
+    std::array::from_fn(|k| v[k].max(floor_of(k, &v)))
 }
 
 /// Huber weights of the current solution (1 for u ≤ k, k/u above).
@@ -252,8 +286,8 @@ fn huber_weights(stations: &[Station], st: &State, frame: NoiseFrame, inv: &[f64
         .iter()
         .zip(&st.poses)
         .map(|(s, p)| {
-            let u = (whitened_norm_squared(&raw_groups(s, p, &st.x, &st.y, frame), inv) / 6.0)
-                .sqrt();
+            let u =
+                (whitened_norm_squared(&raw_groups(s, p, &st.x, &st.y, frame), inv) / 6.0).sqrt();
             if u <= HUBER_K {
                 1.0
             } else {
@@ -277,7 +311,7 @@ fn evaluate(
         "eiv: the normal equations of a station are singular",
     ))?;
     let c = theta_covariance(&reduced).ok_or(HandEyeError::Singular(
-        "eiv: X and Y are not determined by the stations (singular information matrix)",
+        "eiv: the information matrix is singular (X and Y not determined, or a noise level estimated as zero)",
     ))?;
     let mut sums = RemlSums::default();
     let mut chi2 = 0.0;
@@ -306,9 +340,34 @@ pub fn fit(
 ) -> Result<EivFit, HandEyeError> {
     match frame {
         NoiseFrame::Auto => {
-            let a = fit_in(stations, start_x, start_y, robust, NoiseFrame::Measurement, options)?;
-            let b = fit_in(stations, start_x, start_y, robust, NoiseFrame::Target, options)?;
-            Ok(if b.log_likelihood > a.log_likelihood { b } else { a })
+            // A frame whose fit fails (its information singular where the
+            // other's is not) loses; both failing is the first's error.
+            let a = fit_in(
+                stations,
+                start_x,
+                start_y,
+                robust,
+                NoiseFrame::Measurement,
+                options,
+            );
+            let b = fit_in(
+                stations,
+                start_x,
+                start_y,
+                robust,
+                NoiseFrame::Target,
+                options,
+            );
+            match (a, b) {
+                (Ok(a), Ok(b)) => Ok(if b.log_likelihood > a.log_likelihood {
+                    b
+                } else {
+                    a
+                }),
+                (Ok(a), Err(_)) => Ok(a),
+                (Err(_), Ok(b)) => Ok(b),
+                (Err(e), Err(_)) => Err(e),
+            }
         }
         f => fit_in(stations, start_x, start_y, robust, f, options),
     }
@@ -334,7 +393,7 @@ fn fit_in(
     let mut groups: Option<Grouping> = None;
     let inv_of = |v: &[f64; 4]| v.map(|x| 1.0 / x.sqrt());
     for _ in 0..MAX_ROUNDS {
-        least_squares(stations, &mut st, frame, &inv_of(&v), &w)?;
+        least_squares(stations, &mut st, frame, &inv_of(&v), &w, ROUND_TOLERANCE)?;
         let mut weights_moved = 0.0f64;
         if robust {
             let next = huber_weights(stations, &st, frame, &inv_of(&v));
@@ -344,7 +403,7 @@ fn fit_in(
             w = next;
         }
         if known.iter().all(|k| *k) {
-            if weights_moved < 1e-3 {
+            if weights_moved < WEIGHT_TOLERANCE {
                 break;
             }
             continue;
@@ -357,11 +416,14 @@ fn fit_in(
         });
         let (next, change) = scoring_step(&v, &sums, g);
         v = next;
-        if change < VARIANCE_TOLERANCE && weights_moved < 1e-3 {
+        if change < VARIANCE_TOLERANCE && weights_moved < WEIGHT_TOLERANCE {
             break;
         }
     }
-    least_squares(stations, &mut st, frame, &inv_of(&v), &w)?;
+    // The last fit to the floor of double precision, so that X and Y are a
+    // smooth function of the data (a rounding-level change of the poses
+    // moves them by rounding only).
+    least_squares(stations, &mut st, frame, &inv_of(&v), &w, FINAL_TOLERANCE)?;
     let (sums, covariance, chi2, used) = evaluate(stations, &st, frame, &inv_of(&v), &w)?;
     let g = groups.unwrap_or_else(|| grouping(&sums, known));
     let noise = report(&v, &sums, &g);

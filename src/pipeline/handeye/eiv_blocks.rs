@@ -126,7 +126,9 @@ pub fn linearize(
     let scale: [f64; 4] = inv_sigma.map(|v| v * sqrt_w);
     let mut residual = Vector12::zeros();
     for (k, g) in groups.iter().enumerate() {
-        residual.fixed_rows_mut::<3>(3 * k).copy_from(&(g * scale[k]));
+        residual
+            .fixed_rows_mut::<3>(3 * k)
+            .copy_from(&(g * scale[k]));
     }
     let jm = station_jacobian(&with_pose(s, pose), x, y, frame);
     let r_y = y.rotation.to_rotation_matrix().into_inner();
@@ -179,8 +181,10 @@ pub struct Reduced {
     pub schur: Matrix12,
     /// The reduced gradient g_θ − Σ H_θu M g_u.
     pub gradient: Vector12,
-    /// Per station: M_i H_uθ,i and M_i g_u,i.
-    stations: Vec<(SMatrix<f64, 6, 12>, Vector6<f64>)>,
+    /// The full gradient's θ part g_θ.
+    gradient_theta: Vector12,
+    /// Per station: M_i H_uθ,i, M_i g_u,i and g_u,i.
+    stations: Vec<(SMatrix<f64, 6, 12>, Vector6<f64>, Vector6<f64>)>,
 }
 
 /// Adds λ·diag (floored) to a square block: Marquardt's scaling.
@@ -196,12 +200,13 @@ pub fn reduce(blocks: &[StationBlocks], lambda: f64) -> Option<Reduced> {
     let mut h_tt = Matrix12::zeros();
     let mut eliminated = Matrix12::zeros();
     let mut gradient = Vector12::zeros();
+    let mut gradient_theta = Vector12::zeros();
     let mut stations = Vec::with_capacity(blocks.len());
     for b in blocks {
         let meas_pose = b.jac_pose.fixed_rows::<6>(6);
         let r_meas = b.residual.fixed_rows::<6>(6);
         h_tt += b.jac_theta.transpose() * b.jac_theta;
-        gradient += b.jac_theta.transpose() * r_meas;
+        gradient_theta += b.jac_theta.transpose() * r_meas;
         let mut h_uu: Matrix6<f64> = b.jac_pose.transpose() * b.jac_pose;
         damp(&mut h_uu, lambda);
         let h_ut: SMatrix<f64, 6, 12> = meas_pose.transpose() * b.jac_theta;
@@ -211,7 +216,7 @@ pub fn reduce(blocks: &[StationBlocks], lambda: f64) -> Option<Reduced> {
         let mg = chol.solve(&g_u);
         eliminated += h_ut.transpose() * mh;
         gradient -= h_ut.transpose() * mg;
-        stations.push((mh, mg));
+        stations.push((mh, mg, g_u));
     }
     // Damping belongs to H_θθ before the elimination (the damped full
     // system), not to the Schur complement.
@@ -219,7 +224,8 @@ pub fn reduce(blocks: &[StationBlocks], lambda: f64) -> Option<Reduced> {
     let schur = h_tt - eliminated;
     Some(Reduced {
         schur,
-        gradient,
+        gradient: gradient + gradient_theta,
+        gradient_theta,
         stations,
     })
 }
@@ -230,9 +236,23 @@ pub fn step(reduced: &Reduced) -> Option<(Vector12, Vec<Vector6<f64>>)> {
     let d_pose = reduced
         .stations
         .iter()
-        .map(|(mh, mg)| -(mg + mh * d_theta))
+        .map(|(mh, mg, _)| -(mg + mh * d_theta))
         .collect();
     Some((d_theta, d_pose))
+}
+
+/// The decrease of ½|r|² the linear model predicts for a step, −½ gᵀδ
+/// (exact for the undamped Gauss–Newton step, an upper bound's half for
+/// a damped one): below a tolerance the fit has converged without
+/// evaluating a trial point.
+pub fn predicted_decrease(reduced: &Reduced, d_theta: &Vector12, d_pose: &[Vector6<f64>]) -> f64 {
+    let poses: f64 = reduced
+        .stations
+        .iter()
+        .zip(d_pose)
+        .map(|((_, _, g_u), d)| g_u.dot(d))
+        .sum();
+    -0.5 * (reduced.gradient_theta.dot(d_theta) + poses)
 }
 
 /// Retracts a pose by a step (δt, δφ): t ← t + δt, R ← exp(δφ) R.
@@ -252,8 +272,13 @@ pub fn theta_covariance(reduced: &Reduced) -> Option<Matrix12> {
 
 /// The station's diagonal block of the projector I − J (JᵀJ)⁻¹ Jᵀ
 /// (module documentation), from the undamped reduction.
-pub fn projector_block(b: &StationBlocks, reduced_station: usize, reduced: &Reduced, c: &Matrix12) -> Option<Matrix12> {
-    let (mh, _) = &reduced.stations[reduced_station];
+pub fn projector_block(
+    b: &StationBlocks,
+    reduced_station: usize,
+    reduced: &Reduced,
+    c: &Matrix12,
+) -> Option<Matrix12> {
+    let (mh, _, _) = &reduced.stations[reduced_station];
     let h_uu: Matrix6<f64> = b.jac_pose.transpose() * b.jac_pose;
     let m = h_uu.cholesky()?.inverse();
     let g: Matrix12 = full_theta(b) - b.jac_pose * mh;

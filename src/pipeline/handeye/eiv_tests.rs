@@ -157,7 +157,12 @@ fn given_variances_are_used_and_estimated_ones_are_recovered() {
     // within 3 σ of the truth; the given ones are kept exactly.
     let plan = noisy_plan(200, 3);
     let sim = simulate_stations(&plan).unwrap();
-    let s = calibrate(&sim.stations, Method::Eiv, &options(NoiseFrame::Measurement)).unwrap();
+    let s = calibrate(
+        &sim.stations,
+        Method::Eiv,
+        &options(NoiseFrame::Measurement),
+    )
+    .unwrap();
     let n = s.noise.clone().unwrap();
     let truth = [0.1, 0.03, 0.05, 0.01];
     for k in [1, 3] {
@@ -206,8 +211,8 @@ fn given_variances_are_used_and_estimated_ones_are_recovered() {
     assert!(gn.inseparable.is_empty());
     // With the truth given, X moves by a fraction of its σ.
     let ux = s.uncertainty.unwrap().flange_from_target.sigma_mm[0];
-    let dx = (g.flange_from_target.translation.vector - s.flange_from_target.translation.vector)
-        .norm();
+    let dx =
+        (g.flange_from_target.translation.vector - s.flange_from_target.translation.vector).norm();
     assert!(dx < 0.5 * ux, "{dx} vs σ {ux}");
 }
 
@@ -223,7 +228,12 @@ fn without_a_lever_arm_the_rotation_components_are_inseparable() {
         ..noisy_plan(60, 9)
     };
     let sim = simulate_stations(&plan).unwrap();
-    let s = calibrate(&sim.stations, Method::Eiv, &options(NoiseFrame::Measurement)).unwrap();
+    let s = calibrate(
+        &sim.stations,
+        Method::Eiv,
+        &options(NoiseFrame::Measurement),
+    )
+    .unwrap();
     let n = s.noise.unwrap();
     assert!(
         n.inseparable
@@ -244,8 +254,16 @@ fn without_a_lever_arm_the_rotation_components_are_inseparable() {
 fn robust_mode_leaves_out_corrupted_stations() {
     let plan = noisy_plan(30, 21);
     let mut sim = simulate_stations(&plan).unwrap();
-    let clean = calibrate(&sim.stations, Method::Eiv, &options(NoiseFrame::Measurement)).unwrap();
-    for (i, offset) in [(4, Vector3::new(5.0, -3.0, 2.0)), (17, Vector3::new(-4.0, 0.0, 6.0))] {
+    let clean = calibrate(
+        &sim.stations,
+        Method::Eiv,
+        &options(NoiseFrame::Measurement),
+    )
+    .unwrap();
+    for (i, offset) in [
+        (4, Vector3::new(5.0, -3.0, 2.0)),
+        (17, Vector3::new(-4.0, 0.0, 6.0)),
+    ] {
         sim.stations[i].meas_from_target.translation.vector += offset;
     }
     let eiv = super::eiv::fit(
@@ -264,9 +282,15 @@ fn robust_mode_leaves_out_corrupted_stations() {
             assert!(*w > 0.99, "station {i}: weight {w}");
         }
     }
-    let s = calibrate(&sim.stations, Method::Eiv, &options(NoiseFrame::Measurement)).unwrap();
+    let s = calibrate(
+        &sim.stations,
+        Method::Eiv,
+        &options(NoiseFrame::Measurement),
+    )
+    .unwrap();
     let ux = clean.uncertainty.unwrap().flange_from_target;
-    let (dt, _) = super::test_support::pose_errors(&s.flange_from_target, &clean.flange_from_target);
+    let (dt, _) =
+        super::test_support::pose_errors(&s.flange_from_target, &clean.flange_from_target);
     // Two stations of 30 at Huber weight ~0.05: X moves by well under its σ.
     let sx = ux.sigma_mm.iter().map(|v| v * v).sum::<f64>().sqrt();
     assert!(dt < sx, "X moved {dt} mm with σ {sx}");
@@ -279,7 +303,11 @@ fn robust_mode_leaves_out_corrupted_stations() {
 #[test]
 fn exact_data_and_the_target_frame_are_recovered() {
     let sim = simulate_stations(&exact_plan(12, 4)).unwrap();
-    for frame in [NoiseFrame::Measurement, NoiseFrame::Target, NoiseFrame::Auto] {
+    for frame in [
+        NoiseFrame::Measurement,
+        NoiseFrame::Target,
+        NoiseFrame::Auto,
+    ] {
         let s = calibrate(&sim.stations, Method::Eiv, &options(frame)).unwrap();
         let (dt, dr) = super::test_support::pose_errors(&s.meas_from_base, &sim.meas_from_base);
         assert!(dt < 1e-8 && dr < 1e-11, "{frame:?}: {dt} {dr}");
@@ -294,8 +322,11 @@ fn the_eliminated_step_equals_the_dense_normal_equations() {
     let sim = simulate_stations(&plan).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let x = Isometry3::from_parts(
-        Translation3::from(sim.flange_from_target.translation.vector + Vector3::new(1.0, -2.0, 0.5)),
-        UnitQuaternion::from_scaled_axis(Vector3::new(0.01, 0.0, -0.02)) * sim.flange_from_target.rotation,
+        Translation3::from(
+            sim.flange_from_target.translation.vector + Vector3::new(1.0, -2.0, 0.5),
+        ),
+        UnitQuaternion::from_scaled_axis(Vector3::new(0.01, 0.0, -0.02))
+            * sim.flange_from_target.rotation,
     );
     let y = sim.meas_from_base;
     let inv = [10.0, 2000.0, 20.0, 5000.0];
@@ -317,7 +348,8 @@ fn the_eliminated_step_equals_the_dense_normal_equations() {
     let mut r = DVector::zeros(12 * n);
     for (i, b) in blocks.iter().enumerate() {
         j.view_mut((12 * i + 6, 0), (6, 12)).copy_from(&b.jac_theta);
-        j.view_mut((12 * i, 12 + 6 * i), (12, 6)).copy_from(&b.jac_pose);
+        j.view_mut((12 * i, 12 + 6 * i), (12, 6))
+            .copy_from(&b.jac_pose);
         r.rows_mut(12 * i, 12).copy_from(&b.residual);
     }
     let lambda = 0.01;
@@ -333,7 +365,10 @@ fn the_eliminated_step_equals_the_dense_normal_equations() {
     }
     for (i, d) in d_pose.iter().enumerate() {
         for k in 0..6 {
-            assert!((d[k] - dense[12 + 6 * i + k]).abs() < 1e-9 * scale, "pose {i} {k}");
+            assert!(
+                (d[k] - dense[12 + 6 * i + k]).abs() < 1e-9 * scale,
+                "pose {i} {k}"
+            );
         }
     }
 }
@@ -352,10 +387,25 @@ fn pose_jacobian_equals_central_differences() {
                 let h = if c < 3 { 1e-4 } else { 1e-7 };
                 let mut d = Vector6::zeros();
                 d[c] = h;
-                let plus = linearize(s, &super::eiv_blocks::retract(&pose, &d), &x, &y, frame, &inv, 1.0);
+                let plus = linearize(
+                    s,
+                    &super::eiv_blocks::retract(&pose, &d),
+                    &x,
+                    &y,
+                    frame,
+                    &inv,
+                    1.0,
+                );
                 d[c] = -h;
-                let minus =
-                    linearize(s, &super::eiv_blocks::retract(&pose, &d), &x, &y, frame, &inv, 1.0);
+                let minus = linearize(
+                    s,
+                    &super::eiv_blocks::retract(&pose, &d),
+                    &x,
+                    &y,
+                    frame,
+                    &inv,
+                    1.0,
+                );
                 let numeric = (plus.residual - minus.residual) / (2.0 * h);
                 let analytic = b.jac_pose.column(c);
                 let err = (numeric - analytic).amax() / analytic.amax().max(1.0);
@@ -378,7 +428,13 @@ fn bad_noise_sigmas_are_refused() {
         };
         let err = calibrate(&sim.stations, Method::Eiv, &o).unwrap_err();
         assert!(
-            matches!(err, HandEyeError::BadNoiseSigma { which: "measurement rotation", .. }),
+            matches!(
+                err,
+                HandEyeError::BadNoiseSigma {
+                    which: "measurement rotation",
+                    ..
+                }
+            ),
             "{err:?}"
         );
         assert!(err.to_string().contains("measurement rotation"));

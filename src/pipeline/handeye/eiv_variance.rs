@@ -21,9 +21,12 @@
 //! P̃ = Σ^{½} P Σ^{½} = I − hat, these are s_k = ½ (Σ_{j∈k} r̃_j² −
 //! Σ_{j∈k} P̃_jj) / v_k and F_kl = ½ Σ_{j∈k, j'∈l} P̃_jj'² / (v_k v_l).
 //! Σ_{j∈k} P̃_jj is group k's redundancy (its share of 6n − 12), so the
-//! fixed point is Förstner's v_k = Ω_k / r_k; Fisher scoring,
-//! v ← v + F⁻¹ s, reaches it in a few steps even where two groups are
-//! strongly correlated, which the fixed-point iteration is not. P̃ is
+//! fixed point is Förstner's v_k = Ω_k / r_k; Fisher scoring reaches it
+//! in a few steps even where two groups are strongly correlated, which
+//! the fixed-point iteration does not. The step is taken in ln v (score
+//! v_k s_k, information v_k v_l F_kl = ½ Σ P̃²): positive by
+//! construction, and a component tending to zero does not dominate the
+//! others through its 1/v². P̃ is
 //! taken block-diagonal by station (the blocks from
 //! [`super::eiv_blocks::projector_block`] are exact; the blocks between
 //! stations only pass through the 12 θ unknowns and add O(1) to sums of
@@ -71,6 +74,20 @@ pub const SEPARABILITY_TOLERANCE: f64 = 1e-4;
 /// Variances below these are floored (noise-free data): (1e-9 mm)² and
 /// (1e-12 rad)², the floors of `refined`.
 pub const MIN_VARIANCE: [f64; 4] = [1e-18, 1e-24, 1e-18, 1e-24];
+
+/// No component is taken below this fraction of its pair's total
+/// variance (robot + measurement, translation or rotation): a σ 1/100 of
+/// the other side's adds 1e-4 to the total, exact for every purpose, and
+/// a larger ratio cancels the Schur complement's digits
+/// (H_θθ − H_θu H_uu⁻¹ H_uθ of two nearly equal large terms; 1e-6 made
+/// S indefinite on 5 stations).
+pub const RELATIVE_FLOOR: f64 = 1e-4;
+
+/// The floor of component k given the current variances.
+pub fn floor_of(k: usize, v: &[f64; 4]) -> f64 {
+    let pair = v[k] + v[(k + 2) % 4];
+    MIN_VARIANCE[k].max(RELATIVE_FLOOR * pair)
+}
 
 /// Station sums of the REML score and information (before the 1/v
 /// factors).
@@ -131,7 +148,10 @@ pub fn grouping(sums: &RemlSums, given: [bool; 4]) -> Grouping {
                 continue;
             }
             let v = eig.eigenvectors.column(e);
-            let loaded: Vec<usize> = (0..m).filter(|&a| v[a].abs() > 0.1).map(|a| free[a]).collect();
+            let loaded: Vec<usize> = (0..m)
+                .filter(|&a| v[a].abs() > 0.1)
+                .map(|a| free[a])
+                .collect();
             if loaded.len() > 1 {
                 inseparable_any = true;
                 let root = find(&mut parent, loaded[0]);
@@ -145,7 +165,10 @@ pub fn grouping(sums: &RemlSums, given: [bool; 4]) -> Grouping {
     let mut unknowns: Vec<Vec<usize>> = Vec::new();
     for &k in &free {
         let root = find(&mut parent, k);
-        match unknowns.iter_mut().find(|u| find_const(&parent, u[0]) == root) {
+        match unknowns
+            .iter_mut()
+            .find(|u| find_const(&parent, u[0]) == root)
+        {
             Some(u) => u.push(k),
             None => unknowns.push(vec![k]),
         }
@@ -178,17 +201,18 @@ fn find_const(parent: &[usize], k: usize) -> usize {
     r
 }
 
-/// The Fisher information of the unknowns at `v`, and the score.
-fn information(v: &[f64; 4], sums: &RemlSums, g: &Grouping) -> (DMatrix<f64>, Vec<f64>) {
+/// The Fisher information and score of the unknowns' logarithms
+/// q_a = ln p_a (v_k = p_a for every k of unknown a): s_q = Σ_k v_k s_k
+/// = ½ Σ_k (Σ r̃² − redundancy)_k, F_q = Σ_kl v_k v_l F_kl = ½ Σ_kl
+/// Σ P̃²_kl — free of the 1/v factors, so a component near zero does not
+/// swamp the others, and exp keeps every step positive.
+fn information(sums: &RemlSums, g: &Grouping) -> (DMatrix<f64>, Vec<f64>) {
     let m = g.unknowns.len();
-    let score_v: Vec<f64> = (0..4)
-        .map(|k| 0.5 * (sums.squares[k] - sums.redundancy[k]) / v[k])
-        .collect();
     let info = DMatrix::from_fn(m, m, |a, b| {
         let mut f = 0.0;
         for &k in &g.unknowns[a] {
             for &l in &g.unknowns[b] {
-                f += 0.5 * sums.cross[(k, l)] / (v[k] * v[l]);
+                f += 0.5 * sums.cross[(k, l)];
             }
         }
         f
@@ -196,7 +220,11 @@ fn information(v: &[f64; 4], sums: &RemlSums, g: &Grouping) -> (DMatrix<f64>, Ve
     let score = g
         .unknowns
         .iter()
-        .map(|u| u.iter().map(|&k| score_v[k]).sum())
+        .map(|u| {
+            u.iter()
+                .map(|&k| 0.5 * (sums.squares[k] - sums.redundancy[k]))
+                .sum()
+        })
         .collect();
     (info, score)
 }
@@ -212,25 +240,62 @@ pub fn equalize(v: &mut [f64; 4], g: &Grouping) {
     }
 }
 
-/// One Fisher-scoring step from `v` (given components unchanged).
-/// Returns the new variances and the largest relative change.
+/// One Fisher-scoring step from `v` in the logarithms (given components
+/// unchanged). Returns the new variances and the largest relative change.
+///
+/// An unknown the step would take below its floor is held at the floor
+/// and the step re-solved without it (an active set): stepping it jointly
+/// with the others would move them by its coupling in F⁻¹ every round
+/// without it ever moving itself.
 pub fn scoring_step(v: &[f64; 4], sums: &RemlSums, g: &Grouping) -> ([f64; 4], f64) {
-    let (info, score) = information(v, sums, g);
+    let (info, score) = information(sums, g);
+    let m = score.len();
+    let floor: Vec<f64> = g
+        .unknowns
+        .iter()
+        .map(|u| u.iter().map(|&k| floor_of(k, v)).fold(0.0, f64::max))
+        .collect();
+    let value: Vec<f64> = g.unknowns.iter().map(|u| v[u[0]]).collect();
+    // Would the step take unknown a to (or below) its floor?
+    let floored = |a: usize, d: f64| value[a] * d.exp() <= floor[a] * (1.0 + 1e-6);
+    let mut active: Vec<usize> = (0..m).collect();
+    let mut delta = vec![0.0; m];
+    for _ in 0..=m {
+        let sub = DMatrix::from_fn(active.len(), active.len(), |i, j| {
+            info[(active[i], active[j])]
+        });
+        let Some(inv) = sub.try_inverse() else {
+            return (*v, 0.0);
+        };
+        delta = vec![0.0; m];
+        for (i, &a) in active.iter().enumerate() {
+            delta[a] = active
+                .iter()
+                .enumerate()
+                .map(|(j, &b)| inv[(i, j)] * score[b])
+                .sum();
+        }
+        let before = active.len();
+        active.retain(|&a| !floored(a, delta[a]));
+        if active.len() == before {
+            break;
+        }
+    }
     let mut out = *v;
-    let Some(inv) = info.clone().try_inverse() else {
-        return (out, 0.0);
-    };
     let mut change: f64 = 0.0;
     for (a, u) in g.unknowns.iter().enumerate() {
-        let delta: f64 = (0..score.len()).map(|b| inv[(a, b)] * score[b]).sum();
-        let p = v[u[0]];
-        // A full step may overshoot to a negative variance far from the
-        // solution; a tenth of the current value bounds the decrease.
-        let floor = u.iter().map(|&k| MIN_VARIANCE[k]).fold(0.0, f64::max);
-        let next = if delta.is_finite() {
-            (p + delta).max(0.1 * p).max(floor)
+        let p = value[a];
+        // A factor of 10 per step at most: far from the solution the
+        // quadratic model of the likelihood is poor.
+        let q = if delta[a].is_finite() {
+            delta[a].clamp(-std::f64::consts::LN_10, std::f64::consts::LN_10)
         } else {
-            p
+            0.0
+        };
+        let next = if active.contains(&a) {
+            (p * q.exp()).max(floor[a])
+        } else {
+            floor[a]
         };
         change = change.max((next - p).abs() / p);
         for &k in u {
@@ -271,7 +336,7 @@ pub struct NoiseEstimate {
 
 /// The report of variances `v` with their σ from the information at `v`.
 pub fn report(v: &[f64; 4], sums: &RemlSums, g: &Grouping) -> NoiseEstimate {
-    let (info, _) = information(v, sums, g);
+    let (info, _) = information(sums, g);
     let inv = info.try_inverse();
     let components = std::array::from_fn(|k| {
         let rotation = k % 2 == 1;
@@ -280,8 +345,9 @@ pub fn report(v: &[f64; 4], sums: &RemlSums, g: &Grouping) -> NoiseEstimate {
         let position = g.unknowns.iter().position(|u| u.contains(&k));
         let sigma_of_sigma = match (position, &inv) {
             (Some(a), Some(inv)) => {
-                // A merged unknown p gives each member the variance p.
-                let var_v = inv[(a, a)];
+                // A merged unknown p gives each member the variance p;
+                // var(p) = p² var(ln p).
+                let var_v = inv[(a, a)] * v[k] * v[k];
                 (var_v.is_finite() && var_v >= 0.0).then(|| to_unit(var_v.sqrt() / (2.0 * sigma)))
             }
             _ => None,

@@ -336,12 +336,20 @@ fn opencv_noisy_test_passes_with_opencv_tolerances_and_refined_is_best() {
             y_sums[k].1 / trials as f64
         );
     }
-    let refined_y = y_sums[Method::ALL.len() - 1];
-    for (k, method) in Method::ALL
-        .into_iter()
-        .enumerate()
-        .take(Method::ALL.len() - 1)
-    {
+    // refined against the classic methods (eiv, the errors-in-variables
+    // fit, is compared with refined in eiv_tests.rs and the README).
+    let ri = Method::ALL
+        .iter()
+        .position(|m| *m == Method::Refined)
+        .unwrap();
+    let classic = || {
+        Method::ALL
+            .into_iter()
+            .enumerate()
+            .filter(|(_, m)| !matches!(m, Method::Refined | Method::Eiv))
+    };
+    let refined_y = y_sums[ri];
+    for (k, method) in classic() {
         assert!(
             refined_y.0 < y_sums[k].0 && refined_y.1 < y_sums[k].1,
             "refined Y ({refined_y:?}) must beat {} ({:?}) on average",
@@ -349,12 +357,8 @@ fn opencv_noisy_test_passes_with_opencv_tolerances_and_refined_is_best() {
             y_sums[k]
         );
     }
-    let refined = sums[Method::ALL.len() - 1];
-    for (k, method) in Method::ALL
-        .into_iter()
-        .enumerate()
-        .take(Method::ALL.len() - 1)
-    {
+    let refined = sums[ri];
+    for (k, method) in classic() {
         assert!(
             refined.0 < sums[k].0 && refined.1 < sums[k].1,
             "refined ({:?}) must beat {} ({:?}) on average",

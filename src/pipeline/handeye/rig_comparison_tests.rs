@@ -77,8 +77,18 @@ fn refined_has_the_smallest_x_and_y_errors_on_virtual_rig_captures() {
             s[3]
         );
     }
-    let refined = sums[Method::ALL.len() - 1];
-    for (m, s) in Method::ALL.iter().zip(&sums).take(Method::ALL.len() - 1) {
+    // refined against the classic methods (eiv is compared with refined
+    // in eiv_tests.rs and the README).
+    let ri = Method::ALL
+        .iter()
+        .position(|m| *m == Method::Refined)
+        .unwrap();
+    let refined = sums[ri];
+    for (m, s) in Method::ALL
+        .iter()
+        .zip(&sums)
+        .filter(|(m, _)| !matches!(m, Method::Refined | Method::Eiv))
+    {
         for (c, name) in ["X rotation", "X translation", "Y rotation", "Y translation"]
             .iter()
             .enumerate()
@@ -116,8 +126,12 @@ fn every_method_is_stable_under_rounding_level_changes() {
         for ((m, ra), (_, rb)) in a.iter().zip(&b) {
             let (sa, sb) = (ra.as_ref().unwrap(), rb.as_ref().unwrap());
             let [dr, dt] = errors(&sa.flange_from_target, &sb.flange_from_target);
+            // eiv estimates its noise levels iteratively to 1e-6 relative
+            // (eiv.rs, VARIANCE_TOLERANCE), which moves X by up to ~1e-7
+            // of its σ (0.01°, 0.04 mm here).
+            let max_dr = if *m == Method::Eiv { 1e-7 } else { 1e-8 };
             assert!(
-                dt < 1e-6 && dr < 1e-8,
+                dt < 1e-6 && dr < max_dr,
                 "set {k} {}: X moved {dt:e} mm, {dr:e} deg",
                 m.name()
             );

@@ -119,10 +119,17 @@ fn fig13_convergence_study_e_m_against_station_count() {
             Method::ALL[k].name()
         );
     }
-    let refined = last.e_m[Method::ALL.len() - 1].1.unwrap_or(f64::INFINITY);
+    let ri = Method::ALL
+        .iter()
+        .position(|m| *m == Method::Refined)
+        .unwrap();
+    let refined = last.e_m[ri].1.unwrap_or(f64::INFINITY);
+    // Among the methods fitting the measured side only (eiv spreads the
+    // residual over both sides, so its e_m is not the quantity it minimises).
     let best = last
         .e_m
         .iter()
+        .filter(|(m, _)| *m != Method::Eiv)
         .filter_map(|(_, e)| *e)
         .fold(f64::INFINITY, f64::min);
     assert!(
