@@ -1,6 +1,8 @@
 //! Hand-eye calibration speed: every method on 40 stations (the seed's
 //! calibration) and on 10,000 stations (FORMATS.md: large valid inputs
-//! finish in seconds, nothing quadratic by default).
+//! finish in seconds, nothing quadratic by default). `eiv` (issue 22:
+//! 10,000 stations in at most 2 s on one core) solves 12 + 60,000
+//! unknowns per fit by eliminating the robot poses, both noise frames.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use poselab::pipeline::handeye::{calibrate, HandEyeOptions, Method};
 use poselab::sim::handeye_stations::{simulate_stations, StationPlan};
