@@ -44,7 +44,37 @@ fn refined_on_a_valid_table_prints_formats_json() {
     );
     let (status, stdout, _) = run(&["handeye", p, "--all-methods", "--format", "csv"]);
     assert_eq!(status, 0);
-    assert_eq!(stdout.lines().count(), 11);
+    assert_eq!(stdout.lines().count(), 12);
+}
+
+#[test]
+fn eiv_prints_the_noise_levels_and_refuses_a_bad_sigma() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("poses.csv");
+    std::fs::write(&path, station_table(40)).unwrap();
+    let p = path.to_str().unwrap();
+    let (status, stdout, stderr) = run(&[
+        "handeye",
+        p,
+        "--method",
+        "eiv",
+        "--meas-sigma-mm",
+        "0.02",
+    ]);
+    assert_eq!(status, 0, "stderr: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["method"], "eiv");
+    assert!((v["x"]["z"].as_f64().unwrap() - 180.0).abs() < 0.1, "{stdout}");
+    let c = &v["noise"]["components"];
+    assert_eq!(c[2]["name"], "measurement translation");
+    assert_eq!(c[2]["given"], true);
+    assert_eq!(c[2]["sigma"], 0.02);
+    // Default plan: 0.01° measured rotation noise, an exact robot.
+    let mr = c[3]["sigma"].as_f64().unwrap();
+    assert!((mr - 0.01).abs() < 0.003, "{stdout}");
+    let (status, _, stderr) = run(&["handeye", p, "--method", "eiv", "--robot-sigma-deg=-1"]);
+    assert_eq!(status, 2);
+    assert!(stderr.contains("robot rotation"), "{stderr}");
 }
 
 #[test]
