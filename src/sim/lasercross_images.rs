@@ -3,15 +3,25 @@
 //!
 //! # Images
 //!
-//! For a fixture pose, [`VirtualLaserCrossRig::image_crosses_exact`] gives
-//! per screen the cross the camera sees (centre px, line angles); each is
-//! rendered by [`render_cross`] on the camera's sensor size with the
+//! For a fixture pose, the screen crosses of the actual rig
+//! ([`VirtualLaserCrossRig::screen_crosses`]) are mapped through each
+//! camera's homography to the *ideal* image, where the screen lines are
+//! straight, and rendered on the camera's sensor size with the
 //! [`CrossLook`] (Gaussian stripe profile, saturation, speckle, noise).
-//! The renderer draws straight stripes, so the image of a screen line is
-//! its tangent at the cross centre: the curvature that lens distortion and
-//! a bowed screen give a real stripe is not rendered (it is below 0.1 px
-//! over the stripe for [`super::lasercross_rig::RigErrors::typical`]).
-//! On an error-free rig the rendered crosses are exact.
+//! A camera with lens distortion draws each stripe along the exact image of
+//! its straight ideal line through the distortion, a curve
+//! ([`render_cross_through_lens`]); one without draws straight stripes
+//! ([`render_cross`]). So the images show what a lens does to a straight
+//! laser line, and a measurement that fits straight lines in the distorted
+//! image is off by what a real lens would make it (0.4 px and 280″ on an
+//! oblique camera with k1 ≈ −0.007). The bowed screen's own bending of the
+//! lines (below 0.1 px over a stripe for
+//! [`super::lasercross_rig::RigErrors::typical`]) is not drawn: its lines
+//! are the tangents at the hit point.
+//!
+//! [`RigImages::truth`] holds the crosses as the cameras see them (the
+//! distorted centre and the curves' tangents there) and
+//! [`RigImages::ideal_truth`] the exact crosses in the ideal images.
 //!
 //! # Trajectory
 //!
@@ -27,7 +37,10 @@ use rand_distr::{Distribution, Normal};
 use thiserror::Error;
 
 use super::lasercross_rig::VirtualLaserCrossRig;
-use super::stripe_render::{render_cross, CrossScene, SensorLook, StripeRenderError};
+use super::lens_stripe_render::RenderLens;
+use super::stripe_render::{
+    render_cross, render_cross_through_lens, CrossScene, SensorLook, StripeRenderError,
+};
 use crate::pipeline::geometry::pose::pose_from_xyz_abc;
 use crate::pipeline::image::{BitDepth, GrayImage};
 use crate::pipeline::lasercross::image_from_screen::ImageCross;
@@ -89,11 +102,49 @@ impl Default for CrossLook {
 pub struct RigImages {
     /// The images of screens k, p, q.
     pub images: [GrayImage; 3],
-    /// The exact crosses drawn (k, p, q).
+    /// The exact crosses as the cameras see them (k, p, q): the distorted
+    /// centre and the stripes' tangents there.
     pub truth: [ImageCross; 3],
+    /// The exact crosses in the ideal (distortion-free) images (k, p, q):
+    /// what a measurement that undistorts before fitting should find.
+    pub ideal_truth: [ImageCross; 3],
 }
 
-/// The scene of one camera.
+/// The crosses of a pose in each camera's ideal image (homography only).
+pub fn ideal_crosses_exact(
+    rig: &VirtualLaserCrossRig,
+    meas_from_fixture: &Isometry3<f64>,
+) -> Result<[ImageCross; 3], LaserCrossError> {
+    let screen = rig.screen_crosses(meas_from_fixture)?;
+    let mut out = [ImageCross {
+        center_px: [0.0; 2],
+        h_angle_deg: 0.0,
+        v_angle_deg: 0.0,
+    }; 3];
+    for id in ScreenId::ALL {
+        let camera = &rig.truth.screens[id.index()].image_from_screen;
+        out[id.index()] = camera.ideal_cross_from_screen(id, &screen[id.index()])?;
+    }
+    Ok(out)
+}
+
+/// Renders one camera's scene: through its lens when it has distortion
+/// (the scene then holds the ideal cross), straight otherwise.
+pub fn render_scene(
+    rig: &VirtualLaserCrossRig,
+    screen: ScreenId,
+    scene: &CrossScene,
+) -> Result<GrayImage, StripeRenderError> {
+    let lens = RenderLens::of(&rig.truth.screens[screen.index()].image_from_screen);
+    if lens.is_identity() {
+        render_cross(scene)
+    } else {
+        render_cross_through_lens(scene, &lens)
+    }
+}
+
+/// The scene of one camera (`cross` in the camera's ideal image when it
+/// has distortion, see [`render_scene`]).
 pub fn cross_scene(
     rig: &VirtualLaserCrossRig,
     screen: ScreenId,
@@ -136,13 +187,16 @@ pub fn render_rig_images(
     seed: u64,
 ) -> Result<RigImages, RigImageError> {
     let truth = rig.image_crosses_exact(meas_from_fixture)?;
-    let scenes = ScreenId::ALL.map(|id| (id, cross_scene(rig, id, &truth[id.index()], look, seed)));
+    let ideal_truth = ideal_crosses_exact(rig, meas_from_fixture)?;
+    let scenes =
+        ScreenId::ALL.map(|id| (id, cross_scene(rig, id, &ideal_truth[id.index()], look, seed)));
     // The three cameras render on their own threads: each scene carries its
     // own seed, so the images are the same as rendered one after another,
     // and a frame of the default 2448x2048 rig takes a third of the time on
     // three cores.
     let rendered = std::thread::scope(|scope| {
-        let handles = scenes.map(|(id, scene)| (id, scope.spawn(move || render_cross(&scene))));
+        let handles =
+            scenes.map(|(id, scene)| (id, scope.spawn(move || render_scene(rig, id, &scene))));
         handles.map(|(id, handle)| {
             // A panic in a renderer is re-raised here, as it would have been
             // without the threads.
@@ -156,6 +210,7 @@ pub fn render_rig_images(
     Ok(RigImages {
         images: [k?, p?, q?],
         truth,
+        ideal_truth,
     })
 }
 
@@ -275,8 +330,8 @@ mod tests {
         let look = CrossLook::default();
         let frame = render_rig_images(&rig, &pose, &look, 9).unwrap();
         for id in ScreenId::ALL {
-            let scene = cross_scene(&rig, id, &frame.truth[id.index()], &look, 9);
-            let alone = render_cross(&scene).unwrap();
+            let scene = cross_scene(&rig, id, &frame.ideal_truth[id.index()], &look, 9);
+            let alone = render_scene(&rig, id, &scene).unwrap();
             assert_eq!(frame.images[id.index()], alone, "screen {id:?}");
         }
     }

@@ -9,6 +9,7 @@ pub mod handeye_stations;
 pub mod lasercross_images;
 pub mod lasercross_meter;
 pub mod lasercross_rig;
+pub mod lens_stripe_render;
 pub mod pose_meter;
 pub mod rig;
 pub mod robot;

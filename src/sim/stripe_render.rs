@@ -66,6 +66,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use thiserror::Error;
 
+use super::lens_stripe_render::{CurvedStripe, RenderLens};
 use crate::pipeline::image::{BitDepth, GrayImage};
 
 /// Errors of the stripe renderer.
@@ -238,6 +239,28 @@ pub fn render_cross(scene: &CrossScene) -> Result<GrayImage, StripeRenderError> 
     render_stripes(&scene.stripes(), &scene.sensor)
 }
 
+/// Renders the laser cross as a lens images it: `scene`'s centre and
+/// angles describe the two straight lines in the *ideal* (distortion-free)
+/// image, and each stripe is drawn along the exact image of its line
+/// through `lens`, a curve (see [`super::lens_stripe_render`]).
+pub fn render_cross_through_lens(
+    scene: &CrossScene,
+    lens: &RenderLens,
+) -> Result<GrayImage, StripeRenderError> {
+    let stripes = scene.stripes();
+    validate(&stripes, &scene.sensor)?;
+    lens.validate()?;
+    let (w, h) = (scene.sensor.width as f64, scene.sensor.height as f64);
+    let curves: Vec<CurvedStripe> = stripes
+        .iter()
+        .map(|s| {
+            let straight = StripeGeometry::new(s);
+            CurvedStripe::new(s, lens, (w, h), straight.reach)
+        })
+        .collect::<Result<_, _>>()?;
+    render_profiles(&curves, &scene.sensor, |c, x, y| c.pixel_average(x, y))
+}
+
 /// Renders any number of stripes (parallel ones, a single one, none) on the
 /// same sensor model; [`render_cross`] is the two-stripe case.
 pub fn render_stripes(
@@ -245,6 +268,17 @@ pub fn render_stripes(
     sensor: &SensorLook,
 ) -> Result<GrayImage, StripeRenderError> {
     validate(stripes, sensor)?;
+    let geo: Vec<StripeGeometry> = stripes.iter().map(StripeGeometry::new).collect();
+    render_profiles(&geo, sensor, |g, x, y| g.pixel_average(x, y))
+}
+
+/// The sensor model over any stripe light: `light(stripe, x, y)` is one
+/// stripe's pixel average at the pixel centre (x, y).
+fn render_profiles<G>(
+    geo: &[G],
+    sensor: &SensorLook,
+    light_of: impl Fn(&G, f64, f64) -> f64,
+) -> Result<GrayImage, StripeRenderError> {
     let (w, h) = (sensor.width as usize, sensor.height as usize);
     let max = sensor.depth.max_value() as f64;
     let mut rng = ChaCha8Rng::seed_from_u64(sensor.seed);
@@ -256,13 +290,12 @@ pub fn render_stripes(
             reason: "must be finite and >= 0",
         }
     })?;
-    let geo: Vec<StripeGeometry> = stripes.iter().map(StripeGeometry::new).collect();
     let mut data = vec![0u16; w * h];
     for (y, row) in data.chunks_exact_mut(w).enumerate() {
         let yf = y as f64;
         for (x, out) in row.iter_mut().enumerate() {
             let xf = x as f64;
-            let light: f64 = geo.iter().map(|g| g.pixel_average(xf, yf)).sum();
+            let light: f64 = geo.iter().map(|g| light_of(g, xf, yf)).sum();
             let gain = if light > 0.0 {
                 speckle.gain(xf, yf)
             } else {
@@ -287,7 +320,10 @@ pub fn render_stripes(
     })
 }
 
-fn validate(stripes: &[LaserStripe], sensor: &SensorLook) -> Result<(), StripeRenderError> {
+pub(super) fn validate(
+    stripes: &[LaserStripe],
+    sensor: &SensorLook,
+) -> Result<(), StripeRenderError> {
     if sensor.width == 0
         || sensor.height == 0
         || sensor.width as u64 * sensor.height as u64 > crate::pipeline::image::MAX_PIXELS
@@ -397,18 +433,24 @@ impl StripeGeometry {
         if d.abs() > self.reach || self.peak == 0.0 {
             return 0.0;
         }
-        let s = self.sigma;
-        let (a, b) = (self.a, self.b);
+        box_profile(d, self.a, self.b, self.sigma, self.peak)
+    }
+}
+
+/// The pixel average at normal distance `d` of a Gaussian stripe (σ,
+/// peak) whose normal has the components `a ≥ b ≥ 0` (see the module doc).
+pub(super) fn box_profile(d: f64, a: f64, b: f64, s: f64, peak: f64) -> f64 {
+    {
         let root_two_pi = (2.0 * std::f64::consts::PI).sqrt();
         if b < 0.05 {
             // Single-box limit; the neglected box of width b < 0.05 changes
             // the profile's variance by b²/12 < 2e-4 px², symmetrically.
-            return self.peak * s * root_two_pi / a
+            return peak * s * root_two_pi / a
                 * (normal_cdf((d + 0.5 * a) / s) - normal_cdf((d - 0.5 * a) / s));
         }
         let (p, m) = (0.5 * (a + b), 0.5 * (a - b));
         let sum = j_fn((d + p) / s) - j_fn((d + m) / s) - j_fn((d - m) / s) + j_fn((d - p) / s);
-        self.peak * s * s * root_two_pi / (a * b) * sum
+        peak * s * s * root_two_pi / (a * b) * sum
     }
 }
 

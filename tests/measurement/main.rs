@@ -4,6 +4,7 @@
 
 mod lasercross_chain;
 mod lasercross_dot_grid;
+mod lasercross_lens;
 mod seed_experiments;
 mod stripe_edges;
 mod stripe_rig_sweep;

@@ -55,6 +55,7 @@ use super::inverse::{
 use super::rig::LaserCrossRig;
 use super::{LaserCrossError, ScreenId};
 use crate::pipeline::image::GrayImage;
+use crate::pipeline::stripe::undistorted_cross::{undistort_cross, UndistortedCross};
 use crate::pipeline::stripe::{find_cross, CrossParams, CrossResult, StripeError};
 
 /// Errors of the chain: a screen without a cross names its screen and the
@@ -67,6 +68,15 @@ pub enum ChainError {
         /// The screen.
         screen: ScreenId,
         /// Why the stripe module found none.
+        source: StripeError,
+    },
+    /// A cross's section centres could not be undistorted by its camera's
+    /// lens model.
+    #[error("screen {screen}: {source}")]
+    Undistortion {
+        /// The screen.
+        screen: ScreenId,
+        /// The stripe module's reason.
         source: StripeError,
     },
     /// The measurement from the crosses failed.
@@ -96,10 +106,9 @@ impl Default for CrossNoiseModel {
     /// along the stripe): with a floor of 0.001 px the end-to-end test saw
     /// a 3.4σ rotation error; with this floor it is within 1σ.
     fn default() -> Self {
-        let floor = CrossNoise::default();
         CrossNoiseModel::FromFit {
-            min_center_sigma_px: floor.center_sigma_px,
-            min_tilt_sigma_deg: floor.tilt_sigma_deg,
+            min_center_sigma_px: 1e-6,
+            min_tilt_sigma_deg: 1e-7,
         }
     }
 }
@@ -203,66 +212,164 @@ pub fn find_crosses(
     Ok(FoundCrosses { results, find_ms })
 }
 
-/// The weighted screen crosses of three found crosses (see the module doc).
-pub fn weighted_screen_crosses(
+/// The cross of one found result in its camera's ideal image: the section
+/// centres undistorted and the lines refitted where they are straight
+/// ([`undistort_cross`]).
+pub fn ideal_cross_of(
     rig: &LaserCrossRig,
-    found: &FoundCrosses,
-    model: &CrossNoiseModel,
-) -> Result<[WeightedCross; 3], LaserCrossError> {
-    if let CrossNoiseModel::Fixed(noise) = model {
-        let crosses = found.image_crosses().map(Some);
-        return super::inverse::weighted_crosses(rig, &crosses, noise);
+    screen: ScreenId,
+    result: &CrossResult,
+    options: &ChainOptions,
+) -> Result<UndistortedCross, ChainError> {
+    let camera = &rig.screens[screen.index()].image_from_screen;
+    undistort_cross(result, camera, options.cross.bisquare_c)
+        .map_err(|source| ChainError::Undistortion { screen, source })
+}
+
+/// The [`ImageCross`] of an undistorted cross (ideal pixels).
+pub fn image_cross_of_ideal(cross: &UndistortedCross) -> ImageCross {
+    let g = &cross.geometry;
+    ImageCross {
+        center_px: [g.center_x_px, g.center_y_px],
+        h_angle_deg: g.h_angle_deg,
+        v_angle_deg: g.v_angle_deg,
     }
-    let (min_c, min_t) = match model {
+}
+
+/// The 1-sigmas of an ideal-image cross as the weights use them: centre
+/// σx, σy (px) with their correlation, and the h and v line angles (deg).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdealCrossSigma {
+    /// Centre x (px).
+    pub center_x_px: f64,
+    /// Centre y (px).
+    pub center_y_px: f64,
+    /// Correlation of the centre's x and y errors.
+    pub center_correlation: f64,
+    /// The h line's angle (deg).
+    pub h_angle_deg: f64,
+    /// The v line's angle (deg).
+    pub v_angle_deg: f64,
+}
+
+/// The sigmas of `cross` under a noise model (the fit's own with floors, or
+/// fixed values).
+pub fn cross_sigma(
+    cross: &UndistortedCross,
+    model: &CrossNoiseModel,
+) -> Result<IdealCrossSigma, LaserCrossError> {
+    let g = &cross.geometry;
+    let finite_or = |s: f64, floor: f64| if s.is_finite() { s.max(floor) } else { floor };
+    match model {
+        CrossNoiseModel::Fixed(noise) => {
+            let positive = |x: f64| x.is_finite() && x > 0.0;
+            if !positive(noise.center_sigma_px) || !positive(noise.tilt_sigma_deg) {
+                return Err(LaserCrossError::InvalidRig(
+                    "cross noise must be positive".into(),
+                ));
+            }
+            Ok(IdealCrossSigma {
+                center_x_px: noise.center_sigma_px,
+                center_y_px: noise.center_sigma_px,
+                center_correlation: 0.0,
+                h_angle_deg: noise.tilt_sigma_deg,
+                v_angle_deg: noise.tilt_sigma_deg,
+            })
+        }
         CrossNoiseModel::FromFit {
             min_center_sigma_px,
             min_tilt_sigma_deg,
-        } => (*min_center_sigma_px, *min_tilt_sigma_deg),
-        CrossNoiseModel::Fixed(_) => (0.0, 0.0),
-    };
-    if !(min_c.is_finite() && min_c > 0.0 && min_t.is_finite() && min_t > 0.0) {
-        return Err(LaserCrossError::InvalidRig(
-            "cross noise floors must be positive".into(),
-        ));
+        } => {
+            let (min_c, min_t) = (*min_center_sigma_px, *min_tilt_sigma_deg);
+            if !(min_c.is_finite() && min_c > 0.0 && min_t.is_finite() && min_t > 0.0) {
+                return Err(LaserCrossError::InvalidRig(
+                    "cross noise floors must be positive".into(),
+                ));
+            }
+            Ok(IdealCrossSigma {
+                center_x_px: finite_or(g.sigma_center_x_px, min_c),
+                center_y_px: finite_or(g.sigma_center_y_px, min_c),
+                // A correlation of ±1 would make the covariance singular.
+                center_correlation: if g.center_correlation.is_finite() {
+                    g.center_correlation.clamp(-0.99, 0.99)
+                } else {
+                    0.0
+                },
+                h_angle_deg: finite_or(g.sigma_h_angle_deg, min_t),
+                v_angle_deg: finite_or(g.sigma_v_angle_deg, min_t),
+            })
+        }
     }
+}
+
+/// The weighted screen cross of one ideal-image cross with its sigmas:
+/// H⁻¹ of the cross, the centre covariance whitened through the
+/// homography's Jacobian (W = L⁻¹ J_H, Σ_px = L Lᵀ), each line's angle
+/// sigma carried to the screen through the derivative of the screen tilt
+/// by the image angle.
+pub fn weighted_screen_cross(
+    rig: &LaserCrossRig,
+    screen: ScreenId,
+    ideal: &ImageCross,
+    sigma: &IdealCrossSigma,
+) -> Result<WeightedCross, LaserCrossError> {
+    let camera = &rig.screens[screen.index()].image_from_screen;
+    let cross = camera.screen_cross_from_ideal(screen, ideal)?;
+    let off = LaserCrossError::CrossOffScreen {
+        screen,
+        u: ideal.center_px[0],
+        v: ideal.center_px[1],
+        unit: "px",
+    };
+    let (_, jac) = camera
+        .ideal_with_jacobian(cross.center_mm.into())
+        .ok_or(off.clone())?;
+    let (sx, sy, rho) = (sigma.center_x_px, sigma.center_y_px, sigma.center_correlation);
+    let cov = Matrix2::new(sx * sx, rho * sx * sy, rho * sx * sy, sy * sy);
+    let l_inv = cov
+        .cholesky()
+        .and_then(|c| c.l().try_inverse())
+        .ok_or(off.clone())?;
+    // d(screen tilt)/d(image angle), by central differences of the exact map.
+    let eps_deg = 1e-4;
+    let tilt_at = |dh: f64, dv: f64| {
+        let mut c = *ideal;
+        c.h_angle_deg += dh;
+        c.v_angle_deg += dv;
+        camera.screen_cross_from_ideal(screen, &c)
+    };
+    let (hp, hm) = (tilt_at(eps_deg, 0.0)?, tilt_at(-eps_deg, 0.0)?);
+    let (vp, vm) = (tilt_at(0.0, eps_deg)?, tilt_at(0.0, -eps_deg)?);
+    let eps = eps_deg.to_radians();
+    let dh = ((hp.h_tilt_rad - hm.h_tilt_rad) / (2.0 * eps)).abs();
+    let dv = ((vp.v_tilt_rad - vm.v_tilt_rad) / (2.0 * eps)).abs();
+    let sh = sigma.h_angle_deg.to_radians() * dh;
+    let sv = sigma.v_angle_deg.to_radians() * dv;
+    if !(sh > 0.0 && sv > 0.0 && sh.is_finite() && sv.is_finite()) {
+        return Err(off);
+    }
+    Ok(WeightedCross {
+        cross,
+        center_weight: l_inv * jac,
+        tilt_weight: [1.0 / sh, 1.0 / sv],
+    })
+}
+
+/// The weighted screen crosses of three found crosses (see the module
+/// doc): each undistorted and refitted in its camera's ideal image, then
+/// weighted by `model`.
+pub fn weighted_screen_crosses(
+    rig: &LaserCrossRig,
+    found: &FoundCrosses,
+    options: &ChainOptions,
+) -> Result<[WeightedCross; 3], ChainError> {
     let mut out =
         [WeightedCross::isotropic(super::image_from_screen::ScreenCross::ZERO, 1.0, 1.0); 3];
     for id in ScreenId::ALL {
         let i = id.index();
-        let result = &found.results[i];
-        let g = &result.geometry;
-        let image = image_cross_of(result);
-        let camera = &rig.screens[i].image_from_screen;
-        let cross = camera.screen_cross_from_image(id, &image)?;
-        let off = LaserCrossError::CrossOffScreen {
-            screen: id,
-            u: image.center_px[0],
-            v: image.center_px[1],
-            unit: "px",
-        };
-        let (_, jac) = camera
-            .map_with_jacobian(cross.center_mm.into())
-            .ok_or(off.clone())?;
-        let finite_or = |s: f64, floor: f64| if s.is_finite() { s.max(floor) } else { floor };
-        let sx = finite_or(g.sigma_center_x_px, min_c);
-        let sy = finite_or(g.sigma_center_y_px, min_c);
-        // A correlation of ±1 would make the covariance singular.
-        let rho = if g.center_correlation.is_finite() {
-            g.center_correlation.clamp(-0.99, 0.99)
-        } else {
-            0.0
-        };
-        let cov = Matrix2::new(sx * sx, rho * sx * sy, rho * sx * sy, sy * sy);
-        let l_inv = cov
-            .cholesky()
-            .and_then(|c| c.l().try_inverse())
-            .ok_or(off)?;
-        let tilt = finite_or(g.sigma_h_angle_deg.max(g.sigma_v_angle_deg), min_t);
-        out[i] = WeightedCross {
-            cross,
-            center_weight: l_inv * jac,
-            tilt_weight: 1.0 / tilt.to_radians(),
-        };
+        let ideal = ideal_cross_of(rig, id, &found.results[i], options)?;
+        let sigma = cross_sigma(&ideal, &options.noise)?;
+        out[i] = weighted_screen_cross(rig, id, &image_cross_of_ideal(&ideal), &sigma)?;
     }
     Ok(out)
 }
@@ -314,8 +421,8 @@ pub fn deviation_from_found(
 ) -> Result<ChainMeasurement, ChainError> {
     let start = Instant::now();
     let geometry = rig.geometry()?;
-    let w0 = weighted_screen_crosses(rig, reference, &options.noise)?;
-    let w1 = weighted_screen_crosses(rig, current, &options.noise)?;
+    let w0 = weighted_screen_crosses(rig, reference, options)?;
+    let w1 = weighted_screen_crosses(rig, current, options)?;
     let mapped = Instant::now();
     let deviation = deviation_from_screen_crosses(&geometry, &w0, &w1, &options.inverse)?;
     let done = Instant::now();

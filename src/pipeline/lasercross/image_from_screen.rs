@@ -23,11 +23,20 @@
 //! A cross is its centre and the directions of its two lines. The centre
 //! maps through the map itself; a direction maps through the map's
 //! Jacobian J = ∂x/∂(u, v) at the centre. Under lens distortion a straight
-//! screen line images as a slightly curved one, and the stripe fit (module
-//! `stripe`) returns the best straight line through it, which is the
-//! tangent at the centre up to the curvature over the stripe's length: a
-//! systematic error of order k1 · (stripe length / f)², left to the
-//! compensation stage.
+//! screen line images as a curve, and the best straight line through it is
+//! not its tangent at the centre (0.4 px and 280″ off on an oblique camera
+//! with k1 ≈ −0.007). So the measurement does not fit lines in the
+//! distorted image: the stripe centres are undistorted first
+//! ([`ImageFromScreen::ideal_from_image`], the stripe module's
+//! `undistorted_cross`), the lines are fitted in the *ideal* image, where
+//! they are straight, and [`ImageFromScreen::screen_cross_from_ideal`]
+//! maps the ideal cross through H⁻¹, exact for the whole lines.
+//! [`ImageFromScreen::screen_cross_from_image`] (centre and tangents of a
+//! distorted-image cross) remains for crosses given as numbers.
+//!
+//! A lens model that cannot be inverted over its image (the Newton
+//! undistortion diverges or lands on a fold) is refused by
+//! [`ImageFromScreen::validate`].
 //!
 //! Angles follow FORMATS.md: the horizontal line's angle from +x, the
 //! vertical line's angle from +y, both positive from +x towards +y; on the
@@ -142,7 +151,7 @@ impl ImageFromScreen {
         if !self.distortion.as_array().iter().all(|v| v.is_finite()) {
             return Err("distortion coefficients are not finite".into());
         }
-        Ok(())
+        self.check_invertible()
     }
 
     /// The ideal pixel of a screen point and ∂(ideal px)/∂(u, v).
@@ -207,34 +216,98 @@ impl ImageFromScreen {
         self.map_with_jacobian(screen_mm).map(|(x, _)| x)
     }
 
-    /// The screen point of a (distorted) pixel: Newton iteration on the
-    /// distortion, then H⁻¹. `None` if the undistortion does not converge
-    /// (a pixel far outside the lens model's valid field).
-    pub fn screen_from_image(&self, image_px: Vector2<f64>) -> Option<Vector2<f64>> {
+    /// The ideal (undistorted, pinhole) pixel of a distorted pixel and the
+    /// Jacobian ∂ideal/∂px: Newton iteration on the distortion. `None` if
+    /// it does not converge (a pixel far outside the lens model's valid
+    /// field) or converges onto a fold of the model (Jacobian determinant
+    /// not positive).
+    pub fn ideal_from_image(&self, image_px: Vector2<f64>) -> Option<(Vector2<f64>, Matrix2<f64>)> {
         let c = Vector2::from(self.distortion_center_px);
         let f = self.distortion_scale_px;
         let target = (image_px - c) / f;
+        if !target.iter().all(|v| v.is_finite()) {
+            return None;
+        }
         let mut n = target;
         let mut converged = false;
         for _ in 0..30 {
             let (nd, jd) = self.distortion.distort(n);
             let step = jd.try_inverse()? * (target - nd);
             n += step;
+            if !n.iter().all(|v| v.is_finite()) {
+                return None;
+            }
             if step.norm() < 1e-15 * (1.0 + n.norm()) {
                 converged = true;
                 break;
             }
         }
-        if !converged && (self.distortion.distort(n).0 - target).norm() > 1e-12 {
+        let (nd, jd) = self.distortion.distort(n);
+        if !converged && (nd - target).norm() > 1e-12 {
             return None;
         }
-        let ideal = c + n * f;
-        let p = self.homography_matrix().try_inverse()? * Vector3::new(ideal.x, ideal.y, 1.0);
+        if jd.determinant() <= 0.0 {
+            return None;
+        }
+        Some((c + n * f, jd.try_inverse()?))
+    }
+
+    /// Checks that the lens model can be inverted over the whole image: the
+    /// Newton undistortion converges, onto an unfolded part of the model,
+    /// at every node of a 33 x 33 grid spanning the image to its corners,
+    /// and each node's ideal point distorts back onto it. A distortion that
+    /// folds over inside the image (large |k1| with the wrong k2, say)
+    /// cannot be undistorted and is refused here, not at the first cross
+    /// that lands there.
+    pub fn check_invertible(&self) -> Result<(), String> {
+        const NODES: u32 = 33;
+        let (w, h) = (self.width_px as f64, self.height_px as f64);
+        for j in 0..NODES {
+            for i in 0..NODES {
+                let px = Vector2::new(
+                    -0.5 + w * i as f64 / (NODES - 1) as f64,
+                    -0.5 + h * j as f64 / (NODES - 1) as f64,
+                );
+                let back = self.ideal_from_image(px).map(|(ideal, _)| {
+                    let c = Vector2::from(self.distortion_center_px);
+                    let f = self.distortion_scale_px;
+                    c + self.distortion.distort((ideal - c) / f).0 * f
+                });
+                if !back.is_some_and(|b| (b - px).norm() < 1e-6) {
+                    return Err(format!(
+                        "the lens distortion cannot be inverted at pixel ({:.1}, {:.1}) of the {}x{} image (the iterative undistortion does not converge there)",
+                        px.x, px.y, self.width_px, self.height_px
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The screen point of a (distorted) pixel: [`Self::ideal_from_image`],
+    /// then H⁻¹. `None` if the undistortion does not converge.
+    pub fn screen_from_image(&self, image_px: Vector2<f64>) -> Option<Vector2<f64>> {
+        let (ideal, _) = self.ideal_from_image(image_px)?;
+        self.screen_from_ideal(ideal)
+    }
+
+    /// The screen point of an ideal pixel (H⁻¹).
+    pub fn screen_from_ideal(&self, ideal_px: Vector2<f64>) -> Option<Vector2<f64>> {
+        let p = self.homography_matrix().try_inverse()? * Vector3::new(ideal_px.x, ideal_px.y, 1.0);
         if p.z.abs() < 1e-300 {
             return None;
         }
         let s = Vector2::new(p.x / p.z, p.y / p.z);
         s.iter().all(|v| v.is_finite()).then_some(s)
+    }
+
+    /// The ideal pixel of a screen point and ∂(ideal px)/∂(u, v) (px/mm):
+    /// the homography alone. `None` if the point maps to infinity.
+    pub fn ideal_with_jacobian(
+        &self,
+        screen_mm: Vector2<f64>,
+    ) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        self.ideal(screen_mm)
     }
 
     /// Whether a pixel lies on the image (FORMATS.md pixel convention).
@@ -307,6 +380,78 @@ impl ImageFromScreen {
         }
         let c = self.screen_from_image(x).ok_or(off.clone())?;
         let (_, jac) = self.map_with_jacobian(c).ok_or(off.clone())?;
+        let inv = jac.try_inverse().ok_or(off)?;
+        let h = inv * h_direction(cross.h_angle_deg.to_radians());
+        let v = inv * v_direction(cross.v_angle_deg.to_radians());
+        Ok(ScreenCross {
+            center_mm: [c.x, c.y],
+            h_tilt_rad: h_tilt_rad(h),
+            v_tilt_rad: v_tilt_rad(v),
+        })
+    }
+}
+
+impl crate::pipeline::stripe::undistorted_cross::Undistortion for ImageFromScreen {
+    fn ideal_from_image(&self, image_px: Vector2<f64>) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        ImageFromScreen::ideal_from_image(self, image_px)
+    }
+}
+
+impl ImageFromScreen {
+    /// The cross in the ideal (undistorted) image of a screen cross: H maps
+    /// the screen lines to straight lines, so centre and directions are
+    /// exact for the whole lines (the ideal pixels of the stripe module's
+    /// [`crate::pipeline::stripe::undistorted_cross`]).
+    pub fn ideal_cross_from_screen(
+        &self,
+        screen: ScreenId,
+        cross: &ScreenCross,
+    ) -> Result<ImageCross, LaserCrossError> {
+        let c = Vector2::from(cross.center_mm);
+        let (x, jac) = self.ideal(c).ok_or(LaserCrossError::CrossOffScreen {
+            screen,
+            u: c.x,
+            v: c.y,
+            unit: "mm",
+        })?;
+        let h = jac * h_direction(cross.h_tilt_rad);
+        let v = jac * v_direction(cross.v_tilt_rad);
+        Ok(ImageCross {
+            center_px: [x.x, x.y],
+            h_angle_deg: h_tilt_rad(h).to_degrees(),
+            v_angle_deg: v_tilt_rad(v).to_degrees(),
+        })
+    }
+
+    /// The cross on the screen from a cross measured in the ideal image
+    /// (H⁻¹ of the centre, the inverse homography Jacobian for the
+    /// directions: exact, since H maps lines to lines).
+    pub fn screen_cross_from_ideal(
+        &self,
+        screen: ScreenId,
+        cross: &ImageCross,
+    ) -> Result<ScreenCross, LaserCrossError> {
+        let x = Vector2::from(cross.center_px);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(LaserCrossError::NotFinite {
+                screen,
+                what: "centre",
+            });
+        }
+        if !(cross.h_angle_deg.is_finite() && cross.v_angle_deg.is_finite()) {
+            return Err(LaserCrossError::NotFinite {
+                screen,
+                what: "angle",
+            });
+        }
+        let off = LaserCrossError::CrossOffScreen {
+            screen,
+            u: x.x,
+            v: x.y,
+            unit: "px",
+        };
+        let c = self.screen_from_ideal(x).ok_or(off.clone())?;
+        let (_, jac) = self.ideal(c).ok_or(off.clone())?;
         let inv = jac.try_inverse().ok_or(off)?;
         let h = inv * h_direction(cross.h_angle_deg.to_radians());
         let v = inv * v_direction(cross.v_angle_deg.to_radians());

@@ -105,7 +105,7 @@ pub fn weighted_crosses(
         out[i] = WeightedCross {
             cross,
             center_weight: jac / noise.center_sigma_px,
-            tilt_weight: 1.0 / noise.tilt_sigma_deg.to_radians(),
+            tilt_weight: [1.0 / noise.tilt_sigma_deg.to_radians(); 2],
         };
     }
     Ok(out)

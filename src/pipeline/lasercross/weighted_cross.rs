@@ -5,7 +5,7 @@
 //! For screen i at pose (R, t) the four residuals are
 //!
 //! ```text
-//! W_c (c_i(R, t) − c_i^obs),   (h_i − h_i^obs)/σ_tilt,   (v_i − v_i^obs)/σ_tilt
+//! W_c (c_i(R, t) − c_i^obs),   (h_i − h_i^obs)/σ_h,   (v_i − v_i^obs)/σ_v
 //! ```
 //!
 //! with W_c = J/σ_px (J the camera's ∂px/∂mm at the cross, so the centre
@@ -27,8 +27,8 @@ pub struct WeightedCross {
     pub cross: ScreenCross,
     /// W with residual = W (c_model − c_obs): J/σ_px (1/mm).
     pub center_weight: Matrix2<f64>,
-    /// 1/σ_tilt (1/rad).
-    pub tilt_weight: f64,
+    /// 1/σ of the h and the v tilt on the screen (1/rad).
+    pub tilt_weight: [f64; 2],
 }
 
 impl WeightedCross {
@@ -37,7 +37,7 @@ impl WeightedCross {
         Self {
             cross,
             center_weight: Matrix2::identity() / center_sigma_mm,
-            tilt_weight: 1.0 / tilt_sigma_rad,
+            tilt_weight: [1.0 / tilt_sigma_rad; 2],
         }
     }
 }
@@ -64,8 +64,8 @@ pub fn screen_residuals(
     Ok([
         rc.x,
         rc.y,
-        wrap(model.h_tilt_rad - observed.cross.h_tilt_rad) * observed.tilt_weight,
-        wrap(model.v_tilt_rad - observed.cross.v_tilt_rad) * observed.tilt_weight,
+        wrap(model.h_tilt_rad - observed.cross.h_tilt_rad) * observed.tilt_weight[0],
+        wrap(model.v_tilt_rad - observed.cross.v_tilt_rad) * observed.tilt_weight[1],
     ])
 }
 

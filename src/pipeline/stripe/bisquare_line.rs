@@ -54,6 +54,33 @@
 //! autocorrelation of the inlier residuals in their order along the line
 //! (clamped to [0, 0.95]); without it the reported 1-sigma would be
 //! optimistic by up to a factor 3 on speckled stripes.
+//!
+//! The AR(1) factor assumes an exponential correlation; speckle grains,
+//! the stripe's own width and the pixel phase of a tilted stripe give
+//! correlations of other shapes. So the fit also reports the *batch-means*
+//! 1-sigma (the heteroscedasticity-and-autocorrelation-consistent sandwich
+//! of the estimating equations, Flegal & Jones 2010): offset and angle are
+//! the linear functionals `δo = Σ w̃_i e_i / Σ w̃_i` and
+//! `δθ = Σ w̃_i t_i e_i / Σ w̃_i t_i²` of the point errors `e_i`; with the
+//! inliers in line order cut into `B` consecutive batches `b` of about
+//! [`BATCH_POINTS`] points each, longer than any correlation of the
+//! centres, the batch sums `Σ_{i∈b} w̃_i r_i` are nearly independent and
+//!
+//! ```text
+//! var(δo) ≈ B/(B − 2) · Σ_b (Σ_{i∈b} w̃_i r_i)² / (Σ w̃_i)²
+//! var(δθ) ≈ B/(B − 2) · Σ_b (Σ_{i∈b} w̃_i t_i r_i)² / (Σ w̃_i t_i²)²
+//! ```
+//!
+//! (B/(B − 2): the two fitted parameters). It needs no model of the
+//! correlation, only that it is shorter than a batch.
+//!
+//! # Per-point uncertainty
+//!
+//! [`fit_line_bisquare_scaled`] takes a relative 1-sigma `s_i` per point
+//! (a centre mapped through a lens model has its noise scaled by the
+//! map's Jacobian, see [`super::undistorted_cross`]): the residuals are
+//! standardised, `u_i = r_i / (4.685 s s_i)`, and the TLS weight is
+//! `w̃_i = w_i / s_i²`; all `s_i = 1` is the plain fit.
 
 use thiserror::Error;
 
@@ -68,6 +95,10 @@ pub const BISQUARE_C: f64 = 4.685;
 /// every point; a thousandth of a pixel is far below any real image's
 /// centre noise, so the floor only matters there.
 pub const SCALE_FLOOR_PX: f64 = 1e-3;
+
+/// Points per batch of the batch-means uncertainty: 32 section centres
+/// span 32–64 px of stripe, several speckle grains and stripe widths.
+pub const BATCH_POINTS: usize = 32;
 
 /// Errors of the robust line fit.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -116,6 +147,11 @@ pub struct LineFit {
     pub sigma_angle_rad: f64,
     /// Lag-1 autocorrelation of the inlier residuals used for the inflation.
     pub residual_autocorrelation: f64,
+    /// Batch-means 1-sigma of the normal offset at the centroid (px); see
+    /// the module doc. `None` with fewer than four batches.
+    pub batch_sigma_offset_px: Option<f64>,
+    /// Batch-means 1-sigma of the direction angle (rad).
+    pub batch_sigma_angle_rad: Option<f64>,
     /// Iterations used.
     pub iterations: u32,
     /// Whether the convergence test was met within the iteration limit.
@@ -134,6 +170,19 @@ impl LineFit {
             }
         }
         self
+    }
+
+    /// The 1-sigmas (offset px, angle rad) the cross uses: the larger of
+    /// the AR(1)-inflated and the batch-means estimate (see the module
+    /// doc), so that neither a correlation the AR(1) model misses nor a
+    /// short stripe with too few batches makes the line overconfident.
+    pub fn sigmas(&self) -> (f64, f64) {
+        (
+            self.sigma_offset_px
+                .max(self.batch_sigma_offset_px.unwrap_or(0.0)),
+            self.sigma_angle_rad
+                .max(self.batch_sigma_angle_rad.unwrap_or(0.0)),
+        )
     }
 
     /// The unit normal `(−dir_y, dir_x)`; residuals are measured along it.
@@ -158,6 +207,26 @@ pub fn fit_line_bisquare_from(
     c: f64,
     start_weights: Option<&[f64]>,
 ) -> Result<LineFit, LineFitError> {
+    fit_line_bisquare_scaled(points, None, c, start_weights)
+}
+
+/// [`fit_line_bisquare_from`] with a relative 1-sigma per point
+/// (`sigma_scale[i] > 0`, see the module doc); `None` is all ones.
+pub fn fit_line_bisquare_scaled(
+    points: &[(f64, f64)],
+    sigma_scale: Option<&[f64]>,
+    c: f64,
+    start_weights: Option<&[f64]>,
+) -> Result<LineFit, LineFitError> {
+    if let Some(s) = sigma_scale {
+        if s.len() != points.len() {
+            return Err(LineFitError::Degenerate);
+        }
+        if let Some(index) = s.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(LineFitError::NonFinite { index });
+        }
+    }
+    let scale_of = |i: usize| sigma_scale.map_or(1.0, |s| s[i]);
     if points.len() < 3 {
         return Err(LineFitError::TooFewPoints {
             count: points.len(),
@@ -175,11 +244,14 @@ pub fn fit_line_bisquare_from(
         _ => vec![1.0; n],
     };
     let mut residuals = vec![0.0; n];
+    let mut standardized = vec![0.0; n];
     let mut scratch = Vec::with_capacity(n);
-    let mut line = weighted_tls(points, &weights)
+    let inv_var: Vec<f64> = (0..n).map(|i| 1.0 / (scale_of(i) * scale_of(i))).collect();
+    let tls_weights = |w: &[f64]| -> Vec<f64> { w.iter().zip(&inv_var).map(|(a, b)| a * b).collect() };
+    let mut line = weighted_tls(points, &tls_weights(&weights))
         .or_else(|| {
             weights.iter_mut().for_each(|w| *w = 1.0);
-            weighted_tls(points, &weights)
+            weighted_tls(points, &tls_weights(&weights))
         })
         .ok_or(LineFitError::Degenerate)?;
     let mut scale = 0.0;
@@ -189,6 +261,9 @@ pub fn fit_line_bisquare_from(
     while iterations < 50 {
         iterations += 1;
         line.residuals(points, &mut residuals);
+        for (i, (u, r)) in standardized.iter_mut().zip(&residuals).enumerate() {
+            *u = r / scale_of(i);
+        }
         // The scale is re-estimated until it settles (changes < 1 %), then
         // held: the MAD's two selections are most of an iteration's cost,
         // and a fixed preliminary scale is the classical M-estimator anyway.
@@ -196,14 +271,14 @@ pub fn fit_line_bisquare_from(
             // About zero, not the median (`robust_stats.rs`): early on an
             // outlier drags the line so that every inlier shares an offset.
             // No residuals or a NaN one: the floor.
-            let next = mad_sigma_about_zero(&residuals, &mut scratch)
+            let next = mad_sigma_about_zero(&standardized, &mut scratch)
                 .unwrap_or(0.0)
                 .max(SCALE_FLOOR_PX);
             scale_settled = iterations > 1 && (next - scale).abs() <= 0.01 * scale;
             scale = next;
         }
         let cut = c * scale;
-        for (w, r) in weights.iter_mut().zip(&residuals) {
+        for (w, r) in weights.iter_mut().zip(&standardized) {
             let u = r / cut;
             *w = if u.abs() < 1.0 {
                 (1.0 - u * u) * (1.0 - u * u)
@@ -211,7 +286,7 @@ pub fn fit_line_bisquare_from(
                 0.0
             };
         }
-        let next = weighted_tls(points, &weights).ok_or(LineFitError::Degenerate)?;
+        let next = weighted_tls(points, &tls_weights(&weights)).ok_or(LineFitError::Degenerate)?;
         let moved = line.distance_to(&next, points);
         line = next;
         if moved.0 < 1e-6 && moved.1 < 1e-8 {
@@ -225,21 +300,25 @@ pub fn fit_line_bisquare_from(
     if inliers < 3 || sum_w <= 2.0 {
         return Err(LineFitError::Degenerate);
     }
-    let sum_wr2: f64 = weights.iter().zip(&residuals).map(|(w, r)| w * r * r).sum();
-    let sum_wt2: f64 = points
+    // In units of the points' relative sigma: w̃ = w/s², r/s.
+    let wt = tls_weights(&weights);
+    let sum_wt: f64 = wt.iter().sum();
+    let along: Vec<f64> = points
         .iter()
-        .zip(&weights)
-        .map(|(p, w)| {
-            let t = (p.0 - line.cx) * line.dx + (p.1 - line.cy) * line.dy;
-            w * t * t
-        })
-        .sum();
-    if sum_wt2 <= 0.0 {
+        .map(|p| (p.0 - line.cx) * line.dx + (p.1 - line.cy) * line.dy)
+        .collect();
+    let sum_wr2: f64 = wt.iter().zip(&residuals).map(|(w, r)| w * r * r).sum();
+    let sum_wt2: f64 = wt.iter().zip(&along).map(|(w, t)| w * t * t).sum();
+    if sum_wt2 <= 0.0 || sum_wt <= 0.0 {
         return Err(LineFitError::Degenerate);
     }
+    // σ_r² of a unit-scale point (Σ w̃ r² = Σ w (r/s)²), with Σw − 2
+    // degrees of freedom.
     let var_r = sum_wr2 / (sum_w - 2.0);
-    let rho = lag1_autocorrelation(&residuals, &weights);
+    let rho = lag1_autocorrelation(&standardized_of(&residuals, sigma_scale), &weights);
     let inflation = (1.0 + rho) / (1.0 - rho);
+    let batch = batch_means(&wt, &residuals, &along, sum_wt, sum_wt2);
+    let rms_px = (weights.iter().zip(&residuals).map(|(w, r)| w * r * r).sum::<f64>() / sum_w).sqrt();
     Ok(LineFit {
         point_x_px: line.cx,
         point_y_px: line.cy,
@@ -249,10 +328,12 @@ pub fn fit_line_bisquare_from(
         weights,
         inliers,
         scale_px: scale,
-        rms_px: (sum_wr2 / sum_w).sqrt(),
-        sigma_offset_px: (var_r / sum_w * inflation).sqrt(),
+        rms_px,
+        sigma_offset_px: (var_r / sum_wt * inflation).sqrt(),
         sigma_angle_rad: (var_r / sum_wt2 * inflation).sqrt(),
         residual_autocorrelation: rho,
+        batch_sigma_offset_px: batch.map(|b| b.0),
+        batch_sigma_angle_rad: batch.map(|b| b.1),
         iterations,
         converged,
     })
@@ -320,6 +401,47 @@ fn weighted_tls(points: &[(f64, f64)], weights: &[f64]) -> Option<RawLine> {
         dx: theta.cos(),
         dy: theta.sin(),
     })
+}
+
+fn standardized_of(residuals: &[f64], sigma_scale: Option<&[f64]>) -> Vec<f64> {
+    match sigma_scale {
+        Some(s) => residuals.iter().zip(s).map(|(r, s)| r / s).collect(),
+        None => residuals.to_vec(),
+    }
+}
+
+/// The batch-means 1-sigmas (offset px, angle rad) of the module doc;
+/// `None` with fewer than four batches of inliers.
+fn batch_means(
+    wt: &[f64],
+    residuals: &[f64],
+    along: &[f64],
+    sum_wt: f64,
+    sum_wt2: f64,
+) -> Option<(f64, f64)> {
+    let inliers: Vec<usize> = (0..wt.len()).filter(|&i| wt[i] > 0.0).collect();
+    let batches = inliers.len() / BATCH_POINTS;
+    if batches < 4 {
+        return None;
+    }
+    let (mut so, mut sa) = (0.0, 0.0);
+    for b in 0..batches {
+        // Equal shares of the inliers; the last batch takes the remainder.
+        let lo = b * inliers.len() / batches;
+        let hi = (b + 1) * inliers.len() / batches;
+        let (mut o, mut a) = (0.0, 0.0);
+        for &i in &inliers[lo..hi] {
+            o += wt[i] * residuals[i];
+            a += wt[i] * along[i] * residuals[i];
+        }
+        so += o * o;
+        sa += a * a;
+    }
+    let correction = batches as f64 / (batches as f64 - 2.0);
+    Some((
+        (so * correction).sqrt() / sum_wt,
+        (sa * correction).sqrt() / sum_wt2,
+    ))
 }
 
 fn lag1_autocorrelation(residuals: &[f64], weights: &[f64]) -> f64 {

@@ -142,11 +142,13 @@ pub fn cross_from_lines(h: &LineFit, v: &LineFit) -> Option<CrossGeometry> {
         let m = intersect(hm, vm)?;
         *column = [(p.0 - m.0) / (2.0 * eps), (p.1 - m.1) / (2.0 * eps)];
     }
+    let (h_offset, h_angle) = h.sigmas();
+    let (v_offset, v_angle) = v.sigmas();
     let var = [
-        h.sigma_offset_px.powi(2),
-        h.sigma_angle_rad.powi(2),
-        v.sigma_offset_px.powi(2),
-        v.sigma_angle_rad.powi(2),
+        h_offset.powi(2),
+        h_angle.powi(2),
+        v_offset.powi(2),
+        v_angle.powi(2),
     ];
     let mut cov = [[0.0f64; 2]; 2];
     for r in 0..2 {
@@ -156,10 +158,7 @@ pub fn cross_from_lines(h: &LineFit, v: &LineFit) -> Option<CrossGeometry> {
     }
     let h_angle_deg = hdy.atan2(hdx).to_degrees();
     let v_angle_deg = (-vdx).atan2(vdy).to_degrees();
-    let (sh, sv) = (
-        h.sigma_angle_rad.to_degrees(),
-        v.sigma_angle_rad.to_degrees(),
-    );
+    let (sh, sv) = (h_angle.to_degrees(), v_angle.to_degrees());
     let (sx, sy) = (cov[0][0].sqrt(), cov[1][1].sqrt());
     Some(CrossGeometry {
         center_x_px: cx,
@@ -201,6 +200,8 @@ mod tests {
             sigma_offset_px: so,
             sigma_angle_rad: sa,
             residual_autocorrelation: 0.0,
+            batch_sigma_offset_px: None,
+            batch_sigma_angle_rad: None,
             iterations: 1,
             converged: true,
         }

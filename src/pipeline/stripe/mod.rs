@@ -50,6 +50,7 @@ pub mod sections;
 pub mod segment;
 pub mod speckle_log;
 pub mod steger;
+pub mod undistorted_cross;
 
 use thiserror::Error;
 
@@ -116,6 +117,17 @@ pub enum StripeError {
         line: &'static str,
         /// The cause.
         source: LineFitError,
+    },
+    /// A section centre could not be mapped through the lens model (the
+    /// inverse distortion does not converge there).
+    #[error("the {line} stripe's centre at ({x_px:.1}, {y_px:.1}) px cannot be undistorted by the lens model")]
+    Undistortion {
+        /// "horizontal" or "vertical".
+        line: &'static str,
+        /// The centre, x (px).
+        x_px: f64,
+        /// The centre, y (px).
+        y_px: f64,
     },
     /// A parameter is out of range.
     #[error("invalid parameter {name}: {reason}")]
@@ -205,6 +217,9 @@ impl Default for CrossParams {
 pub struct FittedPoint {
     /// The section centre.
     pub point: SectionPoint,
+    /// The point that entered the line fit (px): the section centre, or
+    /// for IGCF-fused the fused centre.
+    pub fit_xy_px: (f64, f64),
     /// Signed perpendicular residual to the fitted line (px).
     pub residual_px: f64,
     /// Bisquare weight (0 = rejected outlier).
@@ -396,9 +411,11 @@ fn fit_stripe(
     };
     let fitted: Vec<FittedPoint> = points
         .iter()
+        .zip(&xy)
         .zip(fit.residuals_px.iter().zip(&fit.weights))
-        .map(|(&point, (&residual_px, &weight))| FittedPoint {
+        .map(|((&point, &fit_xy_px), (&residual_px, &weight))| FittedPoint {
             point,
+            fit_xy_px,
             residual_px,
             weight,
             inlier: weight > 0.0,
