@@ -14,6 +14,21 @@
 //! reason named.
 //! The two kinds may be mixed.
 //!
+//! When all six inputs are images they go through the image chain
+//! ([`crate::pipeline::lasercross::chain`]): each stripe's section centres
+//! are undistorted by its camera's lens model in the rig and the lines
+//! fitted in the ideal image, and each cross is weighted by the
+//! uncertainty of its own line fits (residual scatter, points used,
+//! bisquare weights). `--center-sigma-px` and `--tilt-sigma-deg` override
+//! those sigmas (both or either; the other stays from the fit). Cross
+//! files carry no line data: their centre and tangents are mapped through
+//! the lens model, at the given sigmas (default 0.01 px, 0.002°).
+//!
+//! `model_fit` is the χ² test of the whitened residuals of both pose fits
+//! (12 residuals, 6 parameters each): `chi2_per_dof` and `"ok": false`
+//! when the rig model does not explain the crosses within their sigmas
+//! (p < 0.001), a wrong rig file or a disturbed screen.
+//!
 //! Output (`--format json`):
 //! ```json
 //! {"format":1,"rig":"rig.ron",
@@ -24,7 +39,9 @@
 //!  "redundancy_mm":{"x":..,"y":..,"z":..},
 //!  "condition_number":..,
 //!  "residual_sigma":{"reference":[k,p,q],"current":[k,p,q]},
-//!  "elapsed_ms":..}
+//!  "elapsed_ms":..,
+//!  "model_fit":{"chi2_per_dof":..,"ok":true},
+//!  "sigma_source":"fit"}
 //! ```
 //! `elapsed_ms` is the time after reading the inputs: the cross search in
 //! any images plus the inverse.
@@ -42,7 +59,10 @@ use super::{CliError, OutputFormat};
 use crate::formats::cross_json::parse_cross;
 use crate::formats::lasercross_rig::parse_rig;
 use crate::pipeline::image::GrayImage;
-use crate::pipeline::lasercross::chain::{image_cross_of, ChainOptions};
+use crate::pipeline::lasercross::chain::{
+    deviation_from_found, find_crosses, image_cross_of, ChainError, ChainOptions, CrossNoiseModel,
+    FoundCrosses,
+};
 use crate::pipeline::lasercross::image_from_screen::ImageCross;
 use crate::pipeline::lasercross::inverse::{
     measure_deviation, CrossNoise, InverseOptions, PoseDeviation,
@@ -66,12 +86,14 @@ pub struct LaserCrossArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "json")]
     pub format: OutputFormat,
-    /// Cross-centre noise, 1 sigma per coordinate (px).
-    #[arg(long, default_value_t = 0.01)]
-    pub center_sigma_px: f64,
-    /// Line-angle noise, 1 sigma (deg).
-    #[arg(long, default_value_t = 0.002)]
-    pub tilt_sigma_deg: f64,
+    /// Cross-centre noise, 1 sigma per coordinate (px): overrides the
+    /// images' own (default for cross files: 0.01).
+    #[arg(long)]
+    pub center_sigma_px: Option<f64>,
+    /// Line-angle noise, 1 sigma (deg): overrides the images' own
+    /// (default for cross files: 0.002).
+    #[arg(long)]
+    pub tilt_sigma_deg: Option<f64>,
 }
 
 /// The JSON (or CSV) output for a rig text and six cross texts, each with
@@ -114,8 +136,44 @@ fn deviation_of_crosses(
         .map_err(CliError::bad_input)?;
     let elapsed_ms = start.elapsed().as_secs_f64() * 1000.0 + extra_ms;
     Ok(match format {
-        OutputFormat::Json => json_of(&d, rig_name, elapsed_ms),
+        OutputFormat::Json => json_of(&d, rig_name, elapsed_ms, "fixed"),
         OutputFormat::Csv => csv_of(&d),
+    })
+}
+
+/// The image chain on six images: undistorted line fits, sigmas from the
+/// fits unless overridden.
+fn deviation_of_images(
+    rig: &LaserCrossRig,
+    rig_name: &str,
+    reference: &FoundCrosses,
+    current: &FoundCrosses,
+    overrides: (Option<f64>, Option<f64>),
+    format: OutputFormat,
+) -> Result<String, CliError> {
+    let mut options = ChainOptions::default();
+    let source = match overrides {
+        (None, None) => "fit",
+        (Some(c), Some(t)) => {
+            options.noise = CrossNoiseModel::Fixed(CrossNoise {
+                center_sigma_px: c,
+                tilt_sigma_deg: t,
+            });
+            "fixed"
+        }
+        (c, t) => {
+            options.noise = CrossNoiseModel::FitWithOverrides {
+                center_sigma_px: c,
+                tilt_sigma_deg: t,
+            };
+            "fit with overrides"
+        }
+    };
+    let m = deviation_from_found(rig, reference, current, &options).map_err(CliError::bad_input)?;
+    let elapsed_ms = m.timing.total_ms();
+    Ok(match format {
+        OutputFormat::Json => json_of(&m.deviation, rig_name, elapsed_ms, source),
+        OutputFormat::Csv => csv_of(&m.deviation),
     })
 }
 
@@ -147,7 +205,7 @@ fn load_cross(path: &Path, screen: ScreenId) -> Result<(Option<ImageCross>, f64)
     ))
 }
 
-fn json_of(d: &PoseDeviation, rig_name: &str, elapsed_ms: f64) -> String {
+fn json_of(d: &PoseDeviation, rig_name: &str, elapsed_ms: f64, sigma_source: &str) -> String {
     let xyz = |v: [f64; 3]| serde_json::json!({"x": v[0], "y": v[1], "z": v[2]});
     let abc = |v: [f64; 3]| serde_json::json!({"a": v[0], "b": v[1], "c": v[2]});
     let red = d.redundancy.map(|r| r.difference_mm);
@@ -162,6 +220,8 @@ fn json_of(d: &PoseDeviation, rig_name: &str, elapsed_ms: f64) -> String {
         "condition_number": d.condition_number,
         "residual_sigma": {"reference": d.reference_residual_sigma, "current": d.current_residual_sigma},
         "elapsed_ms": elapsed_ms,
+        "model_fit": {"chi2_per_dof": d.model_fit.chi2_per_dof, "ok": d.model_fit.ok},
+        "sigma_source": sigma_source,
     })
     .to_string()
 }
@@ -190,6 +250,45 @@ pub fn run(args: &LaserCrossArgs) -> Result<(), CliError> {
             "--reference and --current take three cross files or images each (k, p, q)",
         ));
     }
+    let all_images = args
+        .reference
+        .iter()
+        .chain(&args.current)
+        .all(|p| is_image(p));
+    if all_images {
+        let found = |paths: &[PathBuf]| -> Result<FoundCrosses, CliError> {
+            let mut images = Vec::with_capacity(3);
+            for path in paths {
+                let name = path.display().to_string();
+                images.push(
+                    GrayImage::load(path)
+                        .map_err(|e| CliError::bad_input(format!("{name}: {e}")))?,
+                );
+            }
+            find_crosses(
+                [&images[0], &images[1], &images[2]],
+                &ChainOptions::default(),
+            )
+            .map_err(|e| {
+                let ChainError::NoCross { screen, .. } = &e else {
+                    return CliError::bad_input(e);
+                };
+                CliError::bad_input(format!("{e}: {}", paths[screen.index()].display()))
+            })
+        };
+        let reference = found(&args.reference)?;
+        let current = found(&args.current)?;
+        let out = deviation_of_images(
+            &rig,
+            &rig_name,
+            &reference,
+            &current,
+            (args.center_sigma_px, args.tilt_sigma_deg),
+            args.format,
+        )?;
+        println!("{out}");
+        return Ok(());
+    }
     let mut search_ms = 0.0;
     let mut load = |paths: &[PathBuf]| -> Result<[Option<ImageCross>; 3], CliError> {
         let mut out = [None; 3];
@@ -202,9 +301,10 @@ pub fn run(args: &LaserCrossArgs) -> Result<(), CliError> {
     };
     let reference = load(&args.reference)?;
     let current = load(&args.current)?;
+    let fixed = CrossNoise::default();
     let noise = CrossNoise {
-        center_sigma_px: args.center_sigma_px,
-        tilt_sigma_deg: args.tilt_sigma_deg,
+        center_sigma_px: args.center_sigma_px.unwrap_or(fixed.center_sigma_px),
+        tilt_sigma_deg: args.tilt_sigma_deg.unwrap_or(fixed.tilt_sigma_deg),
     };
     let out = deviation_of_crosses(
         &rig,

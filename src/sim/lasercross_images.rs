@@ -188,8 +188,12 @@ pub fn render_rig_images(
 ) -> Result<RigImages, RigImageError> {
     let truth = rig.image_crosses_exact(meas_from_fixture)?;
     let ideal_truth = ideal_crosses_exact(rig, meas_from_fixture)?;
-    let scenes =
-        ScreenId::ALL.map(|id| (id, cross_scene(rig, id, &ideal_truth[id.index()], look, seed)));
+    let scenes = ScreenId::ALL.map(|id| {
+        (
+            id,
+            cross_scene(rig, id, &ideal_truth[id.index()], look, seed),
+        )
+    });
     // The three cameras render on their own threads: each scene carries its
     // own seed, so the images are the same as rendered one after another,
     // and a frame of the default 2448x2048 rig takes a third of the time on

@@ -145,10 +145,8 @@ impl CurvedStripe {
         let steps = (span / 4.0).ceil() as i64;
         for k in -steps..=steps {
             let (c, _) = lens.distort_px(q0 + u * (4.0 * k as f64));
-            let inside = c.x >= -reach - 1.0
-                && c.y >= -reach - 1.0
-                && c.x <= w + reach
-                && c.y <= h + reach;
+            let inside =
+                c.x >= -reach - 1.0 && c.y >= -reach - 1.0 && c.x <= w + reach && c.y <= h + reach;
             if inside {
                 bow = bow.max(n0.dot(&(c - c0)).abs());
             }
@@ -258,7 +256,10 @@ mod tests {
             for off in [0.7, 2.3] {
                 let (dp, _) = curve.distance(c + n * off).unwrap();
                 let (dm, _) = curve.distance(c - n * off).unwrap();
-                assert!((dp - off).abs() < 1e-6 && (dm + off).abs() < 1e-6, "{dp} {dm}");
+                assert!(
+                    (dp - off).abs() < 1e-6 && (dm + off).abs() < 1e-6,
+                    "{dp} {dm}"
+                );
             }
         }
     }

@@ -11,11 +11,11 @@ use poselab::pipeline::lasercross::chain::{
     deviation_from_found, find_crosses, ideal_cross_of, ChainOptions,
 };
 use poselab::pipeline::lasercross::image_from_screen::ImageCross;
-use poselab::pipeline::lasercross::ScreenId;
-use poselab::pipeline::stripe::undistorted_cross::UndistortedCross;
 use poselab::pipeline::lasercross::image_from_screen::{ImageFromScreen, LensDistortion};
 use poselab::pipeline::lasercross::inverse::{measure_deviation, CrossNoise, InverseOptions};
 use poselab::pipeline::lasercross::rig::LaserCrossRig;
+use poselab::pipeline::lasercross::ScreenId;
+use poselab::pipeline::stripe::undistorted_cross::UndistortedCross;
 use poselab::sim::lasercross_images::{render_rig_images, true_deviation, CrossLook};
 use poselab::sim::lasercross_rig::{RigErrors, VirtualLaserCrossRig};
 use rand::{Rng, SeedableRng};
@@ -51,11 +51,7 @@ pub fn distorted_rig() -> VirtualLaserCrossRig {
         },
     ];
     let homographies = [
-        [
-            [18.0, 0.4, 1224.0],
-            [-0.3, 20.0, 1024.0],
-            [8e-4, 2e-4, 1.0],
-        ],
+        [[18.0, 0.4, 1224.0], [-0.3, 20.0, 1024.0], [8e-4, 2e-4, 1.0]],
         [
             [20.0, -0.5, 1224.0],
             [0.2, 17.5, 1024.0],
@@ -83,6 +79,7 @@ struct PoseErrors {
     t_um: [f64; 3],
     r_as: [f64; 3],
     z: [f64; 6],
+    fits: bool,
 }
 
 fn rms(v: &[f64]) -> f64 {
@@ -112,10 +109,17 @@ fn errors_of(
         z[k] = t_um[k] / (d.translation_sigma_mm[k] * 1e3);
         z[k + 3] = r_as[k] / (d.rotation_sigma_deg[k] * 3600.0);
     }
-    PoseErrors { t_um, r_as, z }
+    PoseErrors {
+        t_um,
+        r_as,
+        z,
+        fits: d.model_fit.ok,
+    }
 }
 
 struct Summary {
+    /// Poses whose χ² test says the model fits.
+    fits: usize,
     t_rms_um: f64,
     r_rms_as: f64,
     t_max_um: f64,
@@ -128,6 +132,7 @@ fn summary(e: &[PoseErrors]) -> Summary {
     let r: Vec<f64> = e.iter().flat_map(|p| p.r_as).collect();
     let z: Vec<f64> = e.iter().flat_map(|p| p.z).collect();
     Summary {
+        fits: e.iter().filter(|p| p.fits).count(),
         t_rms_um: rms(&t),
         r_rms_as: rms(&r),
         t_max_um: t.iter().fold(0.0f64, |m, x| m.max(x.abs())),
@@ -139,13 +144,22 @@ fn summary(e: &[PoseErrors]) -> Summary {
 /// Before (straight lines fitted in the distorted image, centre and
 /// tangents through the lens model at fixed σ, the old chain) and after
 /// (lines fitted in the ideal image, σ from the fits) on `n` pose pairs.
-fn before_and_after(look: &CrossLook, n: usize, seed: u64) -> (Summary, Summary, CrossScatter) {
+fn before_and_after(
+    look: &CrossLook,
+    n: usize,
+    seed: u64,
+) -> (Summary, Summary, Summary, CrossScatter) {
     let sim = distorted_rig();
     let options = ChainOptions::default();
     let reference_pose = pose_from_xyz_abc(Vector3::zeros(), Vector3::zeros());
     let reference = render_rig_images(&sim, &reference_pose, look, seed).unwrap();
     let found0 = find_crosses(reference.images.each_ref(), &options).unwrap();
-    let (mut before, mut after) = (Vec::new(), Vec::new());
+    let (mut before, mut after, mut blind) = (Vec::new(), Vec::new(), Vec::new());
+    // A rig file that forgot the lenses: the chain's χ² must flag it.
+    let mut lens_free = sim.nominal.clone();
+    for screen in &mut lens_free.screens {
+        screen.image_from_screen.distortion = LensDistortion::default();
+    }
     let mut scatter = CrossScatter::default();
     for (k, (t, r)) in poses(n, seed).into_iter().enumerate() {
         let pose = pose_from_xyz_abc(t, r);
@@ -168,8 +182,10 @@ fn before_and_after(look: &CrossLook, n: usize, seed: u64) -> (Summary, Summary,
         before.push(errors_of(&old, truth));
         let new = deviation_from_found(&sim.nominal, &found0, &found1, &options).unwrap();
         after.push(errors_of(&new.deviation, truth));
+        let wrong = deviation_from_found(&lens_free, &found0, &found1, &options).unwrap();
+        blind.push(errors_of(&wrong.deviation, truth));
     }
-    (summary(&before), summary(&after), scatter)
+    (summary(&before), summary(&after), summary(&blind), scatter)
 }
 
 /// Cross-level errors against the ideal truth and the reported sigmas
@@ -238,9 +254,25 @@ fn looks() -> [(&'static str, CrossLook); 3] {
 #[test]
 fn a_distorted_rig_measures_within_a_micrometre_and_an_arc_second() {
     for (name, look) in looks() {
-        let (before, after, scatter) = before_and_after(&look, 8, 40);
+        let n = 8;
+        let (before, after, blind, scatter) = before_and_after(&look, n, 40);
         print(&format!("{name}, before"), &before);
         print(&format!("{name}, after"), &after);
+        print(&format!("{name}, rig without its lenses"), &blind);
+        println!(
+            "{name}: model fits (χ² test) on {} of {n} poses, {} of {n} without the lenses",
+            after.fits, blind.fits
+        );
+        // With honest sigmas the 99.9 % test passes nearly always; a rig
+        // file without its lenses is flagged on most poses (the pose fit
+        // absorbs much of a smooth model error into the six parameters, so
+        // not on every one: 5–6 of 8 here).
+        assert!(after.fits + 1 >= n, "{name}: {} of {n}", after.fits);
+        assert!(
+            2 * blind.fits < n,
+            "{name}: a lens-free rig fits {} poses",
+            blind.fits
+        );
         let (rc, rt) = scatter.ratios();
         println!(
             "{name}: cross RMS error / RMS sigma: centre {rc:.2}, tilt {rt:.2} ({} crosses)",

@@ -6,14 +6,26 @@
 //!
 //! # Uncertainty
 //!
+//! Every cross is first refitted where its lines are straight: the section
+//! centres undistorted by the camera's lens model and the lines fitted in
+//! the ideal image ([`crate::pipeline::stripe::undistorted_cross`]); the
+//! ideal cross maps to the screen through H⁻¹ exactly.
+//!
 //! By default ([`CrossNoiseModel::FromFit`]) every cross is weighted by
-//! the uncertainty its own line fits report: the centre's 2x2 covariance
-//! (σx, σy and their correlation) whitens the centre residual exactly
-//! (W = L⁻¹ J with Σ_px = L Lᵀ and J = ∂px/∂mm), and the larger of the two
-//! line-angle sigmas weights both tilt residuals. A floor keeps a perfectly
-//! clean synthetic image from claiming zero uncertainty. A fixed noise
-//! ([`CrossNoiseModel::Fixed`]) gives the weights of
-//! [`super::inverse::measure_deviation`].
+//! the uncertainty its own line fits report (residual scatter, points used
+//! and bisquare weights, with the correlation of neighbouring centres
+//! taken from the residuals themselves: the larger of the AR(1) and the
+//! batch-means sigma of [`crate::pipeline::stripe::bisquare_line`]): the
+//! centre's 2x2 covariance (σx, σy and their correlation, in ideal pixels)
+//! whitens the centre residual exactly (W = L⁻¹ J_H with Σ_px = L Lᵀ and
+//! J_H = ∂ideal px/∂mm), and each line's angle sigma, carried to the
+//! screen through ∂(screen tilt)/∂(image angle), weights its own tilt
+//! residual. On rendered distorted rigs the reported sigma tracks the real
+//! scatter (RMS error / RMS sigma 0.6–1.0 on speckled, saturated and
+//! noise-free images, `tests/measurement/lasercross_lens.rs`). The floors
+//! (1e-6 px, 1e-7°) only keep a flawless synthetic image from claiming
+//! zero. A fixed noise ([`CrossNoiseModel::Fixed`]) or fixed values for
+//! either sigma ([`CrossNoiseModel::FitWithOverrides`]) replace them.
 //!
 //! # Cross search settings (speed)
 //!
@@ -96,15 +108,18 @@ pub enum CrossNoiseModel {
     },
     /// The same fixed noise for every cross.
     Fixed(CrossNoise),
+    /// From the fits (with the default floors), with either sigma
+    /// replaced by a fixed value where given.
+    FitWithOverrides {
+        /// Fixed centre sigma per coordinate (px), or the fit's.
+        center_sigma_px: Option<f64>,
+        /// Fixed line-angle sigma (deg), or the fit's.
+        tilt_sigma_deg: Option<f64>,
+    },
 }
 
 impl Default for CrossNoiseModel {
-    /// From the fits, floored at the default [`CrossNoise`] (0.01 px,
-    /// 0.002°). A line fit's own sigma counts only the scatter of its
-    /// ~2000 section centres and is a few times smaller than the error
-    /// measured on rendered images (speckle and pixel phase are correlated
-    /// along the stripe): with a floor of 0.001 px the end-to-end test saw
-    /// a 3.4σ rotation error; with this floor it is within 1σ.
+    /// From the fits, floored at 1e-6 px and 1e-7° (see the module doc).
     fn default() -> Self {
         CrossNoiseModel::FromFit {
             min_center_sigma_px: 1e-6,
@@ -276,6 +291,33 @@ pub fn cross_sigma(
                 v_angle_deg: noise.tilt_sigma_deg,
             })
         }
+        CrossNoiseModel::FitWithOverrides {
+            center_sigma_px,
+            tilt_sigma_deg,
+        } => {
+            let mut sigma = cross_sigma(cross, &CrossNoiseModel::default())?;
+            let positive = |x: f64| x.is_finite() && x > 0.0;
+            if let Some(c) = center_sigma_px {
+                if !positive(*c) {
+                    return Err(LaserCrossError::InvalidRig(
+                        "cross noise must be positive".into(),
+                    ));
+                }
+                sigma.center_x_px = *c;
+                sigma.center_y_px = *c;
+                sigma.center_correlation = 0.0;
+            }
+            if let Some(t) = tilt_sigma_deg {
+                if !positive(*t) {
+                    return Err(LaserCrossError::InvalidRig(
+                        "cross noise must be positive".into(),
+                    ));
+                }
+                sigma.h_angle_deg = *t;
+                sigma.v_angle_deg = *t;
+            }
+            Ok(sigma)
+        }
         CrossNoiseModel::FromFit {
             min_center_sigma_px,
             min_tilt_sigma_deg,
@@ -324,7 +366,11 @@ pub fn weighted_screen_cross(
     let (_, jac) = camera
         .ideal_with_jacobian(cross.center_mm.into())
         .ok_or(off.clone())?;
-    let (sx, sy, rho) = (sigma.center_x_px, sigma.center_y_px, sigma.center_correlation);
+    let (sx, sy, rho) = (
+        sigma.center_x_px,
+        sigma.center_y_px,
+        sigma.center_correlation,
+    );
     let cov = Matrix2::new(sx * sx, rho * sx * sy, rho * sx * sy, sy * sy);
     let l_inv = cov
         .cholesky()

@@ -169,6 +169,9 @@ pub struct PoseFit {
     pub condition_number: f64,
     /// Largest whitened residual per screen (in sigma).
     pub residual_sigma: [f64; 3],
+    /// Sum of the squared whitened residuals (χ², 12 − 6 = 6 degrees of
+    /// freedom).
+    pub chi2: f64,
     /// Solver iterations.
     pub iterations: usize,
 }
@@ -281,6 +284,7 @@ pub fn solve_pose(
         covariance: Matrix6::from_fn(|i, j| cov[(i, j)]),
         condition_number: condition,
         residual_sigma,
+        chi2: report.residuals.norm_squared(),
         iterations: report.iterations,
     })
 }
@@ -361,6 +365,43 @@ pub struct PoseDeviation {
     pub current_crosses: [ScreenCross; 3],
     /// Solver iterations (reference, current).
     pub iterations: [usize; 2],
+    /// Whether the whitened residuals of both pose fits are what the
+    /// crosses' sigmas predict.
+    pub model_fit: ModelFit,
+}
+
+/// The χ² test of the model: with honest sigmas the sum of the squared
+/// whitened residuals of the two pose fits is χ² with 2 · (12 − 6) = 12
+/// degrees of freedom; above its 99.9 % point (32.91) the rig model does
+/// not explain the crosses within their uncertainty (a wrong rig file, a
+/// moved screen, a disturbed image) and the deviation's sigma is not to be
+/// trusted. The hard refusal ([`InverseOptions::max_residual_sigma`])
+/// remains for crosses that no pose explains at all.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ModelFit {
+    /// χ² of both fits.
+    pub chi2: f64,
+    /// Degrees of freedom (12).
+    pub dof: u32,
+    /// χ² / dof (1 on average for a model that fits).
+    pub chi2_per_dof: f64,
+    /// χ² below the 99.9 % point.
+    pub ok: bool,
+}
+
+/// The 99.9 % point of χ² with 12 degrees of freedom.
+pub const CHI2_12_999: f64 = 32.909;
+
+impl ModelFit {
+    /// The test of a total χ² over 12 degrees of freedom.
+    pub fn of_chi2(chi2: f64) -> Self {
+        Self {
+            chi2,
+            dof: 12,
+            chi2_per_dof: chi2 / 12.0,
+            ok: chi2.is_finite() && chi2 <= CHI2_12_999,
+        }
+    }
 }
 
 /// The deviation from weighted reference and current screen crosses.
@@ -432,6 +473,7 @@ pub fn deviation_from_screen_crosses(
         reference_crosses: crosses0,
         current_crosses: crosses1,
         iterations: [fit0.iterations, fit1.iterations],
+        model_fit: ModelFit::of_chi2(fit0.chi2 + fit1.chi2),
     })
 }
 

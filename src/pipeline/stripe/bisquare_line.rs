@@ -247,7 +247,8 @@ pub fn fit_line_bisquare_scaled(
     let mut standardized = vec![0.0; n];
     let mut scratch = Vec::with_capacity(n);
     let inv_var: Vec<f64> = (0..n).map(|i| 1.0 / (scale_of(i) * scale_of(i))).collect();
-    let tls_weights = |w: &[f64]| -> Vec<f64> { w.iter().zip(&inv_var).map(|(a, b)| a * b).collect() };
+    let tls_weights =
+        |w: &[f64]| -> Vec<f64> { w.iter().zip(&inv_var).map(|(a, b)| a * b).collect() };
     let mut line = weighted_tls(points, &tls_weights(&weights))
         .or_else(|| {
             weights.iter_mut().for_each(|w| *w = 1.0);
@@ -318,7 +319,13 @@ pub fn fit_line_bisquare_scaled(
     let rho = lag1_autocorrelation(&standardized_of(&residuals, sigma_scale), &weights);
     let inflation = (1.0 + rho) / (1.0 - rho);
     let batch = batch_means(&wt, &residuals, &along, sum_wt, sum_wt2);
-    let rms_px = (weights.iter().zip(&residuals).map(|(w, r)| w * r * r).sum::<f64>() / sum_w).sqrt();
+    let rms_px = (weights
+        .iter()
+        .zip(&residuals)
+        .map(|(w, r)| w * r * r)
+        .sum::<f64>()
+        / sum_w)
+        .sqrt();
     Ok(LineFit {
         point_x_px: line.cx,
         point_y_px: line.cy,

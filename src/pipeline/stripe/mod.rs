@@ -413,13 +413,15 @@ fn fit_stripe(
         .iter()
         .zip(&xy)
         .zip(fit.residuals_px.iter().zip(&fit.weights))
-        .map(|((&point, &fit_xy_px), (&residual_px, &weight))| FittedPoint {
-            point,
-            fit_xy_px,
-            residual_px,
-            weight,
-            inlier: weight > 0.0,
-        })
+        .map(
+            |((&point, &fit_xy_px), (&residual_px, &weight))| FittedPoint {
+                point,
+                fit_xy_px,
+                residual_px,
+                weight,
+                inlier: weight > 0.0,
+            },
+        )
         .collect();
     fit.residuals_px = Vec::new();
     fit.weights = Vec::new();

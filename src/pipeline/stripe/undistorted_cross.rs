@@ -41,17 +41,56 @@
 //! points by `1/s_i²` and reports the line's uncertainty in ideal pixels
 //! ([`super::bisquare_line::fit_line_bisquare_scaled`]).
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{Matrix2, Point2, Vector2};
 
 use super::bisquare_line::{fit_line_bisquare_scaled, LineFit};
 use super::cross_geometry::{cross_from_lines, CrossGeometry};
 use super::{CrossResult, LineResult, StripeError};
+use crate::pipeline::geometry::camera::CameraModel;
 
 /// A camera's inverse lens model: image pixel → ideal pixel.
 pub trait Undistortion {
     /// The ideal (distortion-free) pixel of an image pixel and the Jacobian
     /// ∂ideal/∂image; `None` where the inverse does not converge.
     fn ideal_from_image(&self, image_px: Vector2<f64>) -> Option<(Vector2<f64>, Matrix2<f64>)>;
+}
+
+/// A FORMATS.md camera (pinhole K, OpenCV distortion): the ideal pixel is
+/// K applied to the undistorted normalised point, and ∂ideal/∂px =
+/// K J_d⁻¹ K⁻¹ (J_d the distortion's Jacobian there).
+impl Undistortion for CameraModel {
+    fn ideal_from_image(&self, image_px: Vector2<f64>) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let n = self
+            .undistort_to_normalized(&Point2::new(image_px.x, image_px.y))
+            .ok()?;
+        let i = &self.intrinsics;
+        let (_, jd) = self.distort_normalized(n);
+        let k = Matrix2::new(i.fx, 0.0, 0.0, i.fy);
+        let k_inv = Matrix2::new(1.0 / i.fx, 0.0, 0.0, 1.0 / i.fy);
+        let jac = k * jd.try_inverse()? * k_inv;
+        Some((Vector2::new(i.fx * n.x + i.cx, i.fy * n.y + i.cy), jac))
+    }
+}
+
+/// Checks that `lens` can be undistorted over a `width` x `height` image:
+/// at every node of a 33 x 33 grid spanning it to the corners. Returns the
+/// first pixel where the inverse fails.
+pub fn check_undistortion_over_image(
+    lens: &dyn Undistortion,
+    width: u32,
+    height: u32,
+) -> Result<(), (f64, f64)> {
+    const NODES: u32 = 33;
+    for j in 0..NODES {
+        for i in 0..NODES {
+            let x = -0.5 + width as f64 * i as f64 / (NODES - 1) as f64;
+            let y = -0.5 + height as f64 * j as f64 / (NODES - 1) as f64;
+            if lens.ideal_from_image(Vector2::new(x, y)).is_none() {
+                return Err((x, y));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One centreline fitted in the ideal image.

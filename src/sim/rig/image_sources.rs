@@ -14,7 +14,9 @@ use crate::pipeline::lasercross::image_from_screen::ImageFromScreen;
 use crate::pipeline::lasercross::rig::LaserCrossRig;
 use crate::pipeline::lasercross::ScreenId;
 use crate::sim::ellipse_render::demo_target_frame;
-use crate::sim::lasercross_images::{cross_scene, CrossLook, PoseScatter};
+use crate::sim::lasercross_images::{
+    cross_scene, ideal_crosses_exact, render_scene, CrossLook, PoseScatter,
+};
 use crate::sim::lasercross_rig::VirtualLaserCrossRig;
 use crate::sim::screen_dot_grid::{default_look, render_screen_dot_grid};
 use crate::sim::stripe_render::{render_cross, CrossScene};
@@ -301,9 +303,9 @@ impl CameraSource for LaserCrossCamera {
             camera: camera_name(self.screen),
             message,
         };
-        let crosses = self
-            .rig
-            .image_crosses_exact(&visit.meas_from_fixture)
+        // The ideal crosses, drawn through each camera's lens (curved
+        // stripes where it distorts), as `render_rig_images` draws them.
+        let crosses = ideal_crosses_exact(&self.rig, &visit.meas_from_fixture)
             .map_err(|e| failed(e.to_string()))?;
         // The frame seed of the workbench's laser-cross panel since it
         // began: rig seed × 1000 + visit.
@@ -315,7 +317,8 @@ impl CameraSource for LaserCrossCamera {
             &self.look,
             frame_seed,
         );
-        let image = render_cross(&scene).map_err(|e| failed(e.to_string()))?;
+        let image =
+            render_scene(&self.rig, self.screen, &scene).map_err(|e| failed(e.to_string()))?;
         Ok(Frame {
             image,
             timestamp_s: visit.index as f64 * VISIT_PERIOD_S,
