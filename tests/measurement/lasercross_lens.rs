@@ -278,6 +278,12 @@ fn a_distorted_rig_measures_within_a_micrometre_and_an_arc_second() {
             "{name}: cross RMS error / RMS sigma: centre {rc:.2}, tilt {rt:.2} ({} crosses)",
             scatter.tilt_err.len()
         );
+        // The sigma tracks the real scatter of the crosses (24 crosses, 48
+        // centre coordinates: the ratios themselves scatter by ~10–15 %).
+        assert!(
+            (0.6..=1.45).contains(&rc) && (0.6..=1.45).contains(&rt),
+            "{name}: centre {rc:.2}, tilt {rt:.2}"
+        );
         assert!(
             after.t_rms_um <= 1.0 && after.r_rms_as <= 1.0,
             "{name}: {:.3} µm, {:.3}″",

@@ -14,14 +14,14 @@
 //! By default ([`CrossNoiseModel::FromFit`]) every cross is weighted by
 //! the uncertainty its own line fits report (residual scatter, points used
 //! and bisquare weights, with the correlation of neighbouring centres
-//! taken from the residuals themselves: the larger of the AR(1) and the
-//! batch-means sigma of [`crate::pipeline::stripe::bisquare_line`]): the
+//! taken from the residuals themselves: the batch-means sigma of
+//! [`crate::pipeline::stripe::bisquare_line`]): the
 //! centre's 2x2 covariance (σx, σy and their correlation, in ideal pixels)
 //! whitens the centre residual exactly (W = L⁻¹ J_H with Σ_px = L Lᵀ and
 //! J_H = ∂ideal px/∂mm), and each line's angle sigma, carried to the
 //! screen through ∂(screen tilt)/∂(image angle), weights its own tilt
 //! residual. On rendered distorted rigs the reported sigma tracks the real
-//! scatter (RMS error / RMS sigma 0.6–1.0 on speckled, saturated and
+//! scatter (RMS error / RMS sigma 0.67–1.35 on speckled, saturated and
 //! noise-free images, `tests/measurement/lasercross_lens.rs`). The floors
 //! (1e-6 px, 1e-7°) only keep a flawless synthetic image from claiming
 //! zero. A fixed noise ([`CrossNoiseModel::Fixed`]) or fixed values for

@@ -172,16 +172,17 @@ impl LineFit {
         self
     }
 
-    /// The 1-sigmas (offset px, angle rad) the cross uses: the larger of
-    /// the AR(1)-inflated and the batch-means estimate (see the module
-    /// doc), so that neither a correlation the AR(1) model misses nor a
-    /// short stripe with too few batches makes the line overconfident.
+    /// The 1-sigmas (offset px, angle rad) the cross uses: the batch-means
+    /// estimate (see the module doc), or the AR(1)-inflated one for a line
+    /// too short for four batches. On rendered distorted rigs the batch
+    /// means track the real scatter (RMS error / RMS sigma 0.7–1.35 on
+    /// speckled, saturated and noise-free images); the AR(1) factor, exact
+    /// only for an exponential correlation, over-reported noise-free
+    /// images by up to 1.7x.
     pub fn sigmas(&self) -> (f64, f64) {
         (
-            self.sigma_offset_px
-                .max(self.batch_sigma_offset_px.unwrap_or(0.0)),
-            self.sigma_angle_rad
-                .max(self.batch_sigma_angle_rad.unwrap_or(0.0)),
+            self.batch_sigma_offset_px.unwrap_or(self.sigma_offset_px),
+            self.batch_sigma_angle_rad.unwrap_or(self.sigma_angle_rad),
         )
     }
 
