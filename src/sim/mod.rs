@@ -3,6 +3,7 @@
 //! reaches the accuracy the seed papers claim. Everything here is seeded
 //! and deterministic; nothing here touches the GUI.
 
+pub mod drilling_cell;
 pub mod ellipse_render;
 pub mod handeye_capture;
 pub mod handeye_stations;

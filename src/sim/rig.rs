@@ -18,6 +18,9 @@
 //! laser tracker, the calibration grid and the renderings the stereo
 //! sessions need) is [`VirtualRig::stereo_system`], in [`stereo`].
 //!
+//! The drilling cell of the online correction (seed 001 §4.2–4.5) is
+//! [`VirtualRig::drilling_cell`], in `drilling`.
+//!
 //! Also here: the hand-eye cell ([`VirtualRig::handeye_cell`]), the image
 //! sources of the image panels and the laser-cross rig (its three cameras
 //! as `CameraSource`s), and the calibration bench — translation and rotary
@@ -45,17 +48,23 @@ use crate::sim::pose_meter::VirtualPoseMeter;
 use crate::sim::robot::models;
 use crate::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
 
+mod drilling;
 mod handeye;
 mod image_sources;
 mod stage;
 pub mod stereo;
 
+pub use drilling::{DrillingDevices, VirtualDrillingCell};
 pub use handeye::{
     HandEyeDevices, HandEyeInstrument, HandEyePlan, HandEyeTool, PlannedStation, VirtualHandEyeCell,
 };
 pub use image_sources::*;
 pub use stage::VirtualStage;
 pub use stereo::StereoSystem;
+
+pub use crate::sim::drilling_cell::{
+    random_offset as random_pose_offset, CellTruth, DrillingCellSpec, HandEyeOffset,
+};
 
 /// Offset of the measuring system's seed from the rig seed.
 const METER_SEED_OFFSET: u64 = 1000;

@@ -24,9 +24,12 @@
 //!   crosses and their deviation from a reference;
 //! - [`screen_calibration`]: the laser-cross screens' maps from dot-grid
 //!   images;
+//! - [`correction_run`]: online correction of the drilling spindle
+//!   (iterative and PID) and the PID auto-tune;
 //! - [`cross_measurement`]: the laser cross in one image;
 //! - [`target_measurement`]: circular targets in one image.
 
+pub mod correction_run;
 pub mod cross_measurement;
 pub mod handeye_capture;
 pub mod job;

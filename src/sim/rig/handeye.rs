@@ -119,6 +119,11 @@ impl VirtualRig {
 }
 
 impl VirtualHandEyeCell {
+    /// The cell itself (the drilling cell is built on it).
+    pub(super) fn cell(&self) -> &HandEyeCell {
+        &self.cell
+    }
+
     /// The true X = `flange_from_target`.
     pub fn flange_from_target(&self) -> Isometry3<f64> {
         self.cell.tool.flange_from_target
