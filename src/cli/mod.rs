@@ -5,6 +5,7 @@
 //! stderr naming the file and the place), 1 any other failure.
 
 pub mod calibrate_camera;
+pub mod correction;
 pub mod cross;
 pub mod handeye;
 pub mod handeye_capture;
@@ -134,6 +135,9 @@ pub enum Command {
     /// calibration, matched and triangulated targets with σ and the
     /// bias-corrected points (README "stereo-capture").
     StereoCapture(stereo_capture::StereoCaptureArgs),
+    /// Online correction of the drilling spindle on the virtual cell,
+    /// iterative or PID (FORMATS.md "Online pose correction").
+    Correction(correction::CorrectionArgs),
 }
 
 /// Reads an input file as text ([`crate::formats::read_text`]); a missing or
@@ -174,6 +178,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::HandeyeCapture(args) => handeye_capture::run(args),
+        Command::Correction(args) => correction::run(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }

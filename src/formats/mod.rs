@@ -8,7 +8,10 @@
 //! invalid byte.
 
 pub mod camera_file;
+pub mod correction_report;
 pub mod cross_json;
+pub mod drilling_cell;
+pub mod gains_csv;
 pub mod csv_table;
 pub mod iso9283_run_report;
 pub mod json;
