@@ -17,6 +17,7 @@
 //! | Euler a, b, c | about fixed X, Y, Z: R = Rz(c) Ry(b) Rx(a) (ISO 9283, seed 000) |
 //! | camera | pinhole fx, fy, cx, cy with OpenCV distortion k1, k2, p1, p2, k3 |
 
+pub mod compensation;
 pub mod geometry;
 pub mod handeye;
 pub mod image;
