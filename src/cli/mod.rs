@@ -5,6 +5,7 @@
 //! stderr naming the file and the place), 1 any other failure.
 
 pub mod calibrate_camera;
+pub mod compensation;
 pub mod cross;
 pub mod handeye;
 pub mod handeye_capture;
@@ -127,6 +128,9 @@ pub enum Command {
     /// Plan and run an ISO 9283 pose test on the project's virtual rig
     /// (FORMATS.md `iso9283-run`); --save stores it in the project.
     Iso9283Run(iso9283_run::Iso9283RunArgs),
+    /// Fit an error-compensation model to a reference-instrument
+    /// calibration table, or apply one (FORMATS.md `compensation`).
+    Compensation(compensation::CompensationArgs),
     /// Seed 001 §3.2–3.4 on the virtual stereo rig: calibration, 3D
     /// distance and 6D accuracy tables (README "seed-experiments").
     SeedExperiments(seed_experiments::SeedExperimentsArgs),
@@ -171,6 +175,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::LasercrossScreen(args) => lasercross_screen::run(args),
         Command::Handeye(args) => handeye::run(args),
         Command::SeedExperiments(args) => seed_experiments::run(args),
+        Command::Compensation(args) => compensation::run(args),
         Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::HandeyeCapture(args) => handeye_capture::run(args),

@@ -7,7 +7,10 @@
 //! refuses a file that is not UTF-8 at the line and column of its first
 //! invalid byte.
 
+pub mod calibration_table;
 pub mod camera_file;
+pub mod compensation_model;
+pub mod compensation_report;
 pub mod cross_json;
 pub mod csv_table;
 pub mod iso9283_run_report;
