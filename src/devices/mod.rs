@@ -20,7 +20,8 @@ pub mod stage;
 
 pub use camera::{CameraError, CameraInfo, CameraSource, Frame};
 pub use reference_instrument::{
-    InstrumentError, InstrumentInfo, InstrumentKind, Reading, ReferenceInstrument,
+    EnvironmentReading, InstrumentError, InstrumentInfo, InstrumentKind, Reading,
+    ReferenceInstrument,
 };
 pub use robot::{Robot, RobotDataSheet, RobotError};
 pub use stage::{Stage, StageError, StageInfo, StageKind};

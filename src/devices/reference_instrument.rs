@@ -6,6 +6,8 @@
 use nalgebra::Isometry3;
 use thiserror::Error;
 
+use crate::pipeline::compensation::air_refraction::Environment;
+
 /// Errors of reference instruments.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum InstrumentError {
@@ -87,6 +89,16 @@ pub enum Reading {
     },
 }
 
+/// What an interferometer's weather station and material sensors read,
+/// with the wavelength its raw readings were computed with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvironmentReading {
+    /// Air temperature, pressure, humidity and material temperature.
+    pub environment: Environment,
+    /// The vacuum wavelength (µm) the raw reading's fringes were counted in.
+    pub vacuum_wavelength_um: f64,
+}
+
 /// A reference instrument.
 ///
 /// `Send` so that a session can run on a worker thread.
@@ -96,4 +108,12 @@ pub trait ReferenceInstrument: Send {
 
     /// Takes one reading now.
     fn read(&mut self) -> Result<Reading, InstrumentError>;
+
+    /// The environment now, for an instrument whose [`read`](Self::read)
+    /// returns a raw optical path that the caller corrects (a laser
+    /// interferometer: `crate::pipeline::compensation::air_refraction`);
+    /// `None` (the default) for an instrument that reports corrected values.
+    fn environment(&mut self) -> Result<Option<EnvironmentReading>, InstrumentError> {
+        Ok(None)
+    }
 }

@@ -48,6 +48,7 @@ use crate::sim::robot::virtual_robot::{VirtualRobot, VirtualRobotConfig};
 mod handeye;
 mod image_sources;
 mod stage;
+mod stage_errors;
 pub mod stereo;
 
 pub use handeye::{

@@ -60,7 +60,8 @@ fn fit_writes_a_model_that_apply_uses_between_the_calibration_steps() {
     let x = &v["axes"][0];
     assert_eq!((x["axis"].as_str(), x["unit"].as_str(), x["n"].as_u64()), (Some("x"), Some("mm"), Some(90)));
     assert!(x["esn"].is_null());
-    assert!((x["raw_max_abs"].as_f64().unwrap() - 0.061).abs() < 2e-3, "{x}");
+    // 0.06 + 0.01 sin(35/12) + 1e-3 at the ends, plus the wiggle.
+    assert!((x["raw_max_abs"].as_f64().unwrap() - 0.0633).abs() < 0.2e-3, "{x}");
     assert!(x["cv_rms"].as_f64().unwrap() < 0.3e-3, "{x}");
     assert!(v["elapsed_ms"].as_f64().unwrap() >= 0.0);
     // Between the steps, backward then forward (directions from the order).

@@ -1,6 +1,8 @@
 //! The calibration bench of the rig factory (seed 000, "System
 //! Calibration"): a precision translation stage read by a laser
-//! interferometer, a rotary stage read by a theodolite.
+//! interferometer, a rotary stage read by a theodolite, and the
+//! laser-cross fixture's reading of either ([`VirtualStage::laser_cross`],
+//! its error model in [`super::stage_errors`]).
 //!
 //! # Model
 //!
@@ -13,13 +15,23 @@
 //! instruments: interferometer ±0.5 µm, theodolite ±0.5″, read here as
 //! expanded uncertainties with k = 2 (σ_ref 0.25 µm, 0.25″); stage
 //! repeatability σ_pos 1 µm and 2″.
+//!
+//! The interferometer reports what its fringe counter sees: the optical
+//! path n_air · d_T, d_T the displacement of the warm stage, computed with
+//! the He-Ne vacuum wavelength, and its weather station's environment
+//! ([`ReferenceInstrument::environment`]); the caller corrects it to the
+//! displacement at 20 °C (`pipeline::compensation::air_refraction`), as an
+//! interferometer's software does. The laboratory's air and the stage warm
+//! slowly with the moves ([`super::stage_errors::Laboratory`]).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use super::stage_errors::{Laboratory, StageErrorModel};
 use super::*;
-use crate::devices::{Stage, StageError, StageInfo, StageKind};
+use crate::devices::{EnvironmentReading, Stage, StageError, StageInfo, StageKind};
+use crate::pipeline::compensation::air_refraction::{raw_reading_mm, HENE_VACUUM_WAVELENGTH_UM};
 
 /// Interferometer: ±0.5 µm (k = 2).
 const INTERFEROMETER_SIGMA_MM: f64 = 0.25e-3;
@@ -31,9 +43,13 @@ const TRANSLATION_REPEATABILITY_MM: f64 = 1e-3;
 const ROTARY_REPEATABILITY_DEG: f64 = 2.0 / 3600.0;
 
 #[derive(Debug)]
-struct StageState {
-    commanded: f64,
-    attained: f64,
+pub(super) struct StageState {
+    pub(super) commanded: f64,
+    pub(super) attained: f64,
+    /// Signed length of the last move (commanded).
+    pub(super) last_move: f64,
+    /// Moves made so far (the bench's clock).
+    pub(super) moves: u64,
     rng: ChaCha8Rng,
 }
 
@@ -46,8 +62,28 @@ pub struct VirtualStage {
 }
 
 impl VirtualStage {
-    fn lock(&self) -> MutexGuard<'_, StageState> {
+    pub(super) fn lock(&self) -> MutexGuard<'_, StageState> {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The stage's home, the calibration zero: the middle of its travel
+    /// (the seed's 0–70 mm as −35…+35 mm around it, ±5°).
+    pub fn home(&self) -> f64 {
+        0.5 * (self.info.min + self.info.max)
+    }
+
+    /// The laser-cross fixture's reading of this stage along (translation)
+    /// or about (rotation) fixture axis `axis` (0, 1, 2 = X, Y, Z), relative
+    /// to the home: the attained position plus the measuring system's error
+    /// (smooth systematic ±80 µm / ±40″, a small periodic term, a
+    /// direction-dependent settling term, slow drift, frame noise
+    /// 0.85 µm / 0.6″), one frame per reading. Seeded apart from the stage.
+    pub fn laser_cross(&self, axis: usize, seed: u64) -> Box<dyn ReferenceInstrument> {
+        let model = match self.info.kind {
+            StageKind::TranslationMm => StageErrorModel::translation(axis),
+            StageKind::RotationDeg => StageErrorModel::rotation(axis),
+        };
+        Box::new(super::stage_errors::LaserCrossStageReader::new(self.clone(), model, seed))
     }
 
     /// The reference instrument that reads this stage: a laser
@@ -74,6 +110,7 @@ impl VirtualStage {
             },
             sigma,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            laboratory: Laboratory::new(seed.wrapping_add(1)),
         })
     }
 }
@@ -105,6 +142,8 @@ impl Stage for VirtualStage {
         let error = Normal::new(0.0, repeatability)
             .map(|n| n.sample(&mut s.rng))
             .unwrap_or(0.0);
+        s.last_move = position - s.commanded;
+        s.moves += 1;
         s.commanded = position;
         s.attained = position + error;
         Ok(())
@@ -121,6 +160,7 @@ struct StageReader {
     info: InstrumentInfo,
     sigma: f64,
     rng: ChaCha8Rng,
+    laboratory: Laboratory,
 }
 
 impl ReferenceInstrument for StageReader {
@@ -129,11 +169,21 @@ impl ReferenceInstrument for StageReader {
     }
 
     fn read(&mut self) -> Result<Reading, InstrumentError> {
-        let attained = self.stage.lock().attained;
+        let (attained, moves) = {
+            let s = self.stage.lock();
+            (s.attained, s.moves)
+        };
         let noise = Normal::new(0.0, self.sigma)
             .map(|n| n.sample(&mut self.rng))
             .unwrap_or(0.0);
-        let value = attained + noise;
+        let value = match self.info.kind {
+            // The optical path of the warm stage in the laboratory's air.
+            InstrumentKind::Interferometer => {
+                let env = self.laboratory.at(moves);
+                raw_reading_mm(attained, HENE_VACUUM_WAVELENGTH_UM, &env) + noise
+            }
+            _ => attained + noise,
+        };
         Ok(match self.info.kind {
             InstrumentKind::Theodolite => Reading::AngleDeg {
                 value_deg: value,
@@ -144,6 +194,17 @@ impl ReferenceInstrument for StageReader {
                 sigma_mm: self.sigma,
             },
         })
+    }
+
+    fn environment(&mut self) -> Result<Option<EnvironmentReading>, InstrumentError> {
+        if self.info.kind != InstrumentKind::Interferometer {
+            return Ok(None);
+        }
+        let moves = self.stage.lock().moves;
+        Ok(Some(EnvironmentReading {
+            environment: self.laboratory.sensors_at(moves),
+            vacuum_wavelength_um: HENE_VACUUM_WAVELENGTH_UM,
+        }))
     }
 }
 
@@ -186,6 +247,8 @@ impl VirtualRig {
             state: Arc::new(Mutex::new(StageState {
                 commanded: 0.0,
                 attained: 0.0,
+                last_move: 0.0,
+                moves: 0,
                 rng: ChaCha8Rng::seed_from_u64(self.seed.wrapping_add(METER_SEED_OFFSET + 7)),
             })),
         }
@@ -195,6 +258,16 @@ impl VirtualRig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::pipeline::compensation::air_refraction::corrected_displacement_mm;
+
+    /// An interferometer reading corrected for the environment, as the
+    /// session does.
+    fn corrected(ifm: &mut Box<dyn ReferenceInstrument>) -> f64 {
+        let raw = displacement(ifm.read().unwrap());
+        let env = ifm.environment().unwrap().expect("an interferometer has a weather station");
+        corrected_displacement_mm(raw, env.vacuum_wavelength_um, &env.environment)
+    }
 
     fn displacement(r: Reading) -> f64 {
         match r {
@@ -213,8 +286,11 @@ mod tests {
         // Repeated readings of one stop scatter by the instrument's σ only.
         stage.move_to(35.0).unwrap();
         assert_eq!(stage.commanded_position(), 35.0);
+        // Uncorrected, the air and the warm steel add ~9 µm at 35 mm.
+        let raw = displacement(ifm.read().unwrap());
+        assert!((raw - 35.0 - 9.5e-3).abs() < 2e-3, "raw {raw}");
         let n = 4000;
-        let reads: Vec<f64> = (0..n).map(|_| displacement(ifm.read().unwrap())).collect();
+        let reads: Vec<f64> = (0..n).map(|_| corrected(&mut ifm)).collect();
         let mean = reads.iter().sum::<f64>() / n as f64;
         let sd = (reads.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
         // sd of a sample sd is σ/√(2(n−1)) ≈ 1.1 %: 5 % is > 4 of them.
@@ -226,7 +302,7 @@ mod tests {
         let stops: Vec<f64> = (0..2000)
             .map(|k| {
                 stage.move_to(10.0 + (k % 2) as f64).unwrap();
-                displacement(ifm.read().unwrap()) - (10.0 + (k % 2) as f64)
+                corrected(&mut ifm) - (10.0 + (k % 2) as f64)
             })
             .collect();
         let m = stops.iter().sum::<f64>() / stops.len() as f64;
@@ -252,6 +328,8 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+        // A theodolite needs no environment correction.
+        assert_eq!(theodolite.environment().unwrap(), None);
     }
 
     #[test]
