@@ -68,7 +68,7 @@ fn fit_writes_a_model_that_apply_uses_between_the_calibration_steps() {
     let mut meas = String::from("axis,run,step,measured\n");
     let mut truth = Vec::new();
     for (k, x) in [12.5, -7.5, 3.0, 31.0].iter().enumerate() {
-        let forward = k == 0 || k == 3;
+        let forward = k != 1;
         meas.push_str(&format!("x,1,{},{}\n", k + 1, x + error_mm(*x, forward)));
         truth.push(*x);
     }
