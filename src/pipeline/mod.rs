@@ -18,6 +18,7 @@
 //! | camera | pinhole fx, fy, cx, cy with OpenCV distortion k1, k2, p1, p2, k3 |
 
 pub mod binning;
+pub mod compensation;
 pub mod correction;
 pub mod geometry;
 pub mod handeye;

@@ -52,6 +52,7 @@ mod drilling;
 mod handeye;
 mod image_sources;
 mod stage;
+mod stage_errors;
 pub mod stereo;
 
 pub use drilling::{DrillingDevices, VirtualDrillingCell};
