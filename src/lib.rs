@@ -9,6 +9,7 @@
 //!   the command line;
 //! - [`formats`]: the interchange files of FORMATS.md;
 //! - [`project`]: the session file;
+//! - [`report`]: test and calibration certificates (CSV, signed PDF);
 //! - [`cli`]: the headless subcommands;
 //! - `app` (feature `gui`): the egui/eframe workbench, the only GUI user.
 //!
@@ -21,6 +22,7 @@ pub mod devices;
 pub mod formats;
 pub mod pipeline;
 pub mod project;
+pub mod report;
 pub mod sim;
 pub mod workflows;
 

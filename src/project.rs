@@ -80,6 +80,24 @@ pub enum ProjectError {
     Serialise(String),
 }
 
+/// A stated uncertainty of a reference instrument, as its calibration
+/// certificate gives it: the expanded uncertainty U with its coverage
+/// factor k (so u = U / k, a normal distribution), in `mm` (positions,
+/// displacements) or `deg` (angles).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatedUncertainty {
+    /// The expanded uncertainty U.
+    pub expanded: f64,
+    /// Its unit: `mm` or `deg`.
+    pub unit: String,
+    /// The coverage factor k the certificate states with U.
+    pub coverage_factor: f64,
+    /// Degrees of freedom of u, where the certificate states them (`None`:
+    /// infinite, the usual reading of a certificate's U with k = 2).
+    #[serde(default)]
+    pub dof: Option<f64>,
+}
+
 /// A reference instrument used for the certificate's traceability chain.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct ReferenceInstrument {
@@ -95,6 +113,87 @@ pub struct ReferenceInstrument {
     pub certificate: String,
     /// Its stated uncertainty, as written on its certificate ("±0.5 µm").
     pub uncertainty: String,
+    /// The date its calibration expires (ISO 8601); a certificate of a
+    /// measurement made after it is refused unless overridden.
+    #[serde(default)]
+    pub calibration_due: String,
+    /// The measuring systems whose readings it is the traceable reference
+    /// for, as parts of the name a record gives them ("pose meter" matches
+    /// "virtual pose meter (σ 0.75 µm, 1″)", case-insensitively).
+    #[serde(default)]
+    pub measures: Vec<String>,
+    /// The numeric uncertainties its certificate states (the budget's
+    /// type B contributions).
+    #[serde(default)]
+    pub stated: Vec<StatedUncertainty>,
+    /// The relative length error per kelvin of temperature change it
+    /// leaves uncompensated (1/K), where its certificate states one.
+    #[serde(default)]
+    pub temperature_coefficient_per_k: Option<f64>,
+}
+
+/// The calibration laboratory (ISO/IEC 17025 §7.8.2.1 b).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Laboratory {
+    /// Name.
+    pub name: String,
+    /// Postal address.
+    pub address: String,
+    /// Where the work was done, if not at the address (a customer's site).
+    pub site: String,
+    /// Prefix of its certificate ids ("PL" → `PL-run-1-01`).
+    pub certificate_prefix: String,
+}
+
+/// The environmental conditions during the measurement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Environment {
+    /// Mean air temperature (°C).
+    pub temperature_c: Option<f64>,
+    /// Half-width of its variation during the measurement (K), read as a
+    /// rectangular distribution.
+    pub temperature_variation_k: Option<f64>,
+    /// Relative humidity (%).
+    pub humidity_percent: Option<f64>,
+}
+
+/// What a decision rule tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SpecifiedQuantity {
+    /// The largest pose repeatability RP of an ISO 9283 test (mm).
+    RpMax,
+    /// The largest pose accuracy AP of an ISO 9283 test (mm).
+    ApMax,
+}
+
+/// A specification and the decision rule of the conformity statement
+/// (ISO/IEC 17025 §7.8.6; ILAC-G8): conforming when the value is at most
+/// `limit − guard_band` (a guard band of 0 is simple acceptance).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DecisionRule {
+    /// The quantity specified.
+    pub quantity: SpecifiedQuantity,
+    /// The upper limit (mm).
+    pub limit: f64,
+    /// The guard band subtracted from the limit (mm).
+    pub guard_band: f64,
+    /// Where the specification comes from ("ABB IRB 2600 data sheet").
+    pub source: String,
+}
+
+/// A certificate issued from a record of this project.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IssuedCertificate {
+    /// Its unique id.
+    pub id: String,
+    /// The record it certifies.
+    pub record: String,
+    /// SHA-256 of the record's canonical serialisation (hex).
+    pub record_sha256: String,
+    /// Date of issue (ISO 8601).
+    pub issued_on: String,
+    /// The id of the certificate it replaces, for a reissue.
+    pub replaces: Option<String>,
 }
 
 /// What goes on the test certificate besides the results.
@@ -112,6 +211,27 @@ pub struct CertificateMeta {
     pub reference_instruments: Vec<ReferenceInstrument>,
     /// Free-text notes (environment, load, speed).
     pub notes: String,
+    /// The laboratory.
+    #[serde(default)]
+    pub laboratory: Laboratory,
+    /// The customer's address.
+    #[serde(default)]
+    pub customer_address: String,
+    /// Who authorises the certificate (name and function).
+    #[serde(default)]
+    pub authoriser: String,
+    /// The condition of the item on receipt ("new, no visible damage").
+    #[serde(default)]
+    pub item_condition: String,
+    /// Environmental conditions during the measurement.
+    #[serde(default)]
+    pub environment: Environment,
+    /// The specification and decision rule, where the customer gives one.
+    #[serde(default)]
+    pub decision_rule: Option<DecisionRule>,
+    /// Certificates issued from this project (reissues name what they replace).
+    #[serde(default)]
+    pub issued: Vec<IssuedCertificate>,
 }
 
 /// Where measurements come from.
@@ -413,6 +533,8 @@ mod tests {
                     speed_mm_s: 1000.0,
                     load_kg: 12.0,
                     virtual_rig_seed: Some(42),
+                    mounting: Some("floor".into()),
+                    warm_up: None,
                 }),
                 commanded: vec![CommandedPose {
                     label: "P1".into(),

@@ -11,6 +11,8 @@
 //! - `workflows` never imports `app` or `cli`;
 //! - `app` never imports `cli`; nor does `formats` (it holds every file
 //!   reader and writer; `cli` and `app` only call it);
+//! - `report` (certificates) imports only `pipeline`, `project`, `formats`
+//!   and itself; `cli`, `app` and `workflows` may use it;
 //! - outside `sim/`, non-test code names no sim module but the rig factory
 //!   `sim::rig`;
 //! - the GUI crates appear only in `app` (and `main.rs`).
@@ -323,6 +325,7 @@ fn violations(root: &Path) -> Vec<String> {
             "sim" => !matches!(to, "sim" | "pipeline" | "devices"),
             "workflows" => matches!(to, "app" | "cli"),
             "app" | "formats" => to == "cli",
+            "report" => !matches!(to, "report" | "pipeline" | "project" | "formats"),
             _ => false,
         };
         let names_sim_type = from != "sim"
@@ -454,6 +457,10 @@ fn a_planted_violation_of_each_rule_is_found() {
         ("sim/x.rs", "use egui::Color32;"),
         ("workflows/x.rs", "fn f(ui: &mut egui::Ui) {}"),
         ("pipeline/x.rs", "use rfd::FileDialog;"),
+        ("report/x.rs", "use crate::sim::rig::VirtualRig;"),
+        ("report/pdf/x.rs", "use crate::cli::CliError;"),
+        ("report/x.rs", "use crate::workflows::job::JobContext;"),
+        ("report/x.rs", "fn f() { crate::app::Tab::default(); }"),
     ];
     for (path, text) in cases {
         let found = planted(path, text);
@@ -499,6 +506,13 @@ fn allowed_paths_are_not_reported() {
             "workflows/x.rs",
             "#[cfg(test)]\nmod tests {\n    use crate::sim::robot::virtual_robot::VirtualRobot;\n}",
         ),
+        (
+            "report/x.rs",
+            "use crate::pipeline::iso9283::repeatability;\nuse crate::project::Project;\nuse crate::formats::csv_table::CsvTable;\nuse super::model::Certificate;",
+        ),
+        ("cli/x.rs", "use crate::report::build_certificate;"),
+        ("workflows/x.rs", "use crate::report::pdf::write_pdf;"),
+        ("app/x.rs", "use crate::report::preview::render_page_png;"),
     ];
     for (path, text) in cases {
         let found = planted(path, text);

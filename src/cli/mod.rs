@@ -5,6 +5,7 @@
 //! stderr naming the file and the place), 1 any other failure.
 
 pub mod calibrate_camera;
+pub mod certificate;
 pub mod cross;
 pub mod handeye;
 pub mod handeye_capture;
@@ -134,6 +135,14 @@ pub enum Command {
     /// calibration, matched and triangulated targets with σ and the
     /// bias-corrected points (README "stereo-capture").
     StereoCapture(stereo_capture::StereoCaptureArgs),
+    /// Write the signed PDF (and CSV) certificate of a record (FORMATS.md
+    /// "Test certificates").
+    Certificate(certificate::CertificateArgs),
+    /// Check a certificate PDF against its project: signature, rendering,
+    /// record hash.
+    VerifyCertificate(certificate::VerifyCertificateArgs),
+    /// Make a new laboratory signing key (Ed25519) for certificates.
+    CertificateKey(certificate::CertificateKeyArgs),
 }
 
 /// Reads an input file as text ([`crate::formats::read_text`]); a missing or
@@ -174,6 +183,9 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::HandeyeCapture(args) => handeye_capture::run(args),
+        Command::Certificate(args) => certificate::run(args),
+        Command::VerifyCertificate(args) => certificate::run_verify(args),
+        Command::CertificateKey(args) => certificate::run_key(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }

@@ -100,6 +100,15 @@ pub struct Iso9283Conditions {
     pub load_kg: f64,
     /// Seed of the virtual rig, where the run was made on it.
     pub virtual_rig_seed: Option<u64>,
+    /// How the robot and the measuring system were mounted (ISO 9283
+    /// §6.1); `None` where the session does not know (a real rig: the
+    /// operator enters it), and a certificate is refused until it is.
+    #[serde(default)]
+    pub mounting: Option<String>,
+    /// The warm-up before the first measured move (ISO 9283 §6.3), as the
+    /// session did it ("none"); `None` where not known.
+    #[serde(default)]
+    pub warm_up: Option<String>,
 }
 
 /// The ISO 9283 results of one point.

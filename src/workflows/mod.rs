@@ -25,8 +25,10 @@
 //! - [`screen_calibration`]: the laser-cross screens' maps from dot-grid
 //!   images;
 //! - [`cross_measurement`]: the laser cross in one image;
-//! - [`target_measurement`]: circular targets in one image.
+//! - [`target_measurement`]: circular targets in one image;
+//! - [`certificate_export`]: a record's signed certificate (PDF, CSV).
 
+pub mod certificate_export;
 pub mod cross_measurement;
 pub mod handeye_capture;
 pub mod job;

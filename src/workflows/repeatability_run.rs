@@ -366,6 +366,13 @@ pub fn new_run_record(
             speed_mm_s: plan.speed_mm_s,
             load_kg: plan.load_kg,
             virtual_rig_seed,
+            // The virtual robot stands on a rigid, ideal base: the only
+            // mounting it has. A real rig's mounting is the operator's to
+            // enter; the session cannot know it.
+            mounting: virtual_rig_seed
+                .map(|_| "virtual rig: robot on a rigid base, measuring frame fixed".to_string()),
+            // The session moves to P1 at once: no warm-up cycles.
+            warm_up: Some("none (the first measured move is the first move)".to_string()),
         }),
         commanded: plan
             .points
