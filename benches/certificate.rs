@@ -6,7 +6,9 @@ use std::path::Path;
 use criterion::{criterion_group, criterion_main, Criterion};
 use ed25519_dalek::SigningKey;
 use poselab::project::Project;
-use poselab::report::{build_certificate, csv::to_csv, pdf::write_pdf, signing::sign, CertificateRequest};
+use poselab::report::{
+    build_certificate, csv::to_csv, pdf::write_pdf, signing::sign, CertificateRequest,
+};
 
 fn certificate(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/certificate_project.ron");

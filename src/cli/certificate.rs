@@ -104,11 +104,19 @@ pub fn run(args: &CertificateArgs) -> Result<(), CliError> {
         pdf: args.pdf.clone(),
         csv: args.csv.clone(),
     };
-    let issued = issue_certificate(&JobContext::foreground(), &args.project, &request, &key, &targets)
-        .map_err(|e| match e {
-            ExportError::Certificate(e) => CliError::bad_input(format!("{}: {e}", args.project.display())),
-            ExportError::Job(e) => CliError::failure(e),
-        })?;
+    let issued = issue_certificate(
+        &JobContext::foreground(),
+        &args.project,
+        &request,
+        &key,
+        &targets,
+    )
+    .map_err(|e| match e {
+        ExportError::Certificate(e) => {
+            CliError::bad_input(format!("{}: {e}", args.project.display()))
+        }
+        ExportError::Job(e) => CliError::failure(e),
+    })?;
     let c = &issued.signed.certificate;
     let replaces = c
         .replaces
@@ -133,7 +141,10 @@ pub fn run(args: &CertificateArgs) -> Result<(), CliError> {
 /// Runs `poselab verify-certificate`.
 pub fn run_verify(args: &VerifyCertificateArgs) -> Result<(), CliError> {
     let pdf = std::fs::read(&args.pdf).map_err(|e| {
-        CliError::bad_input(format!("cannot read the certificate ({e}): {}", args.pdf.display()))
+        CliError::bad_input(format!(
+            "cannot read the certificate ({e}): {}",
+            args.pdf.display()
+        ))
     })?;
     let project = Project::load(&args.project).map_err(CliError::bad_input)?;
     match verify_certificate(&pdf, &project, args.fingerprint.as_deref()) {
@@ -144,8 +155,13 @@ pub fn run_verify(args: &VerifyCertificateArgs) -> Result<(), CliError> {
             );
             Ok(())
         }
-        Err(ReportError::Pdf(m)) => Err(CliError::bad_input(format!("{}: {m}", args.pdf.display()))),
-        Err(e) => Err(CliError::failure(format!("FAILED: {}: {e}", args.pdf.display()))),
+        Err(ReportError::Pdf(m)) => {
+            Err(CliError::bad_input(format!("{}: {m}", args.pdf.display())))
+        }
+        Err(e) => Err(CliError::failure(format!(
+            "FAILED: {}: {e}",
+            args.pdf.display()
+        ))),
     }
 }
 

@@ -14,8 +14,10 @@ use crate::project::{CertificateMeta, Project, RecordKind, RecordRef, SpecifiedQ
 
 use super::canonical::record_sha256;
 use super::metadata::{instruments_for, iso_date, missing_fields, UsedInstrument};
-use super::model::{Align, Certificate, Column, Content, Field, Section, Table, CERTIFICATE_MODEL_VERSION};
-use super::uncertainty::{Budget, Distribution, Evaluation, Input};
+use super::model::{
+    Align, Certificate, Column, Content, Field, Section, Table, CERTIFICATE_MODEL_VERSION,
+};
+use super::uncertainty::Budget;
 use super::{handeye_certificate, iso9283_certificate, ReportError};
 
 /// What the issuer decides besides the project: the record, the date of
@@ -31,24 +33,6 @@ pub struct CertificateRequest {
     pub allow_expired_instruments: bool,
 }
 
-/// What a kind's builder returns: its sections, rows and budgets.
-pub(super) struct KindContent {
-    /// "Calibration certificate" or "Test certificate".
-    pub title: &'static str,
-    /// The item and method lines of the header.
-    pub item: Vec<Field>,
-    /// Sections, in order.
-    pub sections: Vec<Section>,
-    /// The rows of the CSV.
-    pub results: Vec<super::model::ResultRow>,
-    /// The budgets.
-    pub budgets: Vec<Budget>,
-    /// Deviations found by the kind's builder.
-    pub deviations: Vec<String>,
-    /// The largest RP and AP with their budgets, for a decision rule.
-    pub specified: Vec<(SpecifiedQuantity, f64, f64)>,
-}
-
 /// The next certificate id for `record_id` and the id it replaces, if the
 /// record was certified before: `PREFIX-RECORD-NN`, NN counting the
 /// record's certificates.
@@ -57,7 +41,11 @@ pub fn next_certificate_id(meta: &CertificateMeta, record_id: &str) -> (String, 
         "" => "PL",
         p => p,
     };
-    let earlier: Vec<_> = meta.issued.iter().filter(|c| c.record == record_id).collect();
+    let earlier: Vec<_> = meta
+        .issued
+        .iter()
+        .filter(|c| c.record == record_id)
+        .collect();
     (
         format!("{prefix}-{record_id}-{:02}", earlier.len() + 1),
         earlier.last().map(|c| c.id.clone()),
@@ -98,7 +86,10 @@ pub fn build_certificate(
                 return Err(ReportError::NoResults(id.clone()));
             }
             let system = run.conditions.as_ref().map(|c| c.measuring_system.clone());
-            (iso_date(&run.started, &format!("record {id}: started"))?, system)
+            (
+                iso_date(&run.started, &format!("record {id}: started"))?,
+                system,
+            )
         }
         RecordRef::Calibration(cal) => {
             if cal.kind != RecordKind::HandEyeCalibration {
@@ -141,7 +132,10 @@ pub fn build_certificate(
     let mut header = vec![
         Field::new("Laboratory", format!("{}, {}", lab.name, lab.address)),
         Field::new("Place of measurement", lab.site.clone()),
-        Field::new("Customer", format!("{}, {}", meta.customer, meta.customer_address)),
+        Field::new(
+            "Customer",
+            format!("{}, {}", meta.customer, meta.customer_address),
+        ),
     ];
     header.extend(content.item.drain(..));
     header.extend([
@@ -152,7 +146,10 @@ pub fn build_certificate(
         Field::new("Operator", meta.operator.clone()),
     ]);
     if let Some(r) = &replaces {
-        header.push(Field::new("Replaces", format!("certificate {r}, which is withdrawn")));
+        header.push(Field::new(
+            "Replaces",
+            format!("certificate {r}, which is withdrawn"),
+        ));
     }
 
     let mut sections = content.sections;
@@ -169,7 +166,7 @@ pub fn build_certificate(
         record_sha256: record_sha256(record)?,
         measured_on,
         issued_on,
-        producer: format!("poselab {}", crate::VERSION),
+        producer: format!("poselab {}", env!("CARGO_PKG_VERSION")),
         header,
         sections,
         results: content.results,
@@ -192,40 +189,6 @@ fn unsupported(kind: RecordKind, id: &str) -> ReportError {
         "record {id} is a {}: certificates are written for ISO 9283 pose tests and hand-eye calibrations",
         kind.label()
     ))
-}
-
-/// The type B inputs of the reference instruments for a quantity in
-/// `unit` (`mm` or `deg`): u = U/k from each stated uncertainty in that
-/// unit, sensitivity 1. An instrument stating none in the unit is refused.
-pub(super) fn instrument_inputs(
-    instruments: &[UsedInstrument],
-    unit: &str,
-) -> Result<Vec<Input>, ReportError> {
-    let mut inputs = Vec::new();
-    for used in instruments {
-        let stated: Vec<_> = used.instrument.stated.iter().filter(|s| s.unit == unit).collect();
-        if stated.is_empty() {
-            return Err(ReportError::Metadata(vec![format!(
-                "certificate.reference_instruments[{}].stated (an uncertainty in {unit})",
-                used.index
-            )]));
-        }
-        for s in stated {
-            inputs.push(Input {
-                source: format!(
-                    "{} {}, certificate {} (U = {} {unit}, k = {})",
-                    used.instrument.kind, used.instrument.serial, used.instrument.certificate, s.expanded, s.coverage_factor
-                ),
-                evaluation: Evaluation::B,
-                distribution: Distribution::Normal { k: s.coverage_factor },
-                quoted: s.expanded,
-                unit: unit.to_string(),
-                sensitivity: 1.0,
-                dof: s.dof,
-            });
-        }
-    }
-    Ok(inputs)
 }
 
 fn traceability_section(instruments: &[UsedInstrument]) -> Section {
@@ -359,14 +322,182 @@ fn conformity_statement(
         }
     };
     let acceptance = rule.limit - rule.guard_band;
-    let verdict = if value <= acceptance { "conforms" } else { "does not conform" };
+    let verdict = if value <= acceptance {
+        "conforms"
+    } else {
+        "does not conform"
+    };
     let how = if rule.guard_band == 0.0 {
         "simple acceptance (ILAC-G8), guard band 0 mm".to_string()
     } else {
-        format!("guarded acceptance (ILAC-G8), guard band {} mm", rule.guard_band)
+        format!(
+            "guarded acceptance (ILAC-G8), guard band {} mm",
+            rule.guard_band
+        )
     };
     Some(format!(
         "{name} = {value:.4} mm (U = {u:.4} mm) {verdict} to the specification ≤ {} mm ({}); decision rule: {how}, acceptance limit {acceptance:.4} mm.",
         rule.limit, rule.source
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::project::RecordKind;
+    use crate::report::test_support::{request, sample_project, SIGMA_MM};
+
+    #[test]
+    fn an_iso_certificate_states_every_value_with_a_budget_that_adds_up() {
+        let cert = build_certificate(&sample_project(), &request("run-1")).unwrap();
+        assert_eq!(cert.id, "PLT-run-1-01");
+        assert_eq!(cert.replaces, None);
+        assert_eq!(cert.measured_on, "2026-12-02");
+        assert_eq!(cert.results.len(), 5 * 9 + 1);
+        assert_eq!(cert.budgets.len(), 5 * 5);
+        for r in cert.results.iter().filter(|r| r.quantity == "AP") {
+            // Offset (0.03, −0.04, 0) mm: AP = 0.05 mm; the barycentre's σ is
+            // 0.008/√30 = 0.0015 mm per axis, so 4σ ≈ 0.006 mm.
+            assert!((r.value - 0.05).abs() < 0.006, "{} AP {}", r.item, r.value);
+        }
+        for r in cert.results.iter().filter(|r| r.quantity == "RP") {
+            // RP → 3.616 σ for an isotropic normal scatter.
+            assert!(
+                (r.value - 3.616 * SIGMA_MM).abs() < 0.008,
+                "{} RP {}",
+                r.item,
+                r.value
+            );
+        }
+        for b in &cert.budgets {
+            let uc = b
+                .contributions
+                .iter()
+                .map(|c| c.contribution.powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!((b.combined - uc).abs() < 1e-15);
+            assert!((b.expanded - b.coverage_factor * uc).abs() < 1e-15);
+            assert!(
+                b.coverage_factor >= 2.0 && b.coverage_factor < 2.1,
+                "{} k {}",
+                b.quantity,
+                b.coverage_factor
+            );
+        }
+        // AP: scatter (type A, ν = 29), the pose meter (U/k = 0.00075 mm) and
+        // temperature (1e-6/K × L × 0.5 K, rectangular).
+        let ap = &cert.budgets[0];
+        assert_eq!(ap.quantity, "AP of P1");
+        assert_eq!(ap.contributions.len(), 3);
+        assert!((ap.contributions[1].standard_uncertainty - 0.00075).abs() < 1e-15);
+        let l = (1000f64.powi(2) + 200f64.powi(2) + 900f64.powi(2)).sqrt();
+        assert!(
+            (ap.contributions[2].standard_uncertainty - 1e-6 * l * 0.5 / 3f64.sqrt()).abs() < 1e-12
+        );
+        let ua = ap.contributions[0].contribution;
+        let nu = ap.effective_dof.unwrap();
+        assert!(
+            (nu - 29.0 * (ap.combined / ua).powi(4)).abs() < 1e-6 * nu,
+            "ν_eff {nu}"
+        );
+        let rp_row = cert.results.iter().find(|r| r.quantity == "RP").unwrap();
+        assert_eq!(rp_row.expanded, Some(cert.budgets[1].expanded));
+        assert!(cert
+            .conformity
+            .as_deref()
+            .unwrap()
+            .contains("conforms to the specification ≤ 0.04 mm"));
+        assert_eq!(cert.record_sha256.len(), 64);
+    }
+
+    #[test]
+    fn a_handeye_certificate_states_x_and_y_with_their_uncertainty() {
+        let cert = build_certificate(&sample_project(), &request("cal-1")).unwrap();
+        assert_eq!(cert.title, "Calibration certificate");
+        assert_eq!(cert.results.len(), 2 * 10 + 3);
+        let tx = &cert.results[0];
+        assert_eq!(
+            (tx.item.as_str(), tx.quantity.as_str(), tx.value),
+            ("X flange_from_target", "tx", 10.0)
+        );
+        // u_c = √(0.004² + 0.00075²); ν = 6·40 − 12 = 228 for the solver term.
+        let b = &cert.budgets[0];
+        let uc = (0.004f64.powi(2) + 0.00075f64.powi(2)).sqrt();
+        assert!((b.combined - uc).abs() < 1e-15);
+        assert!((b.effective_dof.unwrap() - 228.0 * (uc / 0.004).powi(4)).abs() < 1e-6);
+        assert_eq!(tx.expanded, Some(b.expanded));
+    }
+
+    #[test]
+    fn what_the_certificate_cannot_state_is_refused_with_its_field() {
+        let mut p = sample_project();
+        p.runs[0].results = None;
+        assert_eq!(
+            build_certificate(&p, &request("run-1")),
+            Err(ReportError::NoResults("run-1".into()))
+        );
+
+        let mut p = sample_project();
+        p.runs[0].conditions.as_mut().unwrap().mounting = None;
+        p.certificate.customer.clear();
+        match build_certificate(&p, &request("run-1")) {
+            Err(ReportError::Metadata(f)) => assert_eq!(
+                f,
+                vec![
+                    "certificate.customer".to_string(),
+                    "runs[run-1].conditions.mounting".to_string()
+                ]
+            ),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            missing_for_record(&sample_project(), "run-1"),
+            Vec::<String>::new()
+        );
+
+        let mut p = sample_project();
+        p.runs[0].results.as_mut().unwrap().points[2].rp_mm += 0.001;
+        assert!(matches!(
+            build_certificate(&p, &request("run-1")),
+            Err(ReportError::Record(m)) if m.contains("do not follow from its samples")
+        ));
+
+        let mut p = sample_project();
+        p.calibrations[0].kind = RecordKind::StereoCalibration;
+        assert!(matches!(
+            build_certificate(&p, &request("cal-1")),
+            Err(ReportError::Record(_))
+        ));
+        let mut p = sample_project();
+        if let Some(crate::project::CalibrationResult::HandEye(h)) = &mut p.calibrations[0].result {
+            h.meas_from_base.sigma_deg = None;
+        }
+        assert!(matches!(
+            build_certificate(&p, &request("cal-1")),
+            Err(ReportError::Metadata(f)) if f == vec!["calibrations[cal-1].result.meas_from_base.sigma_deg".to_string()]
+        ));
+        assert!(matches!(
+            build_certificate(&sample_project(), &request("run-7")),
+            Err(ReportError::Record(_))
+        ));
+    }
+
+    #[test]
+    fn a_reissue_names_the_certificate_it_replaces() {
+        let mut p = sample_project();
+        p.certificate
+            .issued
+            .push(crate::project::IssuedCertificate {
+                id: "PLT-run-1-01".into(),
+                record: "run-1".into(),
+                record_sha256: String::new(),
+                issued_on: "2026-12-09".into(),
+                replaces: None,
+            });
+        let cert = build_certificate(&p, &request("run-1")).unwrap();
+        assert_eq!(cert.id, "PLT-run-1-02");
+        assert_eq!(cert.replaces.as_deref(), Some("PLT-run-1-01"));
+        assert!(cert.header.iter().any(|f| f.label == "Replaces"));
+    }
 }

@@ -66,9 +66,10 @@ fn to_json<T: Serialize>(value: &T) -> Result<Vec<u8>, ReportError> {
 fn contains_null_number(record: RecordRef<'_>) -> bool {
     match record {
         RecordRef::Run(r) => {
-            let samples = r.samples.iter().flat_map(|s| {
-                [s.x_mm, s.y_mm, s.z_mm, s.a_deg, s.b_deg, s.c_deg, s.t_s]
-            });
+            let samples = r
+                .samples
+                .iter()
+                .flat_map(|s| [s.x_mm, s.y_mm, s.z_mm, s.a_deg, s.b_deg, s.c_deg, s.t_s]);
             let commanded = r
                 .commanded
                 .iter()
@@ -81,7 +82,13 @@ fn contains_null_number(record: RecordRef<'_>) -> bool {
                 res.points
                     .iter()
                     .flat_map(|p| {
-                        [p.rp_mm, p.rpa_deg, p.rpb_deg, p.rpc_deg, p.ap_mm.unwrap_or(0.0)]
+                        [
+                            p.rp_mm,
+                            p.rpa_deg,
+                            p.rpb_deg,
+                            p.rpc_deg,
+                            p.ap_mm.unwrap_or(0.0),
+                        ]
                     })
                     .chain([res.rp_max_mm])
             });
@@ -142,10 +149,22 @@ mod tests {
         let r = run();
         let bytes = canonical_record_bytes(RecordRef::Run(&r)).unwrap();
         let text = String::from_utf8(bytes.clone()).unwrap();
-        assert!(text.starts_with("{\"id\":\"run-1\",\"name\":\"ISO\",\"kind\":\"Iso9283PoseTest\""), "{text}");
-        assert!(text.contains("\"y_mm\":0.30000000000000004"), "shortest round trip: {text}");
-        assert!(!text.contains(' ') || text.contains("\"name\""), "no whitespace added");
-        assert_eq!(record_sha256(RecordRef::Run(&r)).unwrap(), sha256_hex(&bytes));
+        assert!(
+            text.starts_with("{\"id\":\"run-1\",\"name\":\"ISO\",\"kind\":\"Iso9283PoseTest\""),
+            "{text}"
+        );
+        assert!(
+            text.contains("\"y_mm\":0.30000000000000004"),
+            "shortest round trip: {text}"
+        );
+        assert!(
+            !text.contains(' ') || text.contains("\"name\""),
+            "no whitespace added"
+        );
+        assert_eq!(
+            record_sha256(RecordRef::Run(&r)).unwrap(),
+            sha256_hex(&bytes)
+        );
     }
 
     #[test]

@@ -188,7 +188,9 @@ fn scatter_shapes(chart: &ScatterChart, width: f32, height: f32) -> Vec<Shape> {
     let n = chart.panels.len().max(1);
     let caption = 12.0;
     let label = 12.0;
-    let side = ((width / n as f32) - 6.0).min(height - caption - label).max(10.0);
+    let side = ((width / n as f32) - 6.0)
+        .min(height - caption - label)
+        .max(10.0);
     let half_range_um = chart
         .panels
         .iter()
@@ -260,7 +262,10 @@ fn scatter_shapes(chart: &ScatterChart, width: f32, height: f32) -> Vec<Shape> {
         for d in &panel.deviations_um {
             out.push(Shape::Dot {
                 // y up in the measuring frame, down on the page.
-                centre: [centre[0] + d[0] as f32 * scale, centre[1] - d[1] as f32 * scale],
+                centre: [
+                    centre[0] + d[0] as f32 * scale,
+                    centre[1] - d[1] as f32 * scale,
+                ],
                 radius: 0.9,
                 color: ACCENT,
             });
@@ -426,8 +431,14 @@ mod tests {
         // The largest RP (24 µm) has a radius of 1/1.1 of the half panel.
         let (c, r) = circles[4];
         let panel_half = c[0] - (4.0 * width / 5.0 + 3.0);
-        assert!((r / panel_half - 1.0 / 1.1).abs() < 1e-4, "{r} {panel_half}");
-        let dots = shapes.iter().filter(|s| matches!(s, Shape::Dot { .. })).count();
+        assert!(
+            (r / panel_half - 1.0 / 1.1).abs() < 1e-4,
+            "{r} {panel_half}"
+        );
+        let dots = shapes
+            .iter()
+            .filter(|s| matches!(s, Shape::Dot { .. }))
+            .count();
         assert_eq!(dots, 15);
     }
 
@@ -437,8 +448,16 @@ mod tests {
             title: "RP".into(),
             unit: "mm".into(),
             bars: vec![
-                Bar { label: "P1".into(), value: 0.02, expanded: Some(0.002) },
-                Bar { label: "P2".into(), value: 0.01, expanded: None },
+                Bar {
+                    label: "P1".into(),
+                    value: 0.02,
+                    expanded: Some(0.002),
+                },
+                Bar {
+                    label: "P2".into(),
+                    value: 0.01,
+                    expanded: None,
+                },
             ],
             limit: Some(0.04),
         });
@@ -451,6 +470,9 @@ mod tests {
             })
             .collect();
         assert_eq!(rects.len(), 2);
-        assert!((rects[0] / rects[1] - 2.0).abs() < 1e-4, "heights {rects:?}");
+        assert!(
+            (rects[0] / rects[1] - 2.0).abs() < 1e-4,
+            "heights {rects:?}"
+        );
     }
 }

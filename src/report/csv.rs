@@ -14,7 +14,8 @@
 use super::model::{Certificate, ResultRow};
 
 /// The CSV header.
-pub const CSV_HEADER: &str = "section,item,quantity,value,unit,expanded_uncertainty,coverage_factor";
+pub const CSV_HEADER: &str =
+    "section,item,quantity,value,unit,expanded_uncertainty,coverage_factor";
 
 /// The CSV text of a certificate's results.
 pub fn to_csv(certificate: &Certificate) -> String {
@@ -76,8 +77,14 @@ mod tests {
         for (row, r) in table.rows.iter().zip(&cert.results) {
             assert_eq!(table.text(row, "item").unwrap(), r.item);
             assert_eq!(table.text(row, "value").unwrap(), r.value_text());
-            assert_eq!(table.text(row, "expanded_uncertainty").unwrap(), r.expanded_text());
-            assert_eq!(table.text(row, "coverage_factor").unwrap(), r.coverage_factor_text());
+            assert_eq!(
+                table.text(row, "expanded_uncertainty").unwrap(),
+                r.expanded_text()
+            );
+            assert_eq!(
+                table.text(row, "coverage_factor").unwrap(),
+                r.coverage_factor_text()
+            );
         }
         assert!(text.starts_with(CSV_HEADER));
     }

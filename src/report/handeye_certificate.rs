@@ -20,7 +20,7 @@
 
 use crate::project::{CalibrationRecord, CalibrationResult, PoseResult};
 
-use super::build::{instrument_inputs, KindContent};
+use super::content::{instrument_inputs, KindContent};
 use super::metadata::UsedInstrument;
 use super::model::{Align, Column, Content, Field, ResultRow, Section, Table};
 use super::uncertainty::{combine, Distribution, Evaluation, Input};
@@ -42,7 +42,10 @@ pub fn missing_in_calibration(cal: &CalibrationRecord) -> Vec<String> {
         missing.push(format!("{path}.settings.\"measuring system\""));
     }
     if let Some(CalibrationResult::HandEye(h)) = &cal.result {
-        for (pose, name) in [(&h.flange_from_target, "flange_from_target"), (&h.meas_from_base, "meas_from_base")] {
+        for (pose, name) in [
+            (&h.flange_from_target, "flange_from_target"),
+            (&h.meas_from_base, "meas_from_base"),
+        ] {
             if pose.sigma_mm.is_none() {
                 missing.push(format!("{path}.result.{name}.sigma_mm"));
             }
@@ -79,23 +82,50 @@ pub(super) fn build(
         (&h.meas_from_base, "Y meas_from_base"),
     ] {
         let missing = |what: &str| {
-            ReportError::Metadata(vec![format!("calibrations[{}].result.{item}.{what}", cal.id)])
+            ReportError::Metadata(vec![format!(
+                "calibrations[{}].result.{item}.{what}",
+                cal.id
+            )])
         };
         let sigma_mm = pose.sigma_mm.ok_or_else(|| missing("sigma_mm"))?;
         let sigma_deg = pose.sigma_deg.ok_or_else(|| missing("sigma_deg"))?;
         for (axis, name) in ["x", "y", "z"].iter().enumerate() {
             let mut inputs = vec![solver_input(sigma_mm[axis], "mm", h.stations, dof)];
             inputs.extend(mm_inputs.iter().cloned());
-            let b = combine(&format!("t{name} of {item}"), pose.translation_mm[axis], "mm", inputs)?;
-            results.push(result_row(item, &format!("t{name}"), pose.translation_mm[axis], "mm", 4, Some(&b)));
+            let b = combine(
+                &format!("t{name} of {item}"),
+                pose.translation_mm[axis],
+                "mm",
+                inputs,
+            )?;
+            results.push(result_row(
+                item,
+                &format!("t{name}"),
+                pose.translation_mm[axis],
+                "mm",
+                4,
+                Some(&b),
+            ));
             budgets.push(b);
         }
         results.extend(quaternion_rows(item, pose));
         for (axis, name) in ["x", "y", "z"].iter().enumerate() {
             let mut inputs = vec![solver_input(sigma_deg[axis], "deg", h.stations, dof)];
             inputs.extend(deg_inputs.iter().cloned());
-            let b = combine(&format!("rotation about {name} of {item}"), 0.0, "deg", inputs)?;
-            results.push(result_row(item, &format!("rotation about {name}"), 0.0, "deg", 5, Some(&b)));
+            let b = combine(
+                &format!("rotation about {name} of {item}"),
+                0.0,
+                "deg",
+                inputs,
+            )?;
+            results.push(result_row(
+                item,
+                &format!("rotation about {name}"),
+                0.0,
+                "deg",
+                5,
+                Some(&b),
+            ));
             budgets.push(b);
         }
     }
@@ -125,7 +155,11 @@ pub(super) fn build(
             r.coverage_factor_text(),
         ]);
     }
-    let settings: Vec<Field> = cal.settings.iter().map(|(k, v)| Field::new(k.clone(), v.clone())).collect();
+    let settings: Vec<Field> = cal
+        .settings
+        .iter()
+        .map(|(k, v)| Field::new(k.clone(), v.clone()))
+        .collect();
     let sections = vec![
         Section {
             title: "Calibration settings".into(),
@@ -155,7 +189,13 @@ pub(super) fn build(
         item: vec![
             Field::new("Item", format!("hand-eye calibration of {}", cal.name)),
             Field::new("Measuring system", system),
-            Field::new("Method", format!("AX = YB, solver {}, {} stations (seed 001 §2.3)", h.method, h.stations)),
+            Field::new(
+                "Method",
+                format!(
+                    "AX = YB, solver {}, {} stations (seed 001 §2.3)",
+                    h.method, h.stations
+                ),
+            ),
         ],
         sections,
         results,

@@ -39,8 +39,8 @@ use crate::pipeline::iso9283::{
 };
 use crate::project::{CertificateMeta, MeasurementRun, SpecifiedQuantity};
 
-use super::build::{instrument_inputs, KindContent};
 use super::charts::{Bar, BarChart, Chart, ScatterChart, ScatterPanel};
+use super::content::{instrument_inputs, KindContent};
 use super::metadata::UsedInstrument;
 use super::model::{Align, Column, Content, Field, ResultRow, Section, Table};
 use super::uncertainty::{combine, Budget, Distribution, Evaluation, Input};
@@ -96,14 +96,25 @@ fn samples_by_point(run: &MeasurementRun) -> Vec<PointSamples> {
         .collect()
 }
 
-fn row(section: &str, item: &str, quantity: &str, value: f64, unit: &str, budget: Option<&Budget>) -> ResultRow {
+fn row(
+    section: &str,
+    item: &str,
+    quantity: &str,
+    value: f64,
+    unit: &str,
+    budget: Option<&Budget>,
+) -> ResultRow {
     ResultRow {
         section: section.to_string(),
         item: item.to_string(),
         quantity: quantity.to_string(),
         value,
         unit: unit.to_string(),
-        decimals: if unit == "deg" { DEG_DECIMALS } else { MM_DECIMALS },
+        decimals: if unit == "deg" {
+            DEG_DECIMALS
+        } else {
+            MM_DECIMALS
+        },
         expanded: budget.map(|b| b.expanded),
         coverage_factor: budget.map(|b| b.coverage_factor),
     }
@@ -128,14 +139,17 @@ pub(super) fn build(
     instruments: &[UsedInstrument],
 ) -> Result<KindContent, ReportError> {
     let id = &run.id;
-    let stored = run.results.as_ref().ok_or_else(|| ReportError::NoResults(id.clone()))?;
+    let stored = run
+        .results
+        .as_ref()
+        .ok_or_else(|| ReportError::NoResults(id.clone()))?;
     let conditions = run
         .conditions
         .as_ref()
         .ok_or_else(|| ReportError::Metadata(vec![format!("runs[{id}].conditions")]))?;
     let points = samples_by_point(run);
-    let report = repeatability(&points)
-        .map_err(|e| ReportError::Record(format!("record {id}: {e}")))?;
+    let report =
+        repeatability(&points).map_err(|e| ReportError::Record(format!("record {id}: {e}")))?;
     let mm_inputs = instrument_inputs(instruments, "mm")?;
     let deg_inputs = instrument_inputs(instruments, "deg")?;
     let variation_k = meta.environment.temperature_variation_k.unwrap_or(0.0);
@@ -149,16 +163,26 @@ pub(super) fn build(
     let mut bars = Vec::new();
     let mut ap_max: Option<(f64, f64)> = None;
     let mut rp_max: Option<(f64, f64)> = None;
-    for instrument in instruments.iter().filter(|u| u.instrument.temperature_coefficient_per_k.is_none()) {
+    for instrument in instruments
+        .iter()
+        .filter(|u| u.instrument.temperature_coefficient_per_k.is_none())
+    {
         deviations.push(format!(
             "Temperature: reference instrument {} states no temperature coefficient; its thermal contribution is not in the budgets.",
             instrument.instrument.serial
         ));
     }
     for (p, r) in points.iter().zip(&report.points) {
-        let stored_point = stored.points.iter().find(|s| s.point == p.point).ok_or_else(|| {
-            ReportError::Record(format!("record {id}: the stored results have no {}", p.point))
-        })?;
+        let stored_point = stored
+            .points
+            .iter()
+            .find(|s| s.point == p.point)
+            .ok_or_else(|| {
+                ReportError::Record(format!(
+                    "record {id}: the stored results have no {}",
+                    p.point
+                ))
+            })?;
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs());
         if !(close(stored_point.rp_mm, r.rp_mm)
             && close(stored_point.rpa_deg, r.rp_abc_deg.x)
@@ -170,15 +194,27 @@ pub(super) fn build(
                 p.point, stored_point.rp_mm, r.rp_mm
             )));
         }
-        let commanded = run.commanded.iter().find(|c| c.label == p.point).ok_or_else(|| {
-            ReportError::Metadata(vec![format!("runs[{id}].commanded ({} has no commanded pose)", p.point)])
-        })?;
+        let commanded = run
+            .commanded
+            .iter()
+            .find(|c| c.label == p.point)
+            .ok_or_else(|| {
+                ReportError::Metadata(vec![format!(
+                    "runs[{id}].commanded ({} has no commanded pose)",
+                    p.point
+                )])
+            })?;
         let c_pos = Vector3::new(commanded.x_mm, commanded.y_mm, commanded.z_mm);
         let c_abc = Vector3::new(commanded.a_deg, commanded.b_deg, commanded.c_deg);
         let acc = point_accuracy(r, &c_pos, &c_abc)
             .map_err(|e| ReportError::Record(format!("record {id}: {e}")))?;
-        let drift = point_drift(&p.point, &p.samples, DRIFT_WINDOW_CYCLES, Some((&c_pos, &c_abc)))
-            .map_err(|e| ReportError::Record(format!("record {id}: {e}")))?;
+        let drift = point_drift(
+            &p.point,
+            &p.samples,
+            DRIFT_WINDOW_CYCLES,
+            Some((&c_pos, &c_abc)),
+        )
+        .map_err(|e| ReportError::Record(format!("record {id}: {e}")))?;
         let n = r.n;
         let nf = n as f64;
         // Per-axis sample standard deviations of the attained positions.
@@ -188,8 +224,16 @@ pub(super) fn build(
                 (ss / (nf - 1.0)).sqrt()
             })
             .collect();
-        let direction = if acc.ap_mm > 0.0 { acc.ap_xyz_mm / acc.ap_mm } else { Vector3::new(1.0, 0.0, 0.0) };
-        let u_bary = ((0..3).map(|i| direction[i].powi(2) * s_axis[i].powi(2)).sum::<f64>() / nf).sqrt();
+        let direction = if acc.ap_mm > 0.0 {
+            acc.ap_xyz_mm / acc.ap_mm
+        } else {
+            Vector3::new(1.0, 0.0, 0.0)
+        };
+        let u_bary = ((0..3)
+            .map(|i| direction[i].powi(2) * s_axis[i].powi(2))
+            .sum::<f64>()
+            / nf)
+            .sqrt();
         let mut ap_inputs = vec![type_a(
             format!("barycentre scatter along AP ({n} cycles)"),
             u_bary,
@@ -219,8 +263,20 @@ pub(super) fn build(
 
         let se_s = |s: f64| s / (2.0 * (nf - 1.0)).sqrt();
         let mut rp_inputs = vec![
-            type_a(format!("mean distance l̄ ({n} cycles)"), r.s_l_mm / nf.sqrt(), "mm", 1.0, n),
-            type_a(format!("standard deviation S_l ({n} cycles)"), se_s(r.s_l_mm), "mm", 3.0, n),
+            type_a(
+                format!("mean distance l̄ ({n} cycles)"),
+                r.s_l_mm / nf.sqrt(),
+                "mm",
+                1.0,
+                n,
+            ),
+            type_a(
+                format!("standard deviation S_l ({n} cycles)"),
+                se_s(r.s_l_mm),
+                "mm",
+                3.0,
+                n,
+            ),
         ];
         rp_inputs.extend(mm_inputs.iter().cloned());
         let rp_b = combine(&format!("RP of {}", p.point), r.rp_mm, "mm", rp_inputs)?;
@@ -245,29 +301,70 @@ pub(super) fn build(
         let point_rows = vec![
             row(section, &p.point, "AP", acc.ap_mm, "mm", Some(&ap_b)),
             row(section, &p.point, "RP", r.rp_mm, "mm", Some(&rp_b)),
-            row(section, &p.point, "RPa", r.rp_abc_deg.x, "deg", Some(&angle_budgets[0])),
-            row(section, &p.point, "RPb", r.rp_abc_deg.y, "deg", Some(&angle_budgets[1])),
-            row(section, &p.point, "RPc", r.rp_abc_deg.z, "deg", Some(&angle_budgets[2])),
+            row(
+                section,
+                &p.point,
+                "RPa",
+                r.rp_abc_deg.x,
+                "deg",
+                Some(&angle_budgets[0]),
+            ),
+            row(
+                section,
+                &p.point,
+                "RPb",
+                r.rp_abc_deg.y,
+                "deg",
+                Some(&angle_budgets[1]),
+            ),
+            row(
+                section,
+                &p.point,
+                "RPc",
+                r.rp_abc_deg.z,
+                "deg",
+                Some(&angle_budgets[2]),
+            ),
         ];
         summary_rows.push(
             std::iter::once(p.point.clone())
-                .chain(point_rows.iter().flat_map(|r| [r.value_text(), r.expanded_text()]))
+                .chain(
+                    point_rows
+                        .iter()
+                        .flat_map(|r| [r.value_text(), r.expanded_text()]),
+                )
                 .collect(),
         );
         let drift_section = "drift";
         let d_rows = vec![
-            row(drift_section, &p.point, "d barycentre", drift.d_barycenter_mm, "mm", None),
+            row(
+                drift_section,
+                &p.point,
+                "d barycentre",
+                drift.d_barycenter_mm,
+                "mm",
+                None,
+            ),
             // The command is known, so the pipeline always reports dAP.
             row(
                 drift_section,
                 &p.point,
                 "dAP",
-                drift.d_ap_mm.ok_or_else(|| ReportError::Record(format!("record {id}: {} has no dAP", p.point)))?,
+                drift.d_ap_mm.ok_or_else(|| {
+                    ReportError::Record(format!("record {id}: {} has no dAP", p.point))
+                })?,
                 "mm",
                 None,
             ),
             row(drift_section, &p.point, "dRP", drift.d_rp_mm, "mm", None),
-            row(drift_section, &p.point, "trend over run", drift.trend_over_run_mm, "mm", None),
+            row(
+                drift_section,
+                &p.point,
+                "trend over run",
+                drift.trend_over_run_mm,
+                "mm",
+                None,
+            ),
         ];
         drift_rows.push(
             std::iter::once(p.point.clone())
@@ -302,7 +399,14 @@ pub(super) fn build(
         budgets.extend(angle_budgets);
     }
     let (rp_max_value, rp_max_u) = rp_max.unwrap_or((0.0, 0.0));
-    results.push(row("summary", "all points", "RP max", rp_max_value, "mm", None));
+    results.push(row(
+        "summary",
+        "all points",
+        "RP max",
+        rp_max_value,
+        "mm",
+        None,
+    ));
 
     let limit = meta
         .decision_rule
@@ -315,9 +419,24 @@ pub(super) fn build(
         Field::new("Warm-up (§6.3)", cube.warm_up.clone().unwrap_or_default()),
         Field::new("Load (§6.4)", format!("{} kg", cube.load_kg)),
         Field::new("Velocity (§6.5)", format!("{} mm/s", cube.speed_mm_s)),
-        Field::new("Test cube (§6.2)", format!("edge {:.1} mm, poses P1–P5 on its measuring plane", cube.cube_edge_mm)),
-        Field::new("Cycles (§7.2)", format!("{} per pose, approached from the same direction", cube.cycles)),
-        Field::new("Drift windows", format!("{DRIFT_WINDOW_CYCLES} consecutive cycles")),
+        Field::new(
+            "Test cube (§6.2)",
+            format!(
+                "edge {:.1} mm, poses P1–P5 on its measuring plane",
+                cube.cube_edge_mm
+            ),
+        ),
+        Field::new(
+            "Cycles (§7.2)",
+            format!(
+                "{} per pose, approached from the same direction",
+                cube.cycles
+            ),
+        ),
+        Field::new(
+            "Drift windows",
+            format!("{DRIFT_WINDOW_CYCLES} consecutive cycles"),
+        ),
         Field::new("Run started", run.started.clone()),
     ];
     let commanded_rows = run

@@ -50,7 +50,8 @@ pub fn missing_fields(meta: &CertificateMeta) -> Vec<String> {
 pub fn iso_date(text: &str, what: &str) -> Result<String, ReportError> {
     let date = text.get(..10).unwrap_or("");
     let b = date.as_bytes();
-    let digits = |r: std::ops::Range<usize>| r.clone().all(|i| b.get(i).is_some_and(u8::is_ascii_digit));
+    let digits =
+        |r: std::ops::Range<usize>| r.clone().all(|i| b.get(i).is_some_and(u8::is_ascii_digit));
     let month: u32 = date.get(5..7).and_then(|m| m.parse().ok()).unwrap_or(0);
     let day: u32 = date.get(8..10).and_then(|d| d.parse().ok()).unwrap_or(0);
     if date.len() == 10
@@ -226,7 +227,13 @@ mod tests {
     #[test]
     fn instruments_are_picked_by_measuring_system_and_dated() {
         let m = complete();
-        let used = instruments_for(&m, "virtual pose meter (σ 0.75 µm, 1″)", "2026-12-02", false).unwrap();
+        let used = instruments_for(
+            &m,
+            "virtual pose meter (σ 0.75 µm, 1″)",
+            "2026-12-02",
+            false,
+        )
+        .unwrap();
         assert_eq!(used.len(), 1);
         assert!(!used[0].expired);
         assert!(matches!(
@@ -239,7 +246,9 @@ mod tests {
         assert!(instruments_for(&m, "pose meter", "2026-12-02", false).is_ok());
         m.reference_instruments[0].calibration_due = "2026-12-01".into();
         match instruments_for(&m, "pose meter", "2026-12-02", false) {
-            Err(ReportError::ExpiredInstrument(msg)) => assert!(msg.contains("LT-1") && msg.contains("2026-12-01")),
+            Err(ReportError::ExpiredInstrument(msg)) => {
+                assert!(msg.contains("LT-1") && msg.contains("2026-12-01"))
+            }
             other => panic!("expected an expired instrument, got {other:?}"),
         }
         let used = instruments_for(&m, "pose meter", "2026-12-02", true).unwrap();

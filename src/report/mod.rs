@@ -13,7 +13,7 @@
 //!    [`canonical`]; the metadata checks are [`metadata`].
 //! 2. [`signing::sign`]: the laboratory's Ed25519 key signs the
 //!    certificate's canonical content.
-//! 3. Writers: [`csv::to_csv`] and [`pdf::write_pdf`] (A4, krilla, PDF/A-2b,
+//! 3. Writers: [`csv::to_csv`] and [`pdf::write_pdf`] (A4, krilla, PDF/A-3b,
 //!    the charts of [`charts`]); [`preview::render_page_png`] rasterises a
 //!    page for a preview.
 //! 4. [`verify::verify_certificate`]: a PDF against the project — the
@@ -27,6 +27,7 @@
 pub mod build;
 pub mod canonical;
 pub mod charts;
+pub mod content;
 pub mod coverage_factor;
 pub mod csv;
 pub mod handeye_certificate;

@@ -1,5 +1,10 @@
-//! The certificate as a PDF: A4, PDF/A-2b (validated by krilla), DejaVu
+//! The certificate as a PDF: A4, PDF/A-3b (validated by krilla), DejaVu
 //! Sans embedded as subsets, vector charts ([`super::charts`]).
+//!
+//! PDF/A-3b rather than 2b: the signed content travels inside the PDF as
+//! an attached file (PDF/A-3 allows attachments that PDF/A-2 does not, and
+//! no PDF/A string may exceed 32 767 bytes, so it cannot go in the
+//! metadata).
 //!
 //! # Layout
 //!
@@ -22,13 +27,16 @@
 //! The fonts are compiled into poselab (`assets/fonts`), the creation date
 //! is the date of issue and krilla writes nothing time- or
 //! machine-dependent, so one signed certificate always renders to the same
-//! bytes. The document's keywords (Info dictionary and XMP metadata)
-//! carry `poselab-payload=HEX` (the signed canonical content,
+//! bytes. An uncompressed attachment `poselab-certificate.txt`
+//! (relationship `Data`: the pages are derived from it) carries
+//! `poselab-payload=HEX` (the signed canonical content,
 //! [`super::signing`]), `poselab-signature=HEX` and `poselab-key=HEX`
-//! (the public key); [`super::verify`] reads them back and re-renders.
+//! (the public key), one per line; [`super::verify`] reads them back and
+//! re-renders.
 
 use krilla::color::rgb;
 use krilla::configure::{Archival, ConfigurationBuilder};
+use krilla::embed::{AssociationKind, EmbeddedFile, MimeType};
 use krilla::geom::{PathBuilder, Point};
 use krilla::metadata::{DateTime, Metadata};
 use krilla::num::NormalizedF32;
@@ -241,7 +249,10 @@ impl<'a> Layout<'a> {
             .iter()
             .map(|f| self.metrics.wrap(&f.value, value_w, BODY, false))
             .collect();
-        let total = wrapped.iter().map(|l| l.len().max(1) as f32 * LINE).sum::<f32>();
+        let total = wrapped
+            .iter()
+            .map(|l| l.len().max(1) as f32 * LINE)
+            .sum::<f32>();
         if total < CONTENT_BOTTOM - CONTENT_TOP {
             self.ensure(total);
         }
@@ -260,7 +271,12 @@ impl<'a> Layout<'a> {
     }
 
     fn table(&mut self, table: &Table) {
-        let total_weight: f32 = table.columns.iter().map(|c| c.weight).sum::<f32>().max(1e-3);
+        let total_weight: f32 = table
+            .columns
+            .iter()
+            .map(|c| c.weight)
+            .sum::<f32>()
+            .max(1e-3);
         let widths: Vec<f32> = table
             .columns
             .iter()
@@ -404,7 +420,10 @@ fn layout(signed: &SignedCertificate, metrics: &Metrics) -> Vec<Vec<Op>> {
             Field::new("Date of issue", c.issued_on.clone()),
             Field::new(
                 "Record SHA-256",
-                format!("{} (SHA-256 of record {} as compact JSON)", c.record_sha256, c.record_id),
+                format!(
+                    "{} (SHA-256 of record {} as compact JSON)",
+                    c.record_sha256, c.record_id
+                ),
             ),
             Field::new("Key fingerprint", signed.fingerprint()),
             Field::new("Signature (Ed25519)", signed.signature_hex()),
@@ -469,7 +488,7 @@ fn page_frame(c: &Certificate, n: usize, m: usize, metrics: &Metrics) -> Vec<Op>
             y: PAGE_H - 22.0,
             size: 6.5,
             bold: false,
-            text: format!("{}; PDF/A-2b", c.producer),
+            text: format!("{}; PDF/A-3b", c.producer),
             color: MUTED,
         },
     ]
@@ -513,7 +532,12 @@ struct Fonts {
     bold: Font,
 }
 
-fn draw_ops(surface: &mut krilla::surface::Surface<'_>, ops: &[Op], fonts: &Fonts, metrics: &Metrics) {
+fn draw_ops(
+    surface: &mut krilla::surface::Surface<'_>,
+    ops: &[Op],
+    fonts: &Fonts,
+    metrics: &Metrics,
+) {
     for op in ops {
         match op {
             Op::Text {
@@ -554,8 +578,13 @@ fn draw_ops(surface: &mut krilla::surface::Surface<'_>, ops: &[Op], fonts: &Font
                     surface.draw_path(&path);
                 }
             }
-            Op::Rect { min, size, color: c } => {
-                if let Some(rect) = krilla::geom::Rect::from_xywh(min[0], min[1], size[0], size[1]) {
+            Op::Rect {
+                min,
+                size,
+                color: c,
+            } => {
+                if let Some(rect) = krilla::geom::Rect::from_xywh(min[0], min[1], size[0], size[1])
+                {
                     let mut pb = PathBuilder::new();
                     pb.push_rect(rect);
                     if let Some(path) = pb.finish() {
@@ -586,7 +615,11 @@ fn draw_ops(surface: &mut krilla::surface::Surface<'_>, ops: &[Op], fonts: &Font
                             fonts,
                             metrics,
                         ),
-                        Shape::Rect { min, size, color: c } => draw_ops(
+                        Shape::Rect {
+                            min,
+                            size,
+                            color: c,
+                        } => draw_ops(
                             surface,
                             &[Op::Rect {
                                 min: [ox + min[0], oy + min[1]],
@@ -602,7 +635,8 @@ fn draw_ops(surface: &mut krilla::surface::Surface<'_>, ops: &[Op], fonts: &Font
                             width,
                             color: c,
                         } => {
-                            if let Some(path) = circle_path(ox + centre[0], oy + centre[1], *radius) {
+                            if let Some(path) = circle_path(ox + centre[0], oy + centre[1], *radius)
+                            {
                                 surface.set_fill(None);
                                 surface.set_stroke(Some(stroke(*c, *width)));
                                 surface.draw_path(&path);
@@ -613,7 +647,8 @@ fn draw_ops(surface: &mut krilla::surface::Surface<'_>, ops: &[Op], fonts: &Font
                             radius,
                             color: c,
                         } => {
-                            if let Some(path) = circle_path(ox + centre[0], oy + centre[1], *radius) {
+                            if let Some(path) = circle_path(ox + centre[0], oy + centre[1], *radius)
+                            {
                                 surface.set_stroke(None);
                                 surface.set_fill(Some(fill(*c)));
                                 surface.draw_path(&path);
@@ -677,9 +712,9 @@ pub fn write_pdf(
             .ok_or_else(|| ReportError::Pdf("the embedded bold font does not load".into()))?,
     };
     let configuration = ConfigurationBuilder::new()
-        .with_archival_validator(Archival::A2_B)
+        .with_archival_validator(Archival::A3_B)
         .finish()
-        .map_err(|e| ReportError::Pdf(format!("PDF/A-2b configuration: {e:?}")))?;
+        .map_err(|e| ReportError::Pdf(format!("PDF/A-3b configuration: {e:?}")))?;
     let settings = SerializeSettings {
         configuration,
         ..Default::default()
@@ -694,20 +729,40 @@ pub fn write_pdf(
             .producer(c.producer.clone())
             .language("en".into())
             .creation_date(creation_date(&c.issued_on))
-            .keywords(vec![
-                "poselab certificate".into(),
-                format!("{PAYLOAD_KEY}{}", hex(&payload)),
-                format!("{SIGNATURE_KEY}{}", signed.signature_hex()),
-                format!("{PUBLIC_KEY_KEY}{}", hex(&signed.public_key)),
-            ]),
+            .keywords(vec!["poselab certificate".into(), c.id.clone()]),
     );
+    let attachment = format!(
+        "{PAYLOAD_KEY}{}\n{SIGNATURE_KEY}{}\n{PUBLIC_KEY_KEY}{}\n",
+        hex(&payload),
+        signed.signature_hex(),
+        hex(&signed.public_key)
+    );
+    document
+        .embed_file(EmbeddedFile {
+            path: "poselab-certificate.txt".into(),
+            mime_type: MimeType::new("text/plain"),
+            description: Some(
+                "the signed content of this certificate (poselab verify-certificate)".into(),
+            ),
+            association_kind: AssociationKind::Data,
+            data: attachment.into_bytes().into(),
+            modification_date: Some(creation_date(&c.issued_on)),
+            compress: Some(false),
+            location: None,
+        })
+        .ok_or_else(|| ReportError::Pdf("the signed content could not be attached".into()))?;
     let total = pages.len();
     for (i, ops) in pages.iter().enumerate() {
         let settings = PageSettings::from_wh(PAGE_W, PAGE_H)
             .ok_or_else(|| ReportError::Pdf("bad page size".into()))?;
         let mut page = document.start_page_with(settings);
         let mut surface = page.surface();
-        draw_ops(&mut surface, &page_frame(c, i + 1, total, &metrics), &fonts, &metrics);
+        draw_ops(
+            &mut surface,
+            &page_frame(c, i + 1, total, &metrics),
+            &fonts,
+            &metrics,
+        );
         draw_ops(&mut surface, ops, &fonts, &metrics);
         surface.finish();
         page.finish();

@@ -13,15 +13,31 @@ use super::ReportError;
 /// Page `page` (1-based) of `pdf` as PNG bytes at `dpi`.
 pub fn render_page_png(pdf: &[u8], page: usize, dpi: u32) -> Result<Vec<u8>, ReportError> {
     if page == 0 || dpi == 0 {
-        return Err(ReportError::Pdf(format!("page {page} at {dpi} dpi: both start at 1")));
+        return Err(ReportError::Pdf(format!(
+            "page {page} at {dpi} dpi: both start at 1"
+        )));
     }
     let mut child = Command::new("pdftoppm")
-        .args(["-png", "-r", &dpi.to_string(), "-f", &page.to_string(), "-l", &page.to_string(), "-singlefile", "-"])
+        .args([
+            "-png",
+            "-r",
+            &dpi.to_string(),
+            "-f",
+            &page.to_string(),
+            "-l",
+            &page.to_string(),
+            "-singlefile",
+            "-",
+        ])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| ReportError::Pdf(format!("cannot run pdftoppm for the preview ({e}); install poppler-utils")))?;
+        .map_err(|e| {
+            ReportError::Pdf(format!(
+                "cannot run pdftoppm for the preview ({e}); install poppler-utils"
+            ))
+        })?;
     if let Some(mut stdin) = child.stdin.take() {
         stdin
             .write_all(pdf)
@@ -40,7 +56,11 @@ pub fn render_page_png(pdf: &[u8], page: usize, dpi: u32) -> Result<Vec<u8>, Rep
 }
 
 /// Page `page` of `pdf` as an RGBA image at `dpi` (for a texture).
-pub fn render_page_rgba(pdf: &[u8], page: usize, dpi: u32) -> Result<image::RgbaImage, ReportError> {
+pub fn render_page_rgba(
+    pdf: &[u8],
+    page: usize,
+    dpi: u32,
+) -> Result<image::RgbaImage, ReportError> {
     let png = render_page_png(pdf, page, dpi)?;
     image::load_from_memory_with_format(&png, image::ImageFormat::Png)
         .map(|i| i.to_rgba8())

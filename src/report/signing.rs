@@ -110,7 +110,10 @@ pub fn parse_key(text: &str, path: &str) -> Result<SigningKey, ReportError> {
 /// Reads the laboratory's key file.
 pub fn load_key(path: &Path) -> Result<SigningKey, ReportError> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        ReportError::Key(format!("cannot read the laboratory key ({e}): {}", path.display()))
+        ReportError::Key(format!(
+            "cannot read the laboratory key ({e}): {}",
+            path.display()
+        ))
     })?;
     parse_key(&text, &path.display().to_string())
 }
@@ -127,7 +130,10 @@ pub fn generate_key_file(path: &Path) -> Result<String, ReportError> {
         hex(&secret)
     );
     let io = |e: std::io::Error| {
-        ReportError::Key(format!("cannot write the laboratory key ({e}): {}", path.display()))
+        ReportError::Key(format!(
+            "cannot write the laboratory key ({e}): {}",
+            path.display()
+        ))
     };
     let mut options = std::fs::OpenOptions::new();
     options.write(true).create_new(true);
@@ -184,12 +190,17 @@ mod tests {
         verify_signature(&signed).unwrap();
         let mut altered = signed.clone();
         altered.certificate.results[0].value += 1e-4;
-        assert!(matches!(verify_signature(&altered), Err(ReportError::Signature(_))));
+        assert!(matches!(
+            verify_signature(&altered),
+            Err(ReportError::Signature(_))
+        ));
         let mut altered = signed.clone();
         altered.certificate.issued_on = "2030-01-01".into();
         assert!(verify_signature(&altered).is_err());
         let mut other_key = signed;
-        other_key.public_key = SigningKey::from_bytes(&[8u8; 32]).verifying_key().to_bytes();
+        other_key.public_key = SigningKey::from_bytes(&[8u8; 32])
+            .verifying_key()
+            .to_bytes();
         assert!(verify_signature(&other_key).is_err());
     }
 
@@ -203,7 +214,9 @@ mod tests {
         assert_eq!(print.len(), 8 * 4 + 7);
         assert!(generate_key_file(&path).is_err(), "never overwrites a key");
         for bad in ["", "abc", &"zz".repeat(32), &"00".repeat(31)] {
-            assert!(matches!(parse_key(bad, "k"), Err(ReportError::Key(m)) if m.starts_with("k:1:1")));
+            assert!(
+                matches!(parse_key(bad, "k"), Err(ReportError::Key(m)) if m.starts_with("k:1:1"))
+            );
         }
         assert!(load_key(&dir.path().join("missing.key")).is_err());
     }

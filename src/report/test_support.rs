@@ -9,8 +9,8 @@ use rand_distr::{Distribution, Normal};
 use crate::pipeline::iso9283::{point_accuracy, repeatability, Attained, PointSamples};
 use crate::project::{
     CalibrationRecord, CalibrationResult, CertificateMeta, CommandedPose, DecisionRule,
-    Environment, HandEyeResult, Iso9283Conditions, Iso9283PointResult, Iso9283Results,
-    Laboratory, MeasurementRun, PoseResult, PoseSample, Project, RecordKind, ReferenceInstrument,
+    Environment, HandEyeResult, Iso9283Conditions, Iso9283PointResult, Iso9283Results, Laboratory,
+    MeasurementRun, PoseResult, PoseSample, Project, RecordKind, ReferenceInstrument,
     SpecifiedQuantity, StatedUncertainty,
 };
 
@@ -51,8 +51,18 @@ pub fn complete_meta() -> CertificateMeta {
             calibration_due: "2027-06-30".into(),
             measures: vec!["pose meter".into()],
             stated: vec![
-                StatedUncertainty { expanded: 0.0015, unit: "mm".into(), coverage_factor: 2.0, dof: None },
-                StatedUncertainty { expanded: 0.000_556, unit: "deg".into(), coverage_factor: 2.0, dof: None },
+                StatedUncertainty {
+                    expanded: 0.0015,
+                    unit: "mm".into(),
+                    coverage_factor: 2.0,
+                    dof: None,
+                },
+                StatedUncertainty {
+                    expanded: 0.000_556,
+                    unit: "deg".into(),
+                    coverage_factor: 2.0,
+                    dof: None,
+                },
             ],
             temperature_coefficient_per_k: Some(1e-6),
         }],
@@ -85,7 +95,11 @@ pub fn iso_run(cycles: u32) -> MeasurementRun {
         warm_up: Some("none".into()),
     });
     for k in 0..5u32 {
-        let c = Vector3::new(1000.0 + 100.0 * f64::from(k), -200.0 + 50.0 * f64::from(k), 900.0);
+        let c = Vector3::new(
+            1000.0 + 100.0 * f64::from(k),
+            -200.0 + 50.0 * f64::from(k),
+            900.0,
+        );
         run.commanded.push(CommandedPose {
             label: format!("P{}", k + 1),
             x_mm: c.x,
@@ -177,7 +191,10 @@ pub fn handeye_record() -> CalibrationRecord {
         date: "2026-12-03".into(),
         settings: vec![
             ("robot".into(), "ABB IRB 2600".into()),
-            ("measuring system".into(), "virtual pose meter (σ 0.75 µm, 1″)".into()),
+            (
+                "measuring system".into(),
+                "virtual pose meter (σ 0.75 µm, 1″)".into(),
+            ),
         ],
         result: Some(CalibrationResult::HandEye(HandEyeResult {
             method: "refined".into(),

@@ -218,7 +218,12 @@ mod tests {
             input("measured difference", 9.7, normal, Some(25.6)),
             input("thermal expansion coefficient", 0.0, normal, None),
             input("temperature of the bed", 0.0, normal, None),
-            input("difference in expansion coefficients", 2.9, normal, Some(50.0)),
+            input(
+                "difference in expansion coefficients",
+                2.9,
+                normal,
+                Some(50.0),
+            ),
             input("difference in temperatures", 16.6, normal, Some(2.0)),
         ];
         let b = combine("l", 50_000_838.0, "nm", inputs).unwrap();
@@ -229,7 +234,11 @@ mod tests {
         assert!((nu - 16.76).abs() < 0.01, "ν_eff = {nu}");
         assert_eq!(nu.floor(), 16.0, "GUM H.1.6: ν_eff(l) = 16");
         // t_95.45(16) = 2.17 (between Table G.2's 2.18 at 15 and 2.13 at 20).
-        assert!((b.coverage_factor - 2.169).abs() < 0.002, "k = {}", b.coverage_factor);
+        assert!(
+            (b.coverage_factor - 2.169).abs() < 0.002,
+            "k = {}",
+            b.coverage_factor
+        );
         assert!((b.expanded - b.coverage_factor * b.combined).abs() < 1e-12);
     }
 
@@ -242,8 +251,17 @@ mod tests {
             input("U-shaped", 0.002, Distribution::UShaped, None),
         ];
         let b = combine("x", 1.0, "mm", inputs).unwrap();
-        let u: Vec<f64> = b.contributions.iter().map(|c| c.standard_uncertainty).collect();
-        let expected = [0.008, 0.01 / 3f64.sqrt(), 0.006 / 6f64.sqrt(), 0.002 / 2f64.sqrt()];
+        let u: Vec<f64> = b
+            .contributions
+            .iter()
+            .map(|c| c.standard_uncertainty)
+            .collect();
+        let expected = [
+            0.008,
+            0.01 / 3f64.sqrt(),
+            0.006 / 6f64.sqrt(),
+            0.002 / 2f64.sqrt(),
+        ];
         for (got, want) in u.iter().zip(expected) {
             assert!((got - want).abs() < 1e-15, "{got} vs {want}");
         }
@@ -259,7 +277,10 @@ mod tests {
         i.sensitivity = -3.0;
         let b = combine("RP", 0.02, "mm", vec![i]).unwrap();
         assert!((b.contributions[0].contribution - 0.012).abs() < 1e-15);
-        assert!((b.effective_dof.unwrap() - 29.0).abs() < 1e-9, "one input keeps its dof");
+        assert!(
+            (b.effective_dof.unwrap() - 29.0).abs() < 1e-9,
+            "one input keeps its dof"
+        );
     }
 
     #[test]
@@ -267,15 +288,36 @@ mod tests {
         let ok = input("a", 1.0, Distribution::Normal { k: 2.0 }, None);
         assert!(combine("q", 1.0, "mm", vec![]).is_err());
         for bad in [
-            Input { quoted: f64::NAN, ..ok.clone() },
-            Input { quoted: -1.0, ..ok.clone() },
-            Input { distribution: Distribution::Normal { k: 0.0 }, ..ok.clone() },
-            Input { sensitivity: f64::INFINITY, ..ok.clone() },
-            Input { dof: Some(0.0), ..ok.clone() },
-            Input { quoted: 0.0, ..ok.clone() },
+            Input {
+                quoted: f64::NAN,
+                ..ok.clone()
+            },
+            Input {
+                quoted: -1.0,
+                ..ok.clone()
+            },
+            Input {
+                distribution: Distribution::Normal { k: 0.0 },
+                ..ok.clone()
+            },
+            Input {
+                sensitivity: f64::INFINITY,
+                ..ok.clone()
+            },
+            Input {
+                dof: Some(0.0),
+                ..ok.clone()
+            },
+            Input {
+                quoted: 0.0,
+                ..ok.clone()
+            },
         ] {
             assert!(
-                matches!(combine("q", 1.0, "mm", vec![bad.clone()]), Err(ReportError::Budget(_))),
+                matches!(
+                    combine("q", 1.0, "mm", vec![bad.clone()]),
+                    Err(ReportError::Budget(_))
+                ),
                 "{bad:?}"
             );
         }

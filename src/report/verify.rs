@@ -1,8 +1,8 @@
 //! Verification of a certificate PDF against the project it came from.
 //!
 //! 1. The signed content, signature and public key are read back from the
-//!    PDF's keywords ([`super::pdf`]; every copy in the file — Info
-//!    dictionary and XMP — must agree).
+//!    PDF's attachment ([`super::pdf`]; should the file hold more than one
+//!    copy, all must agree).
 //! 2. The signature is checked over the canonical content
 //!    ([`super::signing`]); optionally the key must be a given one.
 //! 3. The PDF must be byte for byte the rendering of the signed content:
@@ -72,12 +72,16 @@ pub fn extract(pdf: &[u8]) -> Result<SignedCertificate, ReportError> {
         .collect::<Result<_, _>>()
         .map_err(|_| ReportError::Signature("the embedded content is not hex".into()))?;
     let certificate: Certificate = serde_json::from_slice(&bytes).map_err(|e| {
-        ReportError::Signature(format!("the embedded content does not read as a certificate ({e}): it was altered"))
+        ReportError::Signature(format!(
+            "the embedded content does not read as a certificate ({e}): it was altered"
+        ))
     })?;
-    let signature = parse_hex::<64>(&embedded_hex(pdf, SIGNATURE_KEY)?)
-        .ok_or_else(|| ReportError::Signature("the embedded signature is not 64 bytes of hex".into()))?;
-    let public_key = parse_hex::<32>(&embedded_hex(pdf, PUBLIC_KEY_KEY)?)
-        .ok_or_else(|| ReportError::Signature("the embedded public key is not 32 bytes of hex".into()))?;
+    let signature = parse_hex::<64>(&embedded_hex(pdf, SIGNATURE_KEY)?).ok_or_else(|| {
+        ReportError::Signature("the embedded signature is not 64 bytes of hex".into())
+    })?;
+    let public_key = parse_hex::<32>(&embedded_hex(pdf, PUBLIC_KEY_KEY)?).ok_or_else(|| {
+        ReportError::Signature("the embedded public key is not 32 bytes of hex".into())
+    })?;
     Ok(SignedCertificate {
         certificate,
         signature,
@@ -96,7 +100,12 @@ pub fn verify_certificate(
     verify_signature(&signed)?;
     let print = fingerprint(&signed.public_key);
     if let Some(expected) = expected_fingerprint {
-        let norm = |s: &str| s.chars().filter(|c| !c.is_whitespace()).collect::<String>().to_lowercase();
+        let norm = |s: &str| {
+            s.chars()
+                .filter(|c| !c.is_whitespace())
+                .collect::<String>()
+                .to_lowercase()
+        };
         if norm(expected) != norm(&print) {
             return Err(ReportError::Signature(format!(
                 "signed by the key {print}, not by the expected {expected}"
@@ -129,4 +138,40 @@ pub fn verify_certificate(
         record_sha256: now,
         fingerprint: print,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::signing::sign;
+    use crate::report::test_support::{sample_certificate, sample_project};
+    use ed25519_dalek::SigningKey;
+
+    #[test]
+    fn a_written_pdf_is_pdf_a_deterministic_and_verifies_until_the_record_changes() {
+        let signed = sign(sample_certificate(), &SigningKey::from_bytes(&[3u8; 32])).unwrap();
+        let mut pages = 0;
+        let pdf = write_pdf(&signed, &mut |_, total| pages = total).unwrap();
+        assert!(pdf.starts_with(b"%PDF-1.7"), "PDF/A-3b is PDF 1.7");
+        assert!(pages >= 3, "{pages} pages");
+        assert_eq!(
+            write_pdf(&signed, &mut |_, _| {}).unwrap(),
+            pdf,
+            "deterministic"
+        );
+        assert_eq!(extract(&pdf).unwrap(), signed);
+        let mut project = sample_project();
+        let v = verify_certificate(&pdf, &project, None).unwrap();
+        assert_eq!(v.id, "PLT-run-1-01");
+        assert_eq!(v.fingerprint, signed.fingerprint());
+        project.runs[0].samples[0].z_mm += 1e-6;
+        assert!(matches!(
+            verify_certificate(&pdf, &project, None),
+            Err(ReportError::Record(m)) if m.contains("has changed")
+        ));
+        assert!(matches!(
+            extract(b"%PDF-1.7 nothing"),
+            Err(ReportError::Pdf(_))
+        ));
+    }
 }

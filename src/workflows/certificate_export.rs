@@ -74,7 +74,10 @@ pub fn issue_certificate(
     let signed = sign(certificate, key).map_err(ExportError::Certificate)?;
     let mut cancelled = false;
     let pdf = write_pdf(&signed, &mut |done, total| {
-        ctx.progress(done as f32 / total.max(1) as f32, format!("page {done} of {total}"));
+        ctx.progress(
+            done as f32 / total.max(1) as f32,
+            format!("page {done} of {total}"),
+        );
         cancelled |= ctx.is_cancelled();
     })
     .map_err(ExportError::Certificate)?;
@@ -82,7 +85,8 @@ pub fn issue_certificate(
         return Err(ExportError::Job(JobError::Cancelled));
     }
     let write = |path: &Path, bytes: &[u8]| {
-        std::fs::write(path, bytes).map_err(|e| failed(format!("cannot write ({e}): {}", path.display())))
+        std::fs::write(path, bytes)
+            .map_err(|e| failed(format!("cannot write ({e}): {}", path.display())))
     };
     write(&targets.pdf, &pdf)?;
     if let Some(path) = &targets.csv {
@@ -96,7 +100,9 @@ pub fn issue_certificate(
         issued_on: c.issued_on.clone(),
         replaces: c.replaces.clone(),
     });
-    project.save(project_path).map_err(|e| failed(e.to_string()))?;
+    project
+        .save(project_path)
+        .map_err(|e| failed(e.to_string()))?;
     Ok(Issued { signed, pdf })
 }
 

@@ -27,7 +27,9 @@ fn poselab(args: &[&str]) -> (i32, String, String) {
 }
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 /// A copy of the certificate fixture (a 5 × 30 pose-meter run, `run-1`,
@@ -44,7 +46,11 @@ fn key() -> String {
 
 /// Runs `certificate` on `project` for run-1; returns (status, stdout,
 /// stderr, pdf path, csv path).
-fn certify(dir: &tempfile::TempDir, project: &Path, extra: &[&str]) -> (i32, String, String, PathBuf, PathBuf) {
+fn certify(
+    dir: &tempfile::TempDir,
+    project: &Path,
+    extra: &[&str],
+) -> (i32, String, String, PathBuf, PathBuf) {
     let pdf = dir.path().join("c.pdf");
     let csv = dir.path().join("c.csv");
     let key = key();
@@ -91,9 +97,20 @@ fn a_certificate_holds_every_csv_value_and_its_id_on_every_page() {
     let project = fixture(&dir);
     let (status, stdout, stderr, pdf, csv) = certify(&dir, &project, &[]);
     assert_eq!(status, 0, "{stderr}");
-    assert!(stdout.starts_with("certificate PL-run-1-01: record run-1"), "{stdout}");
+    assert!(
+        stdout.starts_with("certificate PL-run-1-01: record run-1"),
+        "{stdout}"
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
-    let columns = ["section", "item", "quantity", "value", "unit", "expanded_uncertainty", "coverage_factor"];
+    let columns = [
+        "section",
+        "item",
+        "quantity",
+        "value",
+        "unit",
+        "expanded_uncertainty",
+        "coverage_factor",
+    ];
     let table = CsvTable::parse(&text, "c.csv", &columns, &[]).unwrap();
     // 5 points × (AP, RP, RPa, RPb, RPc, 4 drift values) + RP max.
     assert_eq!(table.rows.len(), 5 * 9 + 1);
@@ -109,7 +126,10 @@ fn a_certificate_holds_every_csv_value_and_its_id_on_every_page() {
         let out = Command::new("pdfinfo").arg(&pdf).output().unwrap();
         let info = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "pdfinfo: {info}");
-        assert!(info.contains("Page size:      595.276 x 841.89 pts (A4)"), "{info}");
+        assert!(
+            info.contains("Page size:      595.276 x 841.89 pts (A4)"),
+            "{info}"
+        );
     }
     if !tool("pdftotext") {
         return;
@@ -141,7 +161,12 @@ fn a_certificate_holds_every_csv_value_and_its_id_on_every_page() {
             );
         }
     }
-    for must in ["results relate only to the item tested", "not be reproduced except in full", "Record SHA-256", "Key fingerprint"] {
+    for must in [
+        "results relate only to the item tested",
+        "not be reproduced except in full",
+        "Record SHA-256",
+        "Key fingerprint",
+    ] {
         assert!(all.contains(must), "{must}");
     }
     if tool("pdftoppm") {
@@ -154,15 +179,29 @@ fn a_certificate_holds_every_csv_value_and_its_id_on_every_page() {
         assert!(out.status.success());
         let rendered = std::fs::read_dir(dir.path())
             .unwrap()
-            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("page"))
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with("page")
+            })
             .count();
         assert_eq!(rendered, pages, "pdftoppm renders every page");
     }
     if tool("qpdf") {
-        let out = Command::new("qpdf").arg("--check").arg(&pdf).output().unwrap();
-        let report = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+        let out = Command::new("qpdf")
+            .arg("--check")
+            .arg(&pdf)
+            .output()
+            .unwrap();
+        let report = String::from_utf8_lossy(&out.stdout).into_owned()
+            + &String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(0), "qpdf --check: {report}");
-        assert!(report.contains("No syntax or stream encoding errors found"), "{report}");
+        assert!(
+            report.contains("No syntax or stream encoding errors found"),
+            "{report}"
+        );
     }
 }
 
@@ -172,10 +211,19 @@ fn verification_passes_and_reports_a_changed_record_or_an_altered_pdf() {
     let project = fixture(&dir);
     let (status, _, stderr, pdf, _) = certify(&dir, &project, &[]);
     assert_eq!(status, 0, "{stderr}");
-    let verify = |pdf: &Path| poselab(&["verify-certificate", pdf.to_str().unwrap(), project.to_str().unwrap()]);
+    let verify = |pdf: &Path| {
+        poselab(&[
+            "verify-certificate",
+            pdf.to_str().unwrap(),
+            project.to_str().unwrap(),
+        ])
+    };
     let (status, stdout, stderr) = verify(&pdf);
     assert_eq!(status, 0, "{stderr}");
-    assert!(stdout.starts_with("OK: certificate PL-run-1-01 of record run-1"), "{stdout}");
+    assert!(
+        stdout.starts_with("OK: certificate PL-run-1-01 of record run-1"),
+        "{stdout}"
+    );
 
     // A pinned fingerprint that is not the key's fails.
     let (status, _, stderr) = poselab(&[
@@ -196,11 +244,18 @@ fn verification_passes_and_reports_a_changed_record_or_an_altered_pdf() {
     std::fs::write(&altered, &bytes).unwrap();
     let (status, _, stderr) = verify(&altered);
     assert_eq!(status, 1, "{stderr}");
-    assert!(stderr.contains("FAILED") && stderr.contains("altered"), "{stderr}");
+    assert!(
+        stderr.contains("FAILED") && stderr.contains("altered"),
+        "{stderr}"
+    );
 
     // The embedded content changed (a digit of the payload): the signature fails.
     let mut bytes = std::fs::read(&pdf).unwrap();
-    let at = bytes.windows(16).position(|w| w == b"poselab-payload=").unwrap() + 200;
+    let at = bytes
+        .windows(16)
+        .position(|w| w == b"poselab-payload=")
+        .unwrap()
+        + 200;
     bytes[at] = if bytes[at] == b'0' { b'1' } else { b'0' };
     std::fs::write(&altered, &bytes).unwrap();
     let (status, _, stderr) = verify(&altered);
@@ -227,7 +282,8 @@ fn missing_metadata_and_a_record_without_results_are_refused_with_exit_2() {
     let (status, _, stderr, pdf, _) = certify(&dir, &project, &[]);
     assert_eq!(status, 2, "{stderr}");
     assert!(
-        stderr.contains("certificate.authoriser") && stderr.contains("certificate.environment.humidity_percent"),
+        stderr.contains("certificate.authoriser")
+            && stderr.contains("certificate.environment.humidity_percent"),
         "{stderr}"
     );
     assert!(!pdf.exists(), "nothing is written");
@@ -239,7 +295,16 @@ fn missing_metadata_and_a_record_without_results_are_refused_with_exit_2() {
     assert_eq!(status, 2);
     assert!(stderr.contains("record run-1 has no results"), "{stderr}");
 
-    let (status, _, stderr) = poselab(&["certificate", project.to_str().unwrap(), "--record", "run-9", "--pdf", "x.pdf", "--key", &key()]);
+    let (status, _, stderr) = poselab(&[
+        "certificate",
+        project.to_str().unwrap(),
+        "--record",
+        "run-9",
+        "--pdf",
+        "x.pdf",
+        "--key",
+        &key(),
+    ]);
     assert_eq!(status, 2);
     assert!(stderr.contains("no record \"run-9\""), "{stderr}");
 }
@@ -259,13 +324,19 @@ fn an_expired_instrument_is_refused_unless_allowed_and_then_stated() {
     p.save(&project).unwrap();
     let (status, _, stderr, _, _) = certify(&dir, &project, &[]);
     assert_eq!(status, 2);
-    assert!(stderr.contains("VIRT-PM-0001") && stderr.contains("2026-01-01"), "{stderr}");
+    assert!(
+        stderr.contains("VIRT-PM-0001") && stderr.contains("2026-01-01"),
+        "{stderr}"
+    );
     let (status, _, stderr, pdf, _) = certify(&dir, &project, &["--allow-expired-instrument"]);
     assert_eq!(status, 0, "{stderr}");
     assert!(stderr.contains("deviation stated"), "{stderr}");
     if tool("pdftotext") {
         let text = pdftotext(&pdf, None).replace('\n', " ");
-        assert!(text.contains("VIRT-PM-0001") && text.contains("after its calibration was due"), "{text}");
+        assert!(
+            text.contains("VIRT-PM-0001") && text.contains("after its calibration was due"),
+            "{text}"
+        );
     }
 }
 
@@ -276,9 +347,15 @@ fn a_reissue_gets_a_new_id_naming_the_one_it_replaces() {
     assert_eq!(certify(&dir, &project, &[]).0, 0);
     let (status, stdout, stderr, pdf, _) = certify(&dir, &project, &[]);
     assert_eq!(status, 0, "{stderr}");
-    assert!(stdout.starts_with("certificate PL-run-1-02 (replaces PL-run-1-01)"), "{stdout}");
+    assert!(
+        stdout.starts_with("certificate PL-run-1-02 (replaces PL-run-1-01)"),
+        "{stdout}"
+    );
     let p = Project::load(&project).unwrap();
-    assert_eq!(p.certificate.issued[1].replaces.as_deref(), Some("PL-run-1-01"));
+    assert_eq!(
+        p.certificate.issued[1].replaces.as_deref(),
+        Some("PL-run-1-01")
+    );
     if tool("pdftotext") {
         assert!(pdftotext(&pdf, Some(1)).contains("certificate PL-run-1-01, which is withdrawn"));
     }
@@ -295,7 +372,14 @@ fn keys_are_made_outside_the_project_and_a_missing_key_is_refused() {
     assert_eq!(status, 2, "an existing key is never overwritten");
 
     let project = fixture(&dir);
-    let (status, _, stderr) = poselab(&["certificate", project.to_str().unwrap(), "--record", "run-1", "--pdf", "x.pdf"]);
+    let (status, _, stderr) = poselab(&[
+        "certificate",
+        project.to_str().unwrap(),
+        "--record",
+        "run-1",
+        "--pdf",
+        "x.pdf",
+    ]);
     assert_eq!(status, 2);
     assert!(stderr.contains("no laboratory key"), "{stderr}");
 }
@@ -311,12 +395,18 @@ fn page_1_matches_its_snapshot() {
     let project = fixture(&dir);
     let (status, _, stderr, pdf, _) = certify(&dir, &project, &[]);
     assert_eq!(status, 0, "{stderr}");
-    let png = poselab::report::preview::render_page_png(&std::fs::read(&pdf).unwrap(), 1, 50).unwrap();
-    let snapshot = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots/certificate_page1.png");
+    let png =
+        poselab::report::preview::render_page_png(&std::fs::read(&pdf).unwrap(), 1, 50).unwrap();
+    let snapshot =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots/certificate_page1.png");
     if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
         std::fs::write(&snapshot, &png).unwrap();
     }
-    assert!(snapshot.exists(), "no snapshot {}: run with UPDATE_SNAPSHOTS=1", snapshot.display());
+    assert!(
+        snapshot.exists(),
+        "no snapshot {}: run with UPDATE_SNAPSHOTS=1",
+        snapshot.display()
+    );
     let got = image::load_from_memory(&png).unwrap().to_luma8();
     let want = image::open(&snapshot).unwrap().to_luma8();
     assert_eq!(got.dimensions(), want.dimensions());
