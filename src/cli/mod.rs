@@ -5,6 +5,7 @@
 //! stderr naming the file and the place), 1 any other failure.
 
 pub mod calibrate_camera;
+pub mod certificate;
 pub mod compensation;
 pub mod correction;
 pub mod cross;
@@ -142,6 +143,14 @@ pub enum Command {
     /// Online correction of the drilling spindle on the virtual cell,
     /// iterative or PID (FORMATS.md "Online pose correction").
     Correction(correction::CorrectionArgs),
+    /// Write the signed PDF (and CSV) certificate of a record (FORMATS.md
+    /// "Test certificates").
+    Certificate(certificate::CertificateArgs),
+    /// Check a certificate PDF against its project: signature, rendering,
+    /// record hash.
+    VerifyCertificate(certificate::VerifyCertificateArgs),
+    /// Make a new laboratory signing key (Ed25519) for certificates.
+    CertificateKey(certificate::CertificateKeyArgs),
 }
 
 /// Reads an input file as text ([`crate::formats::read_text`]); a missing or
@@ -183,7 +192,10 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::HandeyeCapture(args) => handeye_capture::run(args),
+        Command::Certificate(args) => certificate::run(args),
+        Command::CertificateKey(args) => certificate::run_key(args),
         Command::Correction(args) => correction::run(args),
+        Command::VerifyCertificate(args) => certificate::run_verify(args),
         Command::CalibrateCamera { obs, format } => calibrate_camera::run(obs, *format),
         Command::Triangulate { rig, obs, format } => triangulate::run(rig, obs, *format),
     }

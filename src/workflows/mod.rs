@@ -29,8 +29,10 @@
 //! - [`correction_run`]: online correction of the drilling spindle
 //!   (iterative and PID) and the PID auto-tune;
 //! - [`cross_measurement`]: the laser cross in one image;
-//! - [`target_measurement`]: circular targets in one image.
+//! - [`target_measurement`]: circular targets in one image;
+//! - [`certificate_export`]: a record's signed certificate (PDF, CSV).
 
+pub mod certificate_export;
 pub mod correction_run;
 pub mod cross_measurement;
 pub mod handeye_capture;
