@@ -206,6 +206,7 @@ pub fn handeye_record() -> CalibrationRecord {
             rms_deg: 0.0031,
         })),
         summary: Vec::new(),
+        notes: String::new(),
     }
 }
 

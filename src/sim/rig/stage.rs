@@ -83,7 +83,11 @@ impl VirtualStage {
             StageKind::TranslationMm => StageErrorModel::translation(axis),
             StageKind::RotationDeg => StageErrorModel::rotation(axis),
         };
-        Box::new(super::stage_errors::LaserCrossStageReader::new(self.clone(), model, seed))
+        Box::new(super::stage_errors::LaserCrossStageReader::new(
+            self.clone(),
+            model,
+            seed,
+        ))
     }
 
     /// The reference instrument that reads this stage: a laser
@@ -265,7 +269,10 @@ mod tests {
     /// session does.
     fn corrected(ifm: &mut Box<dyn ReferenceInstrument>) -> f64 {
         let raw = displacement(ifm.read().unwrap());
-        let env = ifm.environment().unwrap().expect("an interferometer has a weather station");
+        let env = ifm
+            .environment()
+            .unwrap()
+            .expect("an interferometer has a weather station");
         corrected_displacement_mm(raw, env.vacuum_wavelength_um, &env.environment)
     }
 
