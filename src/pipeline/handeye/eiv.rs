@@ -140,7 +140,8 @@ pub struct EivFit {
     pub noise: NoiseEstimate,
     /// The noise frame used (never `Auto`).
     pub frame: NoiseFrame,
-    /// −½ χ² − (3 n / 2) Σ ln v_k over the full-weight stations.
+    /// −Σ ρ(r_i) − (3 n / 2) Σ ln v_k over all stations, ρ the Huber
+    /// loss in robust mode (½|r|² otherwise).
     pub log_likelihood: f64,
 }
 
@@ -278,6 +279,33 @@ fn initial_variances(
         }
     }
     std::array::from_fn(|k| v[k].max(floor_of(k, &v)))
+}
+
+/// The (Huber) log-likelihood of a solution over every station: a frame
+/// that fits badly must not win by down-weighting all its stations.
+fn log_likelihood(
+    stations: &[Station],
+    st: &State,
+    frame: NoiseFrame,
+    v: &[f64; 4],
+    robust: bool,
+) -> f64 {
+    let inv = v.map(|x| 1.0 / x.sqrt());
+    let k = HUBER_K * 6f64.sqrt();
+    let loss: f64 = stations
+        .iter()
+        .zip(&st.poses)
+        .map(|(s, p)| {
+            let r2 = whitened_norm_squared(&raw_groups(s, p, &st.x, &st.y, frame), &inv);
+            let r = r2.sqrt();
+            if !robust || r <= k {
+                0.5 * r2
+            } else {
+                k * r - 0.5 * k * k
+            }
+        })
+        .sum();
+    -loss - 1.5 * stations.len() as f64 * v.iter().map(|x| x.ln()).sum::<f64>()
 }
 
 /// Huber weights of the current solution (1 for u ≤ k, k/u above).
@@ -424,9 +452,10 @@ fn fit_in(
     // smooth function of the data (a rounding-level change of the poses
     // moves them by rounding only).
     least_squares(stations, &mut st, frame, &inv_of(&v), &w, FINAL_TOLERANCE)?;
-    let (sums, covariance, chi2, used) = evaluate(stations, &st, frame, &inv_of(&v), &w)?;
+    let (sums, covariance, _, _) = evaluate(stations, &st, frame, &inv_of(&v), &w)?;
     let g = groups.unwrap_or_else(|| grouping(&sums, known));
     let noise = report(&v, &sums, &g);
+    let log_likelihood = log_likelihood(stations, &st, frame, &v, robust);
     let finite = [&st.x, &st.y]
         .iter()
         .all(|p| p.translation.vector.iter().all(|c| c.is_finite()));
@@ -441,6 +470,6 @@ fn fit_in(
         weights: w,
         noise,
         frame,
-        log_likelihood: -0.5 * chi2 - 1.5 * used as f64 * v.iter().map(|x| x.ln()).sum::<f64>(),
+        log_likelihood,
     })
 }
