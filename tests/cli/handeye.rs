@@ -53,18 +53,15 @@ fn eiv_prints_the_noise_levels_and_refuses_a_bad_sigma() {
     let path = dir.path().join("poses.csv");
     std::fs::write(&path, station_table(40)).unwrap();
     let p = path.to_str().unwrap();
-    let (status, stdout, stderr) = run(&[
-        "handeye",
-        p,
-        "--method",
-        "eiv",
-        "--meas-sigma-mm",
-        "0.02",
-    ]);
+    let (status, stdout, stderr) =
+        run(&["handeye", p, "--method", "eiv", "--meas-sigma-mm", "0.02"]);
     assert_eq!(status, 0, "stderr: {stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["method"], "eiv");
-    assert!((v["x"]["z"].as_f64().unwrap() - 180.0).abs() < 0.1, "{stdout}");
+    assert!(
+        (v["x"]["z"].as_f64().unwrap() - 180.0).abs() < 0.1,
+        "{stdout}"
+    );
     let c = &v["noise"]["components"];
     assert_eq!(c[2]["name"], "measurement translation");
     assert_eq!(c[2]["given"], true);
