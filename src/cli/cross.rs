@@ -457,10 +457,10 @@ mod tests {
         let tilt = u["angle_deg"].as_f64().unwrap();
         let st = u["angle_sigma_deg"].as_f64().unwrap();
         assert!((tilt - 1.75).abs() < 5.0 * st.max(1e-4), "{out}");
-        // The raw cross is where the lens put it, and its straight lines
-        // are visibly off the tangents' mean angle.
-        let raw_angle = v["angle_deg"].as_f64().unwrap();
-        assert!((raw_angle - tilt).abs() > 0.05, "{out}");
+        // The raw cross is where the lens put it, a pixel away.
+        let raw_x = v["center"]["x"].as_f64().unwrap();
+        let raw_y = v["center"]["y"].as_f64().unwrap();
+        assert!((raw_x - ux).hypot(raw_y - uy) > 0.5, "{out}");
     }
 
     #[test]

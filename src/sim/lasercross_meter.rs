@@ -153,7 +153,7 @@ impl LaserCrossPoseMeter {
     /// The virtual rig's default fixture (the beams' origin 80 mm in front
     /// of the flange) and look, measuring at `commanded`.
     pub fn typical(commanded: &[Isometry3<f64>], seed: u64) -> Result<Self, LaserCrossMeterError> {
-        let rig = VirtualLaserCrossRig::typical(seed)?;
+        let rig = VirtualLaserCrossRig::typical_with_known_lenses(seed)?;
         Self::new(
             rig,
             CrossLook::default(),

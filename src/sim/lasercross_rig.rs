@@ -428,6 +428,21 @@ impl VirtualLaserCrossRig {
         )
     }
 
+    /// [`Self::typical`] with each camera's lens known to the rig file (as
+    /// a dot-grid screen calibration gives it): the believed rig declares
+    /// the lens distortion the truth has, so the image chain, which
+    /// undistorts the stripes before fitting, measures through it; the
+    /// other systematic errors stay unknown. The virtual fixture's image
+    /// meter and cameras use this rig.
+    pub fn typical_with_known_lenses(seed: u64) -> Result<Self, LaserCrossError> {
+        let errors = RigErrors::typical();
+        let mut believed = LaserCrossRig::default_rig();
+        for (screen, lens) in believed.screens.iter_mut().zip(errors.distortion) {
+            screen.image_from_screen.distortion = lens;
+        }
+        Self::new(believed, &errors, CrossNoise::default(), seed)
+    }
+
     /// The actual crosses on the screens (noise-free) for a fixture pose.
     pub fn screen_crosses(
         &self,

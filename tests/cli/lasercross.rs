@@ -136,6 +136,10 @@ fn camera_images_are_measured_and_an_image_without_a_cross_exits_with_2() {
     let sy = v["translation_sigma_mm"]["y"].as_f64().unwrap();
     assert!((y + 7.5).abs() < 3.0 * sy + 1e-4, "{y} ± {sy}");
     assert!((v["rotation_deg"]["b"].as_f64().unwrap() + 0.8).abs() < 1e-3);
+    // Six images: the sigmas come from the line fits, and the rig model
+    // explains the crosses.
+    assert_eq!(v["sigma_source"], "fit");
+    assert_eq!(v["model_fit"]["ok"], true, "{v}");
 
     // A dark frame on screen q: no cross, exit 2 with the screen named.
     let (w, h) = (2448, 2048);

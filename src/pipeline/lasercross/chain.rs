@@ -420,6 +420,41 @@ pub fn weighted_screen_crosses(
     Ok(out)
 }
 
+/// The weighted screen crosses of a reference and a current pose with the
+/// *same* sigmas per screen: each component the RMS of the two fits' own.
+/// A rig model error (an uncalibrated beam tilt, a bowed screen) biases
+/// the residuals of both poses alike and cancels in their deviation only
+/// if both pose fits weight it alike; per-image sigmas, which scatter by
+/// 10–20 % from image to image, would let it through (µm and arc-seconds
+/// on the uncompensated virtual rig).
+pub fn pooled_screen_crosses(
+    rig: &LaserCrossRig,
+    reference: &FoundCrosses,
+    current: &FoundCrosses,
+    options: &ChainOptions,
+) -> Result<([WeightedCross; 3], [WeightedCross; 3]), ChainError> {
+    let zero = WeightedCross::isotropic(super::image_from_screen::ScreenCross::ZERO, 1.0, 1.0);
+    let (mut w0, mut w1) = ([zero; 3], [zero; 3]);
+    for id in ScreenId::ALL {
+        let i = id.index();
+        let c0 = ideal_cross_of(rig, id, &reference.results[i], options)?;
+        let c1 = ideal_cross_of(rig, id, &current.results[i], options)?;
+        let s0 = cross_sigma(&c0, &options.noise)?;
+        let s1 = cross_sigma(&c1, &options.noise)?;
+        let pool = |a: f64, b: f64| (0.5 * (a * a + b * b)).sqrt();
+        let sigma = IdealCrossSigma {
+            center_x_px: pool(s0.center_x_px, s1.center_x_px),
+            center_y_px: pool(s0.center_y_px, s1.center_y_px),
+            center_correlation: 0.5 * (s0.center_correlation + s1.center_correlation),
+            h_angle_deg: pool(s0.h_angle_deg, s1.h_angle_deg),
+            v_angle_deg: pool(s0.v_angle_deg, s1.v_angle_deg),
+        };
+        w0[i] = weighted_screen_cross(rig, id, &image_cross_of_ideal(&c0), &sigma)?;
+        w1[i] = weighted_screen_cross(rig, id, &image_cross_of_ideal(&c1), &sigma)?;
+    }
+    Ok((w0, w1))
+}
+
 /// Where the chain spent its time (ms).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct ChainTiming {
@@ -467,8 +502,7 @@ pub fn deviation_from_found(
 ) -> Result<ChainMeasurement, ChainError> {
     let start = Instant::now();
     let geometry = rig.geometry()?;
-    let w0 = weighted_screen_crosses(rig, reference, options)?;
-    let w1 = weighted_screen_crosses(rig, current, options)?;
+    let (w0, w1) = pooled_screen_crosses(rig, reference, current, options)?;
     let mapped = Instant::now();
     let deviation = deviation_from_screen_crosses(&geometry, &w0, &w1, &options.inverse)?;
     let done = Instant::now();

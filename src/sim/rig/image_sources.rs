@@ -136,7 +136,7 @@ impl VirtualRig {
     /// again and again (2 µm, 1″ scatter and a slow drift), three 8-bit
     /// cameras with a saturated stripe.
     pub fn laser_cross(&self) -> Result<VirtualLaserCross, VirtualSourceError> {
-        let rig = VirtualLaserCrossRig::typical(self.seed)
+        let rig = VirtualLaserCrossRig::typical_with_known_lenses(self.seed)
             .map_err(|e| VirtualSourceError::Rig(e.to_string()))?;
         let scatter = PoseScatter::typical(self.seed);
         let visit = FixtureVisit {
