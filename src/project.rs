@@ -424,6 +424,7 @@ mod tests {
                     c_deg: 0.0,
                 }],
                 results: None,
+                correction: None,
                 samples: vec![PoseSample {
                     point: 1,
                     cycle: 1,

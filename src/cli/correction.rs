@@ -67,8 +67,15 @@ pub fn run(args: &CorrectionArgs) -> Result<(), CliError> {
     let ctx = JobContext::foreground();
     let prepared = prepare(&ctx, &cell).map_err(CliError::failure)?;
     // The virtual cell needs no operator to confirm the first move.
-    let run = run_correction(&ctx, &cell, &prepared, &CorrectionSettings { mode, gains }, |_| {}, |_| true)
-        .map_err(CliError::failure)?;
+    let run = run_correction(
+        &ctx,
+        &cell,
+        &prepared,
+        &CorrectionSettings { mode, gains },
+        |_| {},
+        |_| true,
+    )
+    .map_err(CliError::failure)?;
     match args.format {
         OutputFormat::Json => println!("{}", correction_json(&run)),
         OutputFormat::Csv => print!("{}", correction_csv(&run)),

@@ -73,14 +73,21 @@ mod tests {
         let e = parse_cell(&broken, "cell.ron").unwrap_err();
         assert_eq!(e.line, Some(line as u64), "{e}");
         assert!(e.column.is_some(), "{e}");
-        assert!(e.to_string().starts_with(&format!("cell.ron:{line}:")), "{e}");
+        assert!(
+            e.to_string().starts_with(&format!("cell.ron:{line}:")),
+            "{e}"
+        );
     }
 
     #[test]
     fn an_impossible_value_is_reported_at_its_field() {
         let text = write_cell(&DrillingCellSpec::ur5e_default()).unwrap();
         let bad = text.replacen("robot_latency_s: 0.02", "robot_latency_s: -0.02", 1);
-        let line = bad.lines().position(|l| l.contains("robot_latency_s")).unwrap() + 1;
+        let line = bad
+            .lines()
+            .position(|l| l.contains("robot_latency_s"))
+            .unwrap()
+            + 1;
         let e = parse_cell(&bad, "cell.ron").unwrap_err();
         assert_eq!(e.line, Some(line as u64), "{e}");
         assert_eq!(e.column, Some(5), "{e}");

@@ -23,10 +23,13 @@ pub fn parse_gains(text: &str, file: &str) -> Result<PidGains, FormatError> {
     };
     for row in &table.rows {
         let name = table.text(row, "axis")?;
-        let i = AXES
-            .iter()
-            .position(|a| *a == name)
-            .ok_or_else(|| table.error(row, Some("axis"), format!("'{name}' is not one of x, y, z, a, b, c")))?;
+        let i = AXES.iter().position(|a| *a == name).ok_or_else(|| {
+            table.error(
+                row,
+                Some("axis"),
+                format!("'{name}' is not one of x, y, z, a, b, c"),
+            )
+        })?;
         if axes[i].is_some() {
             return Err(table.error(row, Some("axis"), format!("axis {name} is given twice")));
         }

@@ -10,9 +10,9 @@
 pub mod camera_file;
 pub mod correction_report;
 pub mod cross_json;
+pub mod csv_table;
 pub mod drilling_cell;
 pub mod gains_csv;
-pub mod csv_table;
 pub mod iso9283_run_report;
 pub mod json;
 pub mod lasercross_rig;

@@ -74,6 +74,7 @@ impl ProjectV1 {
                 commanded: Vec::new(),
                 samples: r.samples,
                 results: None,
+                correction: None,
             })
             .collect();
         let calibrations = self

@@ -21,6 +21,8 @@ pub enum RecordKind {
     StereoCalibration,
     /// A laser-cross screen (camera map) calibration.
     LaserCrossScreenCalibration,
+    /// An online pose correction run (seed 001 §4.4–4.5).
+    CorrectionRun,
     /// Anything else, described by the record's text.
     Other,
 }
@@ -33,6 +35,7 @@ impl RecordKind {
             RecordKind::HandEyeCalibration => "hand-eye calibration",
             RecordKind::StereoCalibration => "stereo camera calibration",
             RecordKind::LaserCrossScreenCalibration => "laser-cross screen calibration",
+            RecordKind::CorrectionRun => "online pose correction",
             RecordKind::Other => "other",
         }
     }
@@ -151,6 +154,44 @@ pub struct MeasurementRun {
     pub samples: Vec<PoseSample>,
     /// The results, once the run is complete.
     pub results: Option<Iso9283Results>,
+    /// An online correction run's data (kind `CorrectionRun`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction: Option<CorrectionRunRecord>,
+}
+
+/// One step of a correction run as the record keeps it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionStepRecord {
+    /// Moves made before this measurement.
+    pub step: usize,
+    /// Time since step 0 (s).
+    pub t_s: f64,
+    /// Measured error x, y, z (mm), a, b, c (deg).
+    pub error: [f64; 6],
+    /// The correction commanded after it (error coordinates), if any.
+    pub command: Option<[f64; 6]>,
+}
+
+/// An online pose correction run (`poselab correction`, the PID tuning
+/// panel): the cell, the seed, the gains and every step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionRunRecord {
+    /// `iterative` or `pid`.
+    pub mode: String,
+    /// The cell file's text (RON), so the run can be repeated.
+    pub cell: String,
+    /// The virtual cell's seed.
+    pub seed: u64,
+    /// The PID gains per axis x, y, z, a, b, c as (kp, ki, kd), PID mode.
+    pub gains: Option<[[f64; 3]; 6]>,
+    /// Every step.
+    pub steps: Vec<CorrectionStepRecord>,
+    /// Within the tolerance (at the end / from some step on).
+    pub converged: bool,
+    /// Moves or steps to the tolerance.
+    pub steps_to_tolerance: Option<usize>,
+    /// Why the run stopped early, if it did.
+    pub stopped: Option<String>,
 }
 
 impl MeasurementRun {
@@ -166,6 +207,7 @@ impl MeasurementRun {
             commanded: Vec::new(),
             samples: Vec::new(),
             results: None,
+            correction: None,
         }
     }
 }

@@ -187,13 +187,21 @@ impl DrillingCellSpec {
         if self.format != 1 {
             return Err(format!("format {} is not supported (1 is)", self.format));
         }
-        if self.workspace_half_extent_mm.iter().any(|v| !(v.is_finite() && *v > 0.0))
+        if self
+            .workspace_half_extent_mm
+            .iter()
+            .any(|v| !(v.is_finite() && *v > 0.0))
             || self.fixture_offset_mm.iter().any(|v| !v.is_finite())
         {
-            return Err("workspace_half_extent_mm must be positive, fixture_offset_mm finite".into());
+            return Err(
+                "workspace_half_extent_mm must be positive, fixture_offset_mm finite".into(),
+            );
         }
         if self.handeye_stations < 3 {
-            return Err(format!("handeye_stations = {} (at least 3)", self.handeye_stations));
+            return Err(format!(
+                "handeye_stations = {} (at least 3)",
+                self.handeye_stations
+            ));
         }
         Ok(())
     }
@@ -258,8 +266,10 @@ impl DrillingCell {
             }
         };
         let robot = &handeye.robot.spec;
-        let start_flange = pose_from_xyz_abc(robot.working_centre_mm, robot.test_orientation_abc_deg);
-        let nominal_spindle = handeye.meas_from_base * start_flange * handeye.tool.flange_from_target;
+        let start_flange =
+            pose_from_xyz_abc(robot.working_centre_mm, robot.test_orientation_abc_deg);
+        let nominal_spindle =
+            handeye.meas_from_base * start_flange * handeye.tool.flange_from_target;
         let offset = Vector3::from(spec.fixture_offset_mm);
         let meas_from_fixture = Isometry3::from_parts(
             Translation3::from(nominal_spindle.translation.vector + offset),
@@ -497,7 +507,8 @@ impl CameraSource for CellCamera {
             };
             let hidden = grab.is_some_and(|n| cell.spec.lost_spindle_frames.contains(&n));
             let flange = s.actual_at(cell.spec.motion_lag_s, t_frame);
-            let spindle = cell.handeye.meas_from_base * flange * cell.handeye.tool.flange_from_target;
+            let spindle =
+                cell.handeye.meas_from_base * flange * cell.handeye.tool.flange_from_target;
             let mut targets = Vec::new();
             if !hidden {
                 targets.extend(placed(&cell.handeye.tool.layout, &spindle));
@@ -509,11 +520,16 @@ impl CameraSource for CellCamera {
             .seed
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
             .wrapping_add(tick.wrapping_mul(31).wrapping_add(self.index as u64));
-        let rendered = render_camera_image(&cell.cameras[self.index], &targets, &ir_render_params(), seed)
-            .map_err(|e| CameraError::Acquisition {
-                camera: self.name(),
-                message: format!("rendering failed: {e}"),
-            })?;
+        let rendered = render_camera_image(
+            &cell.cameras[self.index],
+            &targets,
+            &ir_render_params(),
+            seed,
+        )
+        .map_err(|e| CameraError::Acquisition {
+            camera: self.name(),
+            message: format!("rendering failed: {e}"),
+        })?;
         Ok(Frame {
             image: rendered.image,
             timestamp_s: t_frame,
@@ -564,8 +580,13 @@ impl CellTruth {
 
     /// The true error vector (x, y, z mm; a, b, c deg) now.
     pub fn spindle_error(&self) -> Result<Vector6<f64>, CorrectionError> {
-        let spindle = self.meas_from_base() * self.actual_flange_pose() * self.flange_from_spindle();
-        relative_error(&spindle, &self.meas_from_fixture(), &self.fixture_from_spindle_desired)
-            .map(|e| e.vector)
+        let spindle =
+            self.meas_from_base() * self.actual_flange_pose() * self.flange_from_spindle();
+        relative_error(
+            &spindle,
+            &self.meas_from_fixture(),
+            &self.fixture_from_spindle_desired,
+        )
+        .map(|e| e.vector)
     }
 }

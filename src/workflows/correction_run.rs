@@ -42,11 +42,16 @@ use crate::devices::{CameraSource, Robot};
 use crate::pipeline::correction::pid::PidOutput;
 use crate::pipeline::correction::relative_error::RelativeError;
 use crate::pipeline::correction::{
-    flange_command, pose_from_error_vector, IterativeCorrector, IterativeDecision, Pid6,
-    PidGains, SafetyLimits, Tolerance,
+    flange_command, pose_from_error_vector, IterativeCorrector, IterativeDecision, Pid6, PidGains,
+    SafetyLimits, Tolerance,
 };
-use crate::pipeline::geometry::calibration::{calibrate_camera, CalibrationOptions, CalibrationView};
+use crate::pipeline::geometry::calibration::{
+    calibrate_camera, CalibrationOptions, CalibrationView,
+};
 use crate::pipeline::geometry::camera::PosedCamera;
+use crate::project::records::{
+    CorrectionRunRecord, CorrectionStepRecord, MeasurementRun, RecordKind,
+};
 use crate::sim::rig::{CellTruth, DrillingCellSpec, VirtualDrillingCell, VirtualRig};
 use crate::workflows::handeye_capture::{run_virtual_capture, CaptureSettings};
 use crate::workflows::job::{JobContext, JobError};
@@ -102,7 +107,9 @@ fn failed(what: &str, e: impl std::fmt::Display) -> JobError {
 /// measuring frame.
 pub fn calibrated_cameras(cell: &VirtualDrillingCell) -> Result<Vec<PosedCamera>, JobError> {
     let system = cell.stereo_system();
-    let grid = system.observe_grid(GRID_SIGMA_PX).map_err(|e| failed("grid", e))?;
+    let grid = system
+        .observe_grid(GRID_SIGMA_PX)
+        .map_err(|e| failed("grid", e))?;
     system
         .truth
         .iter()
@@ -254,9 +261,11 @@ impl Session<'_> {
                 frames.push(camera.grab().map_err(|e| failed("camera", e))?);
             }
             let t_s = frames[0].timestamp_s;
-            let m = self
-                .meter
-                .measure([&frames[0].image, &frames[1].image], &self.spindle, &self.fixture);
+            let m = self.meter.measure(
+                [&frames[0].image, &frames[1].image],
+                &self.spindle,
+                &self.fixture,
+            );
             match m {
                 Ok(m) => {
                     self.spindle = m.meas_from_spindle;
@@ -293,7 +302,10 @@ impl Session<'_> {
 
     /// Moves the spindle by `spindle_motion` (its current frame) within
     /// the limits; the limits' scale, or the reason the move was refused.
-    fn correct(&mut self, spindle_motion: &Isometry3<f64>) -> Result<Result<f64, String>, JobError> {
+    fn correct(
+        &mut self,
+        spindle_motion: &Isometry3<f64>,
+    ) -> Result<Result<f64, String>, JobError> {
         let command = flange_command(&self.x, spindle_motion).map_err(|e| failed("eq. 15", e))?;
         let limited = match self.limits.limit(&self.robot.flange_pose(), &command) {
             Ok(l) => l,
@@ -375,10 +387,14 @@ pub fn run_correction(
     .max(1);
     match settings.mode {
         Mode::Iterative => {
-            let mut corrector = IterativeCorrector::new(tolerance).map_err(|e| failed("tolerance", e))?;
+            let mut corrector =
+                IterativeCorrector::new(tolerance).map_err(|e| failed("tolerance", e))?;
             corrector.max_moves = spec.iterative_max_moves;
             loop {
-                match corrector.decide(&last.error.vector).map_err(|e| failed("corrector", e))? {
+                match corrector
+                    .decide(&last.error.vector)
+                    .map_err(|e| failed("corrector", e))?
+                {
                     IterativeDecision::Converged => break,
                     IterativeDecision::Stop(why) => {
                         stopped = Some(why.to_string());
@@ -479,8 +495,42 @@ pub fn run_correction(
     })
 }
 
+/// The run as a project record (kind `CorrectionRun`) with id `id`,
+/// started at `started` (ISO 8601), `cell_text` the cell file it ran on.
+pub fn run_record(run: &CorrectionRun, cell_text: &str, id: &str, started: &str) -> MeasurementRun {
+    let mut record = MeasurementRun::new(id, id, started);
+    record.kind = RecordKind::CorrectionRun;
+    record.description = format!(
+        "online pose correction ({}), virtual drilling cell",
+        run.mode.name()
+    );
+    record.correction = Some(CorrectionRunRecord {
+        mode: run.mode.name().to_string(),
+        cell: cell_text.to_string(),
+        seed: run.seed,
+        gains: run.gains.map(|g| g.axes.map(|a| [a.kp, a.ki, a.kd])),
+        steps: run
+            .steps
+            .iter()
+            .map(|s| CorrectionStepRecord {
+                step: s.step,
+                t_s: s.t_s,
+                error: s.error,
+                command: s.command,
+            })
+            .collect(),
+        converged: run.converged,
+        steps_to_tolerance: run.steps_to_tolerance,
+        stopped: run.stopped.clone(),
+    });
+    record
+}
+
 /// The cell of `spec` with `seed` (the spec's own when `None`).
-pub fn virtual_cell(spec: &DrillingCellSpec, seed: Option<u64>) -> Result<VirtualDrillingCell, JobError> {
+pub fn virtual_cell(
+    spec: &DrillingCellSpec,
+    seed: Option<u64>,
+) -> Result<VirtualDrillingCell, JobError> {
     let mut spec = spec.clone();
     if let Some(seed) = seed {
         spec.seed = seed;

@@ -382,6 +382,7 @@ pub fn new_run_record(
             .collect(),
         samples: Vec::new(),
         results: None,
+        correction: None,
     }
 }
 

@@ -2,6 +2,7 @@
 //! subcommand, in one test binary (each binary links the whole crate: one
 //! link instead of twelve keeps CI short).
 
+mod correction;
 mod cross;
 mod formats;
 mod geometry;

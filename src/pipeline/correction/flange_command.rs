@@ -82,11 +82,28 @@ mod tests {
     use crate::pipeline::geometry::pose::pose_from_xyz_abc;
     use nalgebra::Vector3;
 
-    fn cell() -> (Isometry3<f64>, Isometry3<f64>, Isometry3<f64>, Isometry3<f64>) {
-        let y = pose_from_xyz_abc(Vector3::new(-300.0, 1900.0, 600.0), Vector3::new(100.0, 5.0, -160.0));
-        let x = pose_from_xyz_abc(Vector3::new(12.0, 60.0, 180.0), Vector3::new(-88.0, 2.0, 25.0));
-        let flange = pose_from_xyz_abc(Vector3::new(-450.0, -150.0, 350.0), Vector3::new(180.0, 0.0, 0.0));
-        let meas_from_fixture = pose_from_xyz_abc(Vector3::new(250.0, 10.0, 2010.0), Vector3::new(178.0, 3.0, 12.0));
+    fn cell() -> (
+        Isometry3<f64>,
+        Isometry3<f64>,
+        Isometry3<f64>,
+        Isometry3<f64>,
+    ) {
+        let y = pose_from_xyz_abc(
+            Vector3::new(-300.0, 1900.0, 600.0),
+            Vector3::new(100.0, 5.0, -160.0),
+        );
+        let x = pose_from_xyz_abc(
+            Vector3::new(12.0, 60.0, 180.0),
+            Vector3::new(-88.0, 2.0, 25.0),
+        );
+        let flange = pose_from_xyz_abc(
+            Vector3::new(-450.0, -150.0, 350.0),
+            Vector3::new(180.0, 0.0, 0.0),
+        );
+        let meas_from_fixture = pose_from_xyz_abc(
+            Vector3::new(250.0, 10.0, 2010.0),
+            Vector3::new(178.0, 3.0, 12.0),
+        );
         (y, x, flange, meas_from_fixture)
     }
 
@@ -116,7 +133,11 @@ mod tests {
         let literal = x * w * x.inverse();
         let after_literal = y * (flange * literal) * x;
         let wrong = relative_error(&after_literal, &fixture, &desired).unwrap();
-        assert!(wrong.norm_mm() > 0.5, "the literal eq. 15 leaves {} mm", wrong.norm_mm());
+        assert!(
+            wrong.norm_mm() > 0.5,
+            "the literal eq. 15 leaves {} mm",
+            wrong.norm_mm()
+        );
     }
 
     #[test]
@@ -127,19 +148,29 @@ mod tests {
         let desired = fixture.inverse() * spindle * offset;
         let e = relative_error(&spindle, &fixture, &desired).unwrap();
         // X off by 2 mm and 1°.
-        let x_wrong = x * pose_from_xyz_abc(Vector3::new(2.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0));
+        let x_wrong =
+            x * pose_from_xyz_abc(Vector3::new(2.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0));
         let command = flange_command(&x_wrong, &e.measured_from_desired()).unwrap();
         let after = y * (flange * command) * x;
         let residual = relative_error(&after, &fixture, &desired).unwrap();
         // |S| · 1° ≈ 0.017 mm + 1° · 2 mm ≈ 0.035 mm, and ≈ 0.017° in rotation.
-        assert!(residual.norm_mm() < 0.08 && residual.norm_mm() > 0.005, "{}", residual.norm_mm());
+        assert!(
+            residual.norm_mm() < 0.08 && residual.norm_mm() > 0.005,
+            "{}",
+            residual.norm_mm()
+        );
         assert!(residual.norm_deg() < 0.03, "{}", residual.norm_deg());
     }
 
     #[test]
     fn non_finite_poses_are_refused() {
         let mut bad = Isometry3::identity();
-        bad.rotation = nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+        bad.rotation = nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
+            f64::NAN,
+            0.0,
+            0.0,
+            0.0,
+        ));
         assert!(flange_command(&bad, &Isometry3::identity()).is_err());
         let id = Isometry3::identity();
         assert!(flange_command_from_meas_motion(&id, &id, &bad).is_err());

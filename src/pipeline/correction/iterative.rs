@@ -227,7 +227,10 @@ mod tests {
         let IterativeDecision::Stop(why) = last else {
             panic!("expected a stop, got {last:?}");
         };
-        assert!(matches!(why, NotConverging::Stalled { moves: 2, .. }), "{why:?}");
+        assert!(
+            matches!(why, NotConverging::Stalled { moves: 2, .. }),
+            "{why:?}"
+        );
         assert!(why.to_string().starts_with("not converging"));
     }
 
@@ -242,7 +245,13 @@ mod tests {
                 break;
             }
         }
-        assert!(matches!(last, IterativeDecision::Stop(NotConverging::MoveBudget { moves: 8, .. })), "{last:?}");
+        assert!(
+            matches!(
+                last,
+                IterativeDecision::Stop(NotConverging::MoveBudget { moves: 8, .. })
+            ),
+            "{last:?}"
+        );
     }
 
     #[test]

@@ -134,7 +134,13 @@ pub(crate) fn finite_pose(
     pose: &nalgebra::Isometry3<f64>,
 ) -> Result<(), CorrectionError> {
     let q = pose.rotation.coords;
-    if pose.translation.vector.iter().chain(q.iter()).all(|v| v.is_finite()) {
+    if pose
+        .translation
+        .vector
+        .iter()
+        .chain(q.iter())
+        .all(|v| v.is_finite())
+    {
         Ok(())
     } else {
         Err(CorrectionError::NotFinite(what))

@@ -145,7 +145,11 @@ impl Pid6 {
 
     /// One sample: the measured `error` (mm, deg) after `dt_s` since the
     /// previous sample (ignored at the first).
-    pub fn update(&mut self, error: &Vector6<f64>, dt_s: f64) -> Result<PidOutput, CorrectionError> {
+    pub fn update(
+        &mut self,
+        error: &Vector6<f64>,
+        dt_s: f64,
+    ) -> Result<PidOutput, CorrectionError> {
         finite_vector("error", error)?;
         let first = self.last.is_none();
         if !first {
@@ -219,7 +223,13 @@ mod tests {
         // P 0.24, I 0.05·0.4·0.1 = 0.002, D 0.05/0.1·(0.4 − 1) = −0.3.
         assert_relative_eq!(u, 0.24 + 0.002 - 0.3, epsilon = 1e-12);
         // With a filter of 0.1 s the derivative is halved at dt = 0.1 s.
-        let mut filtered = Pid6::new(PidGains { axes: [AxisGains { derivative_filter_s: 0.1, ..g }; 6] }).unwrap();
+        let mut filtered = Pid6::new(PidGains {
+            axes: [AxisGains {
+                derivative_filter_s: 0.1,
+                ..g
+            }; 6],
+        })
+        .unwrap();
         filtered.update(&axis(1.0), 0.1).unwrap();
         let uf = filtered.update(&axis(0.4), 0.1).unwrap().output[0];
         assert_relative_eq!(uf, 0.24 + 0.002 - 0.15, epsilon = 1e-12);
@@ -227,7 +237,10 @@ mod tests {
 
     #[test]
     fn the_integral_does_not_wind_up_against_the_output_limit() {
-        let g = AxisGains { output_limit: Some(0.2), ..AxisGains::new(0.5, 1.0, 0.0) };
+        let g = AxisGains {
+            output_limit: Some(0.2),
+            ..AxisGains::new(0.5, 1.0, 0.0)
+        };
         let mut pid = Pid6::new(PidGains { axes: [g; 6] }).unwrap();
         for _ in 0..50 {
             let out = pid.update(&axis(2.0), 0.1).unwrap();
@@ -243,7 +256,10 @@ mod tests {
 
     #[test]
     fn the_integral_limit_holds() {
-        let g = AxisGains { integral_limit: Some(0.05), ..AxisGains::new(0.0, 1.0, 0.0) };
+        let g = AxisGains {
+            integral_limit: Some(0.05),
+            ..AxisGains::new(0.0, 1.0, 0.0)
+        };
         let mut pid = Pid6::new(PidGains { axes: [g; 6] }).unwrap();
         for _ in 0..20 {
             pid.update(&axis(1.0), 0.1).unwrap();

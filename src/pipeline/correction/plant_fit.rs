@@ -103,7 +103,9 @@ impl PlantModel {
                 .sum();
             let e = e0 - moved;
             out.push(e);
-            let u = pid.update(&nalgebra::Vector6::from_element(e), dt_s)?.output[0];
+            let u = pid
+                .update(&nalgebra::Vector6::from_element(e), dt_s)?
+                .output[0];
             sent.push((t, u));
         }
         Ok(out)
@@ -236,7 +238,10 @@ mod tests {
         let samples = (0..10)
             .map(|k| {
                 let t = 0.074 + k as f64 / 30.0;
-                (t, step * model.gain * model.unit_response(t) + n.sample(&mut rng))
+                (
+                    t,
+                    step * model.gain * model.unit_response(t) + n.sample(&mut rng),
+                )
             })
             .collect();
         StepTest { step, samples }
@@ -244,7 +249,11 @@ mod tests {
 
     #[test]
     fn a_noise_free_step_test_gives_the_plant_back() {
-        let truth = PlantModel { gain: 0.97, dead_time_s: 0.02, lag_s: 0.03 };
+        let truth = PlantModel {
+            gain: 0.97,
+            dead_time_s: 0.02,
+            lag_s: 0.03,
+        };
         let fit = fit_plant(&test_of(&truth, 1.0, 0.0, 1)).unwrap();
         assert_relative_eq!(fit.gain, 0.97, epsilon = 1e-6);
         assert_relative_eq!(fit.lag_s, 0.03, epsilon = 1e-9);
@@ -255,25 +264,38 @@ mod tests {
     fn with_the_cells_noise_the_fit_is_within_its_scatter() {
         // 5 µm per sample on a 1 mm step: the residue at the first sample
         // is 16 %, so τ and θ are seen to a few ms.
-        let truth = PlantModel { gain: 1.0, dead_time_s: 0.02, lag_s: 0.03 };
+        let truth = PlantModel {
+            gain: 1.0,
+            dead_time_s: 0.02,
+            lag_s: 0.03,
+        };
         for seed in 0..10 {
             let fit = fit_plant(&test_of(&truth, -1.0, 0.005, seed)).unwrap();
             assert!((fit.gain - 1.0).abs() < 0.01, "{fit:?}");
             assert!((fit.lag_s - 0.03).abs() < 0.012, "{fit:?}");
-            assert!((fit.dead_time_s + fit.lag_s / 2.0 - 0.035).abs() < 0.015, "{fit:?}");
+            assert!(
+                (fit.dead_time_s + fit.lag_s / 2.0 - 0.035).abs() < 0.015,
+                "{fit:?}"
+            );
         }
     }
 
     #[test]
     fn simc_gives_the_stated_numbers_and_the_prediction_settles() {
-        let model = PlantModel { gain: 1.0, dead_time_s: 0.02, lag_s: 0.03 };
+        let model = PlantModel {
+            gain: 1.0,
+            dead_time_s: 0.02,
+            lag_s: 0.03,
+        };
         let g = simc_gains(&model, 0.1, &AxisGains::new(0.0, 0.0, 0.0)).unwrap();
         let tau_c: f64 = 0.035;
         assert_relative_eq!(g.kp, 1.0 - (-0.1 / tau_c).exp(), epsilon = 1e-12);
         assert_relative_eq!(g.ki, g.kp / (8.0 * tau_c), epsilon = 1e-12);
         assert_eq!(g.kd, 0.0);
         let fast = model.predict(&g, 0.1, 1.0, 20).unwrap();
-        let table = model.predict(&AxisGains::new(0.6, 0.05, 0.05), 0.1, 1.0, 20).unwrap();
+        let table = model
+            .predict(&AxisGains::new(0.6, 0.05, 0.05), 0.1, 1.0, 20)
+            .unwrap();
         let below = |e: &[f64]| e.iter().position(|v| v.abs() < 0.03).unwrap();
         assert!(below(&fast) < below(&table), "{fast:?} vs {table:?}");
         assert!(fast[19].abs() < 0.01);
@@ -281,16 +303,38 @@ mod tests {
 
     #[test]
     fn bad_step_tests_are_refused() {
-        let model = PlantModel { gain: 1.0, dead_time_s: 0.02, lag_s: 0.03 };
+        let model = PlantModel {
+            gain: 1.0,
+            dead_time_s: 0.02,
+            lag_s: 0.03,
+        };
         let mut t = test_of(&model, 1.0, 0.0, 1);
         t.samples.truncate(3);
-        assert!(matches!(fit_plant(&t), Err(CorrectionError::TooFewSamples { .. })));
-        let flat = StepTest { step: 1.0, samples: (0..6).map(|k| (0.1 * k as f64, 0.0)).collect() };
-        assert!(matches!(fit_plant(&flat), Err(CorrectionError::NoResponse { .. })));
+        assert!(matches!(
+            fit_plant(&t),
+            Err(CorrectionError::TooFewSamples { .. })
+        ));
+        let flat = StepTest {
+            step: 1.0,
+            samples: (0..6).map(|k| (0.1 * k as f64, 0.0)).collect(),
+        };
+        assert!(matches!(
+            fit_plant(&flat),
+            Err(CorrectionError::NoResponse { .. })
+        ));
         let mut nan = test_of(&model, 1.0, 0.0, 1);
         nan.samples[2].1 = f64::NAN;
         assert!(fit_plant(&nan).is_err());
-        assert!(fit_plant(&StepTest { step: 0.0, ..test_of(&model, 1.0, 0.0, 1) }).is_err());
-        assert!(simc_gains(&PlantModel { gain: 0.0, ..model }, 0.1, &AxisGains::new(0.0, 0.0, 0.0)).is_err());
+        assert!(fit_plant(&StepTest {
+            step: 0.0,
+            ..test_of(&model, 1.0, 0.0, 1)
+        })
+        .is_err());
+        assert!(simc_gains(
+            &PlantModel { gain: 0.0, ..model },
+            0.1,
+            &AxisGains::new(0.0, 0.0, 0.0)
+        )
+        .is_err());
     }
 }

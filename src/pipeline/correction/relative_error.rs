@@ -97,17 +97,28 @@ mod tests {
 
     #[test]
     fn the_error_is_the_perturbation_in_the_desired_frame_wherever_the_system_stands() {
-        let desired = pose_from_xyz_abc(Vector3::new(10.0, -40.0, 120.0), Vector3::new(3.0, -7.0, 40.0));
-        let perturbation = pose_from_xyz_abc(Vector3::new(0.6, -0.5, 0.62), Vector3::new(0.4, -0.7, 0.5));
+        let desired = pose_from_xyz_abc(
+            Vector3::new(10.0, -40.0, 120.0),
+            Vector3::new(3.0, -7.0, 40.0),
+        );
+        let perturbation =
+            pose_from_xyz_abc(Vector3::new(0.6, -0.5, 0.62), Vector3::new(0.4, -0.7, 0.5));
         for meas_from_fixture in [
             Isometry3::identity(),
-            pose_from_xyz_abc(Vector3::new(300.0, -20.0, 2000.0), Vector3::new(170.0, 20.0, -35.0)),
+            pose_from_xyz_abc(
+                Vector3::new(300.0, -20.0, 2000.0),
+                Vector3::new(170.0, 20.0, -35.0),
+            ),
         ] {
             let meas_from_spindle = meas_from_fixture * desired * perturbation;
             let e = relative_error(&meas_from_spindle, &meas_from_fixture, &desired).unwrap();
             let expected = error_vector(&perturbation);
             assert_relative_eq!(e.vector, expected, epsilon = 1e-9);
-            assert_relative_eq!(e.norm_mm(), perturbation.translation.vector.norm(), epsilon = 1e-9);
+            assert_relative_eq!(
+                e.norm_mm(),
+                perturbation.translation.vector.norm(),
+                epsilon = 1e-9
+            );
             // Applying the correction in the measured frame lands on the desired pose.
             let corrected = meas_from_spindle * e.measured_from_desired();
             let back = relative_error(&corrected, &meas_from_fixture, &desired).unwrap();

@@ -35,7 +35,9 @@ pub enum SafetyStop {
     #[error(transparent)]
     Bad(#[from] CorrectionError),
     /// The move would leave the workspace box.
-    #[error("the move would put the flange at ({x:.3}, {y:.3}, {z:.3}) mm, outside the workspace box")]
+    #[error(
+        "the move would put the flange at ({x:.3}, {y:.3}, {z:.3}) mm, outside the workspace box"
+    )]
     OutsideWorkspace {
         /// Target x (mm, base).
         x: f64,
@@ -140,7 +142,12 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn limits() -> SafetyLimits {
-        SafetyLimits::around(Vector3::new(-450.0, -150.0, 350.0), Vector3::from_element(50.0), 2.0, 2.0)
+        SafetyLimits::around(
+            Vector3::new(-450.0, -150.0, 350.0),
+            Vector3::from_element(50.0),
+            2.0,
+            2.0,
+        )
     }
 
     fn at_centre() -> Isometry3<f64> {
@@ -158,15 +165,26 @@ mod tests {
     #[test]
     fn a_large_step_is_scaled_along_its_screw() {
         // 10 mm and 1°: the translation limit (2 mm) scales by 0.2.
-        let step = Isometry3::new(Vector3::new(6.0, 8.0, 0.0), Vector3::new(0.0, 0.0, 1f64.to_radians()));
+        let step = Isometry3::new(
+            Vector3::new(6.0, 8.0, 0.0),
+            Vector3::new(0.0, 0.0, 1f64.to_radians()),
+        );
         let out = limits().limit(&at_centre(), &step).unwrap();
         assert_relative_eq!(out.scale, 0.2, epsilon = 1e-12);
         assert_relative_eq!(out.command.translation.vector.norm(), 2.0, epsilon = 1e-12);
-        assert_relative_eq!(out.command.rotation.angle().to_degrees(), 0.2, epsilon = 1e-9);
+        assert_relative_eq!(
+            out.command.rotation.angle().to_degrees(),
+            0.2,
+            epsilon = 1e-9
+        );
         // A 5° rotation alone is cut to 2°.
         let turn = Isometry3::new(Vector3::zeros(), Vector3::new(5f64.to_radians(), 0.0, 0.0));
         let out = limits().limit(&at_centre(), &turn).unwrap();
-        assert_relative_eq!(out.command.rotation.angle().to_degrees(), 2.0, epsilon = 1e-9);
+        assert_relative_eq!(
+            out.command.rotation.angle().to_degrees(),
+            2.0,
+            epsilon = 1e-9
+        );
     }
 
     #[test]
@@ -183,7 +201,10 @@ mod tests {
     fn bad_limits_and_commands_are_refused() {
         let mut l = limits();
         l.max_step_mm = 0.0;
-        assert!(matches!(l.limit(&at_centre(), &Isometry3::identity()), Err(SafetyStop::Bad(_))));
+        assert!(matches!(
+            l.limit(&at_centre(), &Isometry3::identity()),
+            Err(SafetyStop::Bad(_))
+        ));
         let mut l = limits();
         l.workspace_min_mm.x = l.workspace_max_mm.x;
         assert!(l.limit(&at_centre(), &Isometry3::identity()).is_err());

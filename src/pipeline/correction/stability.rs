@@ -58,7 +58,10 @@ pub fn closed_loop_spectral_radius(
     }
     let theta_rest = model.dead_time_s - d as f64 * dt_s;
     let (a, c) = if model.lag_s > 0.0 {
-        ((-dt_s / model.lag_s).exp(), (theta_rest / model.lag_s).exp())
+        (
+            (-dt_s / model.lag_s).exp(),
+            (theta_rest / model.lag_s).exp(),
+        )
     } else {
         (0.0, 0.0)
     };
@@ -125,14 +128,19 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn integrator() -> PlantModel {
-        PlantModel { gain: 1.0, dead_time_s: 0.0, lag_s: 0.0 }
+        PlantModel {
+            gain: 1.0,
+            dead_time_s: 0.0,
+            lag_s: 0.0,
+        }
     }
 
     #[test]
     fn proportional_control_of_a_sampled_integrator_has_its_known_pole() {
         // e_{k+1} = (1 − K_p) e_k: ρ = |1 − K_p|, unstable beyond K_p = 2.
         for kp in [0.3, 0.6, 1.0, 1.5, 2.5] {
-            let s = closed_loop_spectral_radius(&integrator(), &AxisGains::new(kp, 0.0, 0.0), 0.1).unwrap();
+            let s = closed_loop_spectral_radius(&integrator(), &AxisGains::new(kp, 0.0, 0.0), 0.1)
+                .unwrap();
             // A double pole at 0 (K_p = 1) comes out at √ε.
             assert_relative_eq!(s.spectral_radius, (1.0 - kp as f64).abs(), epsilon = 1e-7);
             assert_eq!(s.stable, kp < 2.0);
@@ -142,7 +150,10 @@ mod tests {
     #[test]
     fn a_whole_sample_of_dead_time_halves_the_stable_gain() {
         // e_{k+1} = e_k − K_p e_{k−1}: z² − z + K_p, stable for K_p < 1.
-        let model = PlantModel { dead_time_s: 0.1, ..integrator() };
+        let model = PlantModel {
+            dead_time_s: 0.1,
+            ..integrator()
+        };
         let s = closed_loop_spectral_radius(&model, &AxisGains::new(0.9, 0.0, 0.0), 0.1).unwrap();
         assert_relative_eq!(s.spectral_radius, 0.9f64.sqrt(), epsilon = 1e-9);
         let s = closed_loop_spectral_radius(&model, &AxisGains::new(1.1, 0.0, 0.0), 0.1).unwrap();
@@ -151,7 +162,11 @@ mod tests {
 
     #[test]
     fn the_prediction_decays_at_the_spectral_radius() {
-        let model = PlantModel { gain: 0.95, dead_time_s: 0.02, lag_s: 0.03 };
+        let model = PlantModel {
+            gain: 0.95,
+            dead_time_s: 0.02,
+            lag_s: 0.03,
+        };
         let gains = AxisGains::new(0.6, 0.05, 0.05);
         let s = closed_loop_spectral_radius(&model, &gains, 0.1).unwrap();
         assert!(s.stable);
@@ -159,19 +174,41 @@ mod tests {
         // Over the tail the envelope shrinks by about ρ per sample.
         let late: f64 = e[60..].iter().map(|v| v.abs()).fold(0.0, f64::max);
         let early: f64 = e[40..50].iter().map(|v| v.abs()).fold(0.0, f64::max);
-        assert!(late <= early * s.spectral_radius.powi(10) * 2.0 + 1e-15, "{early} {late} {s:?}");
+        assert!(
+            late <= early * s.spectral_radius.powi(10) * 2.0 + 1e-15,
+            "{early} {late} {s:?}"
+        );
         // A derivative gain of 0.5 s at dt = 0.1 s runs away: seen before any move.
-        let wild = closed_loop_spectral_radius(&model, &AxisGains::new(0.6, 0.05, 0.5), 0.1).unwrap();
+        let wild =
+            closed_loop_spectral_radius(&model, &AxisGains::new(0.6, 0.05, 0.5), 0.1).unwrap();
         assert!(!wild.stable, "{wild:?}");
-        let run = model.predict(&AxisGains::new(0.6, 0.05, 0.5), 0.1, 1.0, 60).unwrap();
+        let run = model
+            .predict(&AxisGains::new(0.6, 0.05, 0.5), 0.1, 1.0, 60)
+            .unwrap();
         assert!(run[59].abs() > 10.0, "{}", run[59]);
     }
 
     #[test]
     fn bad_models_are_refused() {
         let g = AxisGains::new(0.6, 0.05, 0.05);
-        assert!(closed_loop_spectral_radius(&PlantModel { gain: -1.0, ..integrator() }, &g, 0.1).is_err());
+        assert!(closed_loop_spectral_radius(
+            &PlantModel {
+                gain: -1.0,
+                ..integrator()
+            },
+            &g,
+            0.1
+        )
+        .is_err());
         assert!(closed_loop_spectral_radius(&integrator(), &g, 0.0).is_err());
-        assert!(closed_loop_spectral_radius(&PlantModel { dead_time_s: 100.0, ..integrator() }, &g, 0.1).is_err());
+        assert!(closed_loop_spectral_radius(
+            &PlantModel {
+                dead_time_s: 100.0,
+                ..integrator()
+            },
+            &g,
+            0.1
+        )
+        .is_err());
     }
 }

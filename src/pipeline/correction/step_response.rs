@@ -55,7 +55,12 @@ pub fn step_figures(
             needed: 2,
         });
     }
-    if t_s.iter().chain(error).chain(output).any(|v| !v.is_finite()) {
+    if t_s
+        .iter()
+        .chain(error)
+        .chain(output)
+        .any(|v| !v.is_finite())
+    {
         return Err(CorrectionError::NotFinite("step response sample"));
     }
     if t_s.windows(2).any(|w| w[1] <= w[0]) {
@@ -87,11 +92,7 @@ pub fn step_figures(
     let overshoot_pct = if start == 0.0 {
         0.0
     } else {
-        error
-            .iter()
-            .map(|e| -e / start)
-            .fold(0.0, f64::max)
-            * 100.0
+        error.iter().map(|e| -e / start).fold(0.0, f64::max) * 100.0
     };
     let last_outside = error.iter().rposition(|e| e.abs() >= tolerance);
     let settling_time_s = match last_outside {

@@ -108,7 +108,11 @@ pub fn autotune(
     for (i, axis) in AXES.iter().enumerate() {
         ctx.checkpoint()?;
         ctx.progress(i as f32 / 6.0, format!("step test on {axis}"));
-        let step = if i < 3 { settings.step_mm } else { settings.step_deg };
+        let step = if i < 3 {
+            settings.step_mm
+        } else {
+            settings.step_deg
+        };
         let (test, dt) = step_test(cell, prepared, i, step, settings.samples)?;
         tests.push(test);
         dts.push(dt);
@@ -120,8 +124,13 @@ pub fn autotune(
         let model = fit_plant(&test).map_err(|e| failed(AXES[i], e))?;
         let tuned = simc_gains(&model, dt_s, &given.axes[i]).map_err(|e| failed(AXES[i], e))?;
         gains.axes[i] = tuned;
-        let stability = |g| closed_loop_spectral_radius(&model, g, dt_s).map_err(|e| failed(AXES[i], e));
-        let predict = |g| model.predict(g, dt_s, 1.0, settings.predicted_steps).map_err(|e| failed(AXES[i], e));
+        let stability =
+            |g| closed_loop_spectral_radius(&model, g, dt_s).map_err(|e| failed(AXES[i], e));
+        let predict = |g| {
+            model
+                .predict(g, dt_s, 1.0, settings.predicted_steps)
+                .map_err(|e| failed(AXES[i], e))
+        };
         axes.push(AxisTune {
             axis: AXES[i],
             given_stability: stability(&given.axes[i])?,
@@ -174,7 +183,9 @@ fn step_test(
         / 2.0;
     let mut u = Vector6::zeros();
     u[axis] = step;
-    let motion = pose_from_error_vector(&u).map_err(|e| failed("step", e))?.inverse();
+    let motion = pose_from_error_vector(&u)
+        .map_err(|e| failed("step", e))?
+        .inverse();
     let command = flange_command(&x, &motion).map_err(|e| failed("eq. 15", e))?;
     let t_command = devices.robot.clock_s();
     devices

@@ -58,7 +58,11 @@ pub struct PairMeasurement {
 
 impl StereoPoseMeter {
     /// The meter of `cameras` for the two layouts.
-    pub fn new(cameras: Vec<PosedCamera>, spindle: &[CircularTarget], fixture: &[CircularTarget]) -> Self {
+    pub fn new(
+        cameras: Vec<PosedCamera>,
+        spindle: &[CircularTarget],
+        fixture: &[CircularTarget],
+    ) -> Self {
         Self {
             cameras,
             spindle_layout: spindle.iter().map(|t| t.centre_mm).collect(),
@@ -78,16 +82,35 @@ impl StereoPoseMeter {
         predicted_fixture: &Isometry3<f64>,
     ) -> Result<PairMeasurement, String> {
         if self.cameras.len() != 2 {
-            return Err(format!("{} cameras calibrated, 2 needed", self.cameras.len()));
+            return Err(format!(
+                "{} cameras calibrated, 2 needed",
+                self.cameras.len()
+            ));
         }
         let mut detections: Vec<Vec<Target>> = Vec::with_capacity(2);
         for image in images {
             let report = locate_targets_with(image, self.method, &self.params, &mut self.workspace)
                 .map_err(|e| format!("target localisation: {e}"))?;
-            detections.push(report.targets.into_iter().filter(|t| t.partial.is_none()).collect());
+            detections.push(
+                report
+                    .targets
+                    .into_iter()
+                    .filter(|t| t.partial.is_none())
+                    .collect(),
+            );
         }
-        let spindle = self.fit_set(&detections, &self.spindle_layout, predicted_spindle, "spindle")?;
-        let fixture = self.fit_set(&detections, &self.fixture_layout, predicted_fixture, "fixture")?;
+        let spindle = self.fit_set(
+            &detections,
+            &self.spindle_layout,
+            predicted_spindle,
+            "spindle",
+        )?;
+        let fixture = self.fit_set(
+            &detections,
+            &self.fixture_layout,
+            predicted_fixture,
+            "fixture",
+        )?;
         Ok(PairMeasurement {
             meas_from_spindle: spindle.0,
             meas_from_fixture: fixture.0,
@@ -116,7 +139,12 @@ impl StereoPoseMeter {
                 };
                 let nearest = detections[k]
                     .iter()
-                    .map(|t| (Point2::new(t.x, t.y), (Point2::new(t.x, t.y) - expected).norm()))
+                    .map(|t| {
+                        (
+                            Point2::new(t.x, t.y),
+                            (Point2::new(t.x, t.y) - expected).norm(),
+                        )
+                    })
                     .min_by(|a, b| a.1.total_cmp(&b.1));
                 match nearest {
                     Some((uv, d)) if d <= TRACK_RADIUS_PX => pixels[k] = uv,
@@ -141,7 +169,8 @@ impl StereoPoseMeter {
                 layout.len()
             ));
         }
-        let fit = target_set_pose(&seen_layout, &points, None).map_err(|e| format!("{name}: {e}"))?;
+        let fit =
+            target_set_pose(&seen_layout, &points, None).map_err(|e| format!("{name}: {e}"))?;
         Ok((fit.rig_from_target, points.len(), fit.fit.rms_mm))
     }
 }
@@ -151,6 +180,10 @@ pub fn error_of(
     m: &PairMeasurement,
     fixture_from_spindle_desired: &Isometry3<f64>,
 ) -> Result<RelativeError, String> {
-    relative_error(&m.meas_from_spindle, &m.meas_from_fixture, fixture_from_spindle_desired)
-        .map_err(|e| e.to_string())
+    relative_error(
+        &m.meas_from_spindle,
+        &m.meas_from_fixture,
+        fixture_from_spindle_desired,
+    )
+    .map_err(|e| e.to_string())
 }
