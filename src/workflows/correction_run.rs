@@ -49,6 +49,9 @@ use crate::pipeline::geometry::calibration::{
     calibrate_camera, CalibrationOptions, CalibrationView,
 };
 use crate::pipeline::geometry::camera::PosedCamera;
+use crate::project::records::{
+    CorrectionRunRecord, CorrectionStepRecord, MeasurementRun, RecordKind,
+};
 use crate::sim::rig::{CellTruth, DrillingCellSpec, VirtualDrillingCell, VirtualRig};
 use crate::workflows::handeye_capture::{run_virtual_capture, CaptureSettings};
 use crate::workflows::job::{JobContext, JobError};
@@ -490,6 +493,37 @@ pub fn run_correction(
         warnings: session.warnings,
         x_error: prepared.x_error,
     })
+}
+
+/// The run as a project record (kind `CorrectionRun`) with id `id`,
+/// started at `started` (ISO 8601), `cell_text` the cell file it ran on.
+pub fn run_record(run: &CorrectionRun, cell_text: &str, id: &str, started: &str) -> MeasurementRun {
+    let mut record = MeasurementRun::new(id, id, started);
+    record.kind = RecordKind::CorrectionRun;
+    record.description = format!(
+        "online pose correction ({}), virtual drilling cell",
+        run.mode.name()
+    );
+    record.correction = Some(CorrectionRunRecord {
+        mode: run.mode.name().to_string(),
+        cell: cell_text.to_string(),
+        seed: run.seed,
+        gains: run.gains.map(|g| g.axes.map(|a| [a.kp, a.ki, a.kd])),
+        steps: run
+            .steps
+            .iter()
+            .map(|s| CorrectionStepRecord {
+                step: s.step,
+                t_s: s.t_s,
+                error: s.error,
+                command: s.command,
+            })
+            .collect(),
+        converged: run.converged,
+        steps_to_tolerance: run.steps_to_tolerance,
+        stopped: run.stopped.clone(),
+    });
+    record
 }
 
 /// The cell of `spec` with `seed` (the spec's own when `None`).

@@ -424,6 +424,7 @@ pub fn new_run_record(
             .collect(),
         samples: Vec::new(),
         results: None,
+        correction: None,
     }
 }
 

@@ -4,6 +4,7 @@
 
 mod certificate;
 mod compensation;
+mod correction;
 mod cross;
 mod formats;
 mod geometry;
