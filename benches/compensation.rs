@@ -21,11 +21,22 @@ fn table() -> AxisTable {
         {
             step += 1;
             let x = -35.0 + 5.0 * k as f64;
-            let e = 0.08 * (x / 35.0).powi(3) + d.half_sign() * 3e-3 + 2e-4 * ((step * run) as f64).sin();
-            samples.push(CalibrationSample { run, step, direction: d, reference: x, measured: x + e });
+            let e = 0.08 * (x / 35.0).powi(3)
+                + d.half_sign() * 3e-3
+                + 2e-4 * ((step * run) as f64).sin();
+            samples.push(CalibrationSample {
+                run,
+                step,
+                direction: d,
+                reference: x,
+                measured: x + e,
+            });
         }
     }
-    AxisTable { axis: Axis::X, samples }
+    AxisTable {
+        axis: Axis::X,
+        samples,
+    }
 }
 
 fn bench(c: &mut Criterion) {

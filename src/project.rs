@@ -24,9 +24,9 @@ mod format1;
 pub mod records;
 
 pub use records::{
-    CalibrationRecord, CalibrationResult, CommandedPose, HandEyeResult, Iso9283Conditions,
-    Iso9283PointResult, Iso9283Results, MeasurementRun, PoseResult, PoseSample, RecordKind,
-    RecordRef,
+    CalibrationRecord, CalibrationResult, CommandedPose, CompensationLine, CompensationResult,
+    HandEyeResult, Iso9283Conditions, Iso9283PointResult, Iso9283Results, MeasurementRun,
+    PoseResult, PoseSample, RecordKind, RecordRef,
 };
 
 /// The project format this poselab writes; format 1 is read and migrated

@@ -86,7 +86,8 @@ pub fn fit_output(
     let start = Instant::now();
     let mut models = Vec::with_capacity(axes.len());
     for a in &axes {
-        let m = fit_axis(&a.table, kind, seed).map_err(|e| CliError::bad_input(locate_fit_error(&e, a, file)))?;
+        let m = fit_axis(&a.table, kind, seed)
+            .map_err(|e| CliError::bad_input(locate_fit_error(&e, a, file)))?;
         models.push(m);
     }
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -102,7 +103,12 @@ pub fn fit_output(
         OutputFormat::Json => fit_json(kind, &fitted, elapsed_ms).map_err(CliError::failure)?,
         OutputFormat::Csv => fit_csv(&fitted),
     };
-    let file = ModelFile { format: MODEL_FORMAT, model: kind, seed, axes: models };
+    let file = ModelFile {
+        format: MODEL_FORMAT,
+        model: kind,
+        seed,
+        axes: models,
+    };
     let ron = write_model(&file).map_err(CliError::failure)?;
     Ok((ron, printed))
 }
@@ -130,12 +136,18 @@ pub fn apply_output(
         };
         let compensated = apply_axis(m, &a.samples).map_err(|e| {
             let (line, column) = match &e {
-                CompensationError::OutOfRange { row, .. } | CompensationError::BadValue { row, .. } => {
+                CompensationError::OutOfRange { row, .. }
+                | CompensationError::BadValue { row, .. } => {
                     (a.lines.get(*row).copied(), "measured")
                 }
                 _ => (a.lines.first().copied(), "axis"),
             };
-            CliError::bad_input(FormatError::at(meas_file, line, Some(column), e.to_string()))
+            CliError::bad_input(FormatError::at(
+                meas_file,
+                line,
+                Some(column),
+                e.to_string(),
+            ))
         })?;
         for (k, c) in compensated.into_iter().enumerate() {
             let s = a.samples[k];
@@ -171,16 +183,28 @@ fn read(path: &Path, what: &str) -> Result<String, CliError> {
 /// Runs the subcommand.
 pub fn run(args: &CompensationArgs) -> Result<(), CliError> {
     match &args.command {
-        CompensationCommand::Fit { table, out, model, seed, format } => {
+        CompensationCommand::Fit {
+            table,
+            out,
+            model,
+            seed,
+            format,
+        } => {
             let text = read(table, "table")?;
             let kind = model.unwrap_or_else(ModelKind::default_model);
-            let (ron, printed) = fit_output(&text, &table.display().to_string(), kind, *seed, *format)?;
-            std::fs::write(out, ron)
-                .map_err(|e| CliError::failure(format!("cannot write the model ({e}): {}", out.display())))?;
+            let (ron, printed) =
+                fit_output(&text, &table.display().to_string(), kind, *seed, *format)?;
+            std::fs::write(out, ron).map_err(|e| {
+                CliError::failure(format!("cannot write the model ({e}): {}", out.display()))
+            })?;
             print(&printed);
             Ok(())
         }
-        CompensationCommand::Apply { model, meas, format } => {
+        CompensationCommand::Apply {
+            model,
+            meas,
+            format,
+        } => {
             let model_text = read(model, "model")?;
             let meas_text = read(meas, "measurements")?;
             let out = apply_output(

@@ -5,6 +5,7 @@
 //! stderr naming the file and the place), 1 any other failure.
 
 pub mod calibrate_camera;
+pub mod calibrate_session;
 pub mod compensation;
 pub mod cross;
 pub mod handeye;
@@ -128,6 +129,10 @@ pub enum Command {
     /// Plan and run an ISO 9283 pose test on the project's virtual rig
     /// (FORMATS.md `iso9283-run`); --save stores it in the project.
     Iso9283Run(iso9283_run::Iso9283RunArgs),
+    /// Guided calibration sessions against the interferometer and the
+    /// theodolite on the virtual bench, fitted and checked on held-out runs
+    /// (README "calibrate-session"); --save stores the record.
+    CalibrateSession(calibrate_session::CalibrateSessionArgs),
     /// Fit an error-compensation model to a reference-instrument
     /// calibration table, or apply one (FORMATS.md `compensation`).
     Compensation(compensation::CompensationArgs),
@@ -176,6 +181,7 @@ pub fn run(command: &Command) -> Result<(), CliError> {
         Command::Handeye(args) => handeye::run(args),
         Command::SeedExperiments(args) => seed_experiments::run(args),
         Command::Compensation(args) => compensation::run(args),
+        Command::CalibrateSession(args) => calibrate_session::run(args),
         Command::StereoCapture(args) => stereo_capture::run(args),
         Command::Iso9283Run(args) => iso9283_run::run(args),
         Command::HandeyeCapture(args) => handeye_capture::run(args),

@@ -67,33 +67,55 @@ fn axis_of(table: &CsvTable, row: &CsvRow) -> Result<Axis, FormatError> {
 
 fn counter(table: &CsvTable, row: &CsvRow, column: &str) -> Result<u32, FormatError> {
     let v = table.integer(row, column)?;
-    u32::try_from(v)
-        .ok()
-        .filter(|v| *v >= 1)
-        .ok_or_else(|| table.error(row, Some(column), format!("{column} {v} is not in 1..{}", u32::MAX)))
+    u32::try_from(v).ok().filter(|v| *v >= 1).ok_or_else(|| {
+        table.error(
+            row,
+            Some(column),
+            format!("{column} {v} is not in 1..{}", u32::MAX),
+        )
+    })
 }
 
 fn value(table: &CsvTable, row: &CsvRow, column: &str, axis: Axis) -> Result<f64, FormatError> {
     let v = table.number(row, column)?;
     if v.abs() > axis.max_abs() {
-        let what = if axis.is_angle() { "an angle" } else { "a displacement" };
+        let what = if axis.is_angle() {
+            "an angle"
+        } else {
+            "a displacement"
+        };
         return Err(table.error(
             row,
             Some(column),
-            format!("{v} {} is beyond ±{} {}, the range of {what} axis", axis.unit(), axis.max_abs(), axis.unit()),
+            format!(
+                "{v} {} is beyond ±{} {}, the range of {what} axis",
+                axis.unit(),
+                axis.max_abs(),
+                axis.unit()
+            ),
         ));
     }
     Ok(v)
 }
 
 fn no_rows(file: &str) -> FormatError {
-    FormatError::at(file, Some(1), None, "the table has a header and no rows: nothing to fit")
+    FormatError::at(
+        file,
+        Some(1),
+        None,
+        "the table has a header and no rows: nothing to fit",
+    )
 }
 
 /// Parses a session table into its axes (in order of first appearance),
 /// validated for the fit (steps, values, at least two runs per axis).
 pub fn parse_table(text: &str, file: &str) -> Result<Vec<ParsedAxis>, FormatError> {
-    let table = CsvTable::parse(text, file, &["axis", "run", "step", "reference", "measured"], &["direction"])?;
+    let table = CsvTable::parse(
+        text,
+        file,
+        &["axis", "run", "step", "reference", "measured"],
+        &["direction"],
+    )?;
     if table.rows.is_empty() {
         return Err(no_rows(file));
     }
@@ -124,13 +146,22 @@ pub fn parse_table(text: &str, file: &str) -> Result<Vec<ParsedAxis>, FormatErro
             Some(i) => i,
             None => {
                 axes.push(ParsedAxis {
-                    table: AxisTable { axis, samples: Vec::new() },
+                    table: AxisTable {
+                        axis,
+                        samples: Vec::new(),
+                    },
                     lines: Vec::new(),
                 });
                 axes.len() - 1
             }
         };
-        axes[index].table.samples.push(CalibrationSample { run, step, direction, reference, measured });
+        axes[index].table.samples.push(CalibrationSample {
+            run,
+            step,
+            direction,
+            reference,
+            measured,
+        });
         axes[index].lines.push(row.line);
     }
     for a in &mut axes {
@@ -140,7 +171,11 @@ pub fn parse_table(text: &str, file: &str) -> Result<Vec<ParsedAxis>, FormatErro
                 .table
                 .samples
                 .iter()
-                .map(|s| MeasuredSample { run: s.run, step: s.step, measured: s.measured })
+                .map(|s| MeasuredSample {
+                    run: s.run,
+                    step: s.step,
+                    measured: s.measured,
+                })
                 .collect();
             for (s, d) in a.table.samples.iter_mut().zip(directions_from_order(&m)) {
                 s.direction = d;
@@ -155,11 +190,21 @@ pub fn locate_fit_error(e: &CompensationError, axis: &ParsedAxis, file: &str) ->
     let line_of = |row: usize| axis.lines.get(row).copied();
     let first = axis.lines.first().copied();
     match e {
-        CompensationError::BadStep { row, .. } => FormatError::at(file, line_of(*row), Some("step"), e.to_string()),
-        CompensationError::BadValue { row, what, .. } => FormatError::at(file, line_of(*row), Some(what), e.to_string()),
-        CompensationError::OutOfRange { row, .. } => FormatError::at(file, line_of(*row), Some("measured"), e.to_string()),
-        CompensationError::OneRun { .. } => FormatError::at(file, first, Some("run"), e.to_string()),
-        CompensationError::TooFewRows { .. } => FormatError::at(file, first, Some("measured"), e.to_string()),
+        CompensationError::BadStep { row, .. } => {
+            FormatError::at(file, line_of(*row), Some("step"), e.to_string())
+        }
+        CompensationError::BadValue { row, what, .. } => {
+            FormatError::at(file, line_of(*row), Some(what), e.to_string())
+        }
+        CompensationError::OutOfRange { row, .. } => {
+            FormatError::at(file, line_of(*row), Some("measured"), e.to_string())
+        }
+        CompensationError::OneRun { .. } => {
+            FormatError::at(file, first, Some("run"), e.to_string())
+        }
+        CompensationError::TooFewRows { .. } => {
+            FormatError::at(file, first, Some("measured"), e.to_string())
+        }
         _ => FormatError::at(file, first, Some("axis"), e.to_string()),
     }
 }
@@ -169,7 +214,12 @@ pub fn locate_fit_error(e: &CompensationError, axis: &ParsedAxis, file: &str) ->
 pub fn parse_measurements(text: &str, file: &str) -> Result<Vec<ParsedMeasurements>, FormatError> {
     let table = CsvTable::parse(text, file, MEAS_COLUMNS, &[])?;
     if table.rows.is_empty() {
-        return Err(FormatError::at(file, Some(1), None, "the table has a header and no rows: nothing to compensate"));
+        return Err(FormatError::at(
+            file,
+            Some(1),
+            None,
+            "the table has a header and no rows: nothing to compensate",
+        ));
     }
     let mut axes: Vec<ParsedMeasurements> = Vec::new();
     for (k, row) in table.rows.iter().enumerate() {
@@ -180,11 +230,20 @@ pub fn parse_measurements(text: &str, file: &str) -> Result<Vec<ParsedMeasuremen
         let index = match axes.iter().position(|a| a.axis == axis) {
             Some(i) => i,
             None => {
-                axes.push(ParsedMeasurements { axis, samples: Vec::new(), lines: Vec::new(), file_rows: Vec::new() });
+                axes.push(ParsedMeasurements {
+                    axis,
+                    samples: Vec::new(),
+                    lines: Vec::new(),
+                    file_rows: Vec::new(),
+                });
                 axes.len() - 1
             }
         };
-        axes[index].samples.push(MeasuredSample { run, step, measured });
+        axes[index].samples.push(MeasuredSample {
+            run,
+            step,
+            measured,
+        });
         axes[index].lines.push(row.line);
         axes[index].file_rows.push(k);
     }
@@ -247,7 +306,15 @@ mod tests {
         assert_eq!(axes[0].lines, vec![2, 3, 4, 5]);
         // No direction column: from the order of the steps.
         let d: Vec<Direction> = axes[0].table.samples.iter().map(|s| s.direction).collect();
-        assert_eq!(d, vec![Direction::Forward, Direction::Forward, Direction::Backward, Direction::Forward]);
+        assert_eq!(
+            d,
+            vec![
+                Direction::Forward,
+                Direction::Forward,
+                Direction::Backward,
+                Direction::Forward
+            ]
+        );
         let written = write_table(&[axes[0].table.clone(), axes[1].table.clone()]);
         let again = parse_table(&written, "w.csv").unwrap();
         assert_eq!(again[0].table, axes[0].table);
@@ -258,13 +325,26 @@ mod tests {
     fn every_bad_input_names_its_line_and_column() {
         let ok1 = "x,1,1,forward,0,0.01";
         let ok2 = "x,2,1,forward,0,0.01";
-        assert_eq!(err(&session(&[ok1, "w,2,1,forward,0,0"])), "t.csv:3: axis: 'w' is not an axis (x, y, z in mm; a, b, c in deg)");
-        assert_eq!(err(&session(&[ok1, "x,0,1,forward,0,0"])), "t.csv:3: run: run 0 is not in 1..4294967295");
-        assert!(err(&session(&[ok1, "x,2,1.5,forward,0,0"])).starts_with("t.csv:3: step: '1.5' is not"));
+        assert_eq!(
+            err(&session(&[ok1, "w,2,1,forward,0,0"])),
+            "t.csv:3: axis: 'w' is not an axis (x, y, z in mm; a, b, c in deg)"
+        );
+        assert_eq!(
+            err(&session(&[ok1, "x,0,1,forward,0,0"])),
+            "t.csv:3: run: run 0 is not in 1..4294967295"
+        );
+        assert!(
+            err(&session(&[ok1, "x,2,1.5,forward,0,0"])).starts_with("t.csv:3: step: '1.5' is not")
+        );
         assert!(err(&session(&[ok1, "x,2,1,up,0,0"])).starts_with("t.csv:3: direction: 'up'"));
-        assert_eq!(err(&session(&[ok1, "x,2,1,forward,0,NaN"])), "t.csv:3: measured: 'NaN' is not a finite number");
-        assert!(err(&session(&[ok1, "a,2,1,forward,0,181"])).starts_with("t.csv:3: measured: 181 deg is beyond ±180 deg"));
-        assert!(err(&session(&[ok1, "x,2,1,forward,70,70"])).starts_with("t.csv:3: reference: 70 mm is beyond ±50 mm"));
+        assert_eq!(
+            err(&session(&[ok1, "x,2,1,forward,0,NaN"])),
+            "t.csv:3: measured: 'NaN' is not a finite number"
+        );
+        assert!(err(&session(&[ok1, "a,2,1,forward,0,181"]))
+            .starts_with("t.csv:3: measured: 181 deg is beyond ±180 deg"));
+        assert!(err(&session(&[ok1, "x,2,1,forward,70,70"]))
+            .starts_with("t.csv:3: reference: 70 mm is beyond ±50 mm"));
         // Repeated and missing steps: the offending row.
         assert_eq!(
             err(&session(&[ok1, ok2, "x,1,1,backward,1,1"])),
@@ -275,19 +355,31 @@ mod tests {
             "t.csv:4: step: axis x: run 1: step 2 is missing"
         );
         // One run only: nothing to hold out.
-        assert!(err(&session(&[ok1, "x,1,2,forward,1,1"])).starts_with("t.csv:2: run: axis x: only run 1"));
-        assert_eq!(err(&session(&[])), "t.csv:1: the table has a header and no rows: nothing to fit");
+        assert!(err(&session(&[ok1, "x,1,2,forward,1,1"]))
+            .starts_with("t.csv:2: run: axis x: only run 1"));
+        assert_eq!(
+            err(&session(&[])),
+            "t.csv:1: the table has a header and no rows: nothing to fit"
+        );
         assert!(err("axis,run,step,reference\n").starts_with("t.csv:1: measured: missing column"));
     }
 
     #[test]
     fn measurement_tables_keep_the_file_order_and_check_steps() {
-        let axes = parse_measurements("axis,run,step,measured\ny,1,2,3.5\nx,1,1,0\ny,1,1,0.5\n", "m.csv").unwrap();
+        let axes = parse_measurements(
+            "axis,run,step,measured\ny,1,2,3.5\nx,1,1,0\ny,1,1,0.5\n",
+            "m.csv",
+        )
+        .unwrap();
         assert_eq!(axes[0].axis, Axis::Y);
         assert_eq!(axes[0].file_rows, vec![0, 2]);
         assert_eq!(axes[1].lines, vec![3]);
-        let e = parse_measurements("axis,run,step,measured\nx,1,1,0\nx,1,1,1\n", "m.csv").unwrap_err();
-        assert_eq!(e.to_string(), "m.csv:3: step: axis x: run 1: step 1 is repeated");
+        let e =
+            parse_measurements("axis,run,step,measured\nx,1,1,0\nx,1,1,1\n", "m.csv").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "m.csv:3: step: axis x: run 1: step 1 is repeated"
+        );
         let e = parse_measurements("axis,run,step,measured\n", "m.csv").unwrap_err();
         assert_eq!(e.line, Some(1));
     }

@@ -52,12 +52,20 @@ pub fn parse_model(text: &str, file: &str) -> Result<ModelFile, FormatError> {
             file,
             None,
             Some("format"),
-            format!("format {} is not supported (this poselab reads {MODEL_FORMAT})", model.format),
+            format!(
+                "format {} is not supported (this poselab reads {MODEL_FORMAT})",
+                model.format
+            ),
         ));
     }
     for (k, m) in model.axes.iter().enumerate() {
         if model.axes[..k].iter().any(|o| o.axis == m.axis) {
-            return Err(FormatError::at(file, None, Some(&format!("axes[{k}]")), format!("a second model of axis {}", m.axis)));
+            return Err(FormatError::at(
+                file,
+                None,
+                Some(&format!("axes[{k}]")),
+                format!("a second model of axis {}", m.axis),
+            ));
         }
         m.check()
             .map_err(|e| FormatError::at(file, None, Some(&format!("axes[{k}]")), e.to_string()))?;
@@ -91,20 +99,35 @@ mod tests {
                 });
             }
         }
-        AxisTable { axis: Axis::Z, samples }
+        AxisTable {
+            axis: Axis::Z,
+            samples,
+        }
     }
 
     #[test]
     fn a_written_model_reads_back_and_compensates_identically() {
         let m = fit_axis(&table(), ModelKind::CsfPpsoEsn, 4).unwrap();
-        let file = ModelFile { format: 1, model: ModelKind::CsfPpsoEsn, seed: 4, axes: vec![m] };
+        let file = ModelFile {
+            format: 1,
+            model: ModelKind::CsfPpsoEsn,
+            seed: 4,
+            axes: vec![m],
+        };
         let text = write_model(&file).unwrap();
         let back = parse_model(&text, "m.ron").unwrap();
         assert_eq!(back, file);
         let meas: Vec<MeasuredSample> = (0..10)
-            .map(|k| MeasuredSample { run: 1, step: k + 1, measured: -27.5 + 5.5 * k as f64 })
+            .map(|k| MeasuredSample {
+                run: 1,
+                step: k + 1,
+                measured: -27.5 + 5.5 * k as f64,
+            })
             .collect();
-        assert_eq!(apply_axis(&back.axes[0], &meas).unwrap(), apply_axis(&file.axes[0], &meas).unwrap());
+        assert_eq!(
+            apply_axis(&back.axes[0], &meas).unwrap(),
+            apply_axis(&file.axes[0], &meas).unwrap()
+        );
     }
 
     #[test]
@@ -112,7 +135,12 @@ mod tests {
         let e = parse_model("(format: 1, model: Csf,\n seed: x)", "m.ron").unwrap_err();
         assert_eq!(e.line, Some(2), "{e}");
         let m = fit_axis(&table(), ModelKind::Csf, 1).unwrap();
-        let mut file = ModelFile { format: 2, model: ModelKind::Csf, seed: 1, axes: vec![m.clone()] };
+        let mut file = ModelFile {
+            format: 2,
+            model: ModelKind::Csf,
+            seed: 1,
+            axes: vec![m.clone()],
+        };
         let e = parse_model(&write_model(&file).unwrap(), "m.ron").unwrap_err();
         assert!(e.to_string().contains("format 2 is not supported"), "{e}");
         file.format = 1;

@@ -64,7 +64,11 @@ pub struct FittedAxis<'a> {
 }
 
 /// The `fit` JSON document.
-pub fn fit_json(kind: ModelKind, axes: &[FittedAxis<'_>], elapsed_ms: f64) -> Result<String, serde_json::Error> {
+pub fn fit_json(
+    kind: ModelKind,
+    axes: &[FittedAxis<'_>],
+    elapsed_ms: f64,
+) -> Result<String, serde_json::Error> {
     let doc = FitJson {
         format: 1,
         model: kind.name(),
@@ -117,7 +121,9 @@ pub fn fit_csv(axes: &[FittedAxis<'_>]) -> String {
             s.cv_rms,
             s.fit_max_abs,
             m.interior_knots().len(),
-            m.esn.as_ref().map_or(String::new(), |e| e.reservoir.to_string())
+            m.esn
+                .as_ref()
+                .map_or(String::new(), |e| e.reservoir.to_string())
         ));
     }
     out
@@ -158,7 +164,14 @@ pub fn apply_json(rows: &[CompensatedRow]) -> Result<String, serde_json::Error> 
 pub fn apply_csv(rows: &[CompensatedRow]) -> String {
     let mut out = format!("{APPLY_CSV_HEADER}\n");
     for r in rows {
-        out.push_str(&format!("{},{},{},{},{}\n", r.axis.name(), r.run, r.step, r.measured, r.compensated));
+        out.push_str(&format!(
+            "{},{},{},{},{}\n",
+            r.axis.name(),
+            r.run,
+            r.step,
+            r.measured,
+            r.compensated
+        ));
     }
     out
 }
@@ -169,11 +182,20 @@ mod tests {
 
     #[test]
     fn apply_outputs_follow_the_contract() {
-        let rows = [CompensatedRow { axis: Axis::X, run: 1, step: 1, measured: 12.3461, compensated: 12.3012 }];
+        let rows = [CompensatedRow {
+            axis: Axis::X,
+            run: 1,
+            step: 1,
+            measured: 12.3461,
+            compensated: 12.3012,
+        }];
         assert_eq!(
             apply_json(&rows).unwrap(),
             r#"{"format":1,"rows":[{"axis":"x","run":1,"step":1,"measured":12.3461,"compensated":12.3012}]}"#
         );
-        assert_eq!(apply_csv(&rows), "axis,run,step,measured,compensated\nx,1,1,12.3461,12.3012\n");
+        assert_eq!(
+            apply_csv(&rows),
+            "axis,run,step,measured,compensated\nx,1,1,12.3461,12.3012\n"
+        );
     }
 }

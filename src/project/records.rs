@@ -21,6 +21,9 @@ pub enum RecordKind {
     StereoCalibration,
     /// A laser-cross screen (camera map) calibration.
     LaserCrossScreenCalibration,
+    /// An error-compensation calibration against a reference instrument
+    /// (interferometer, theodolite; issue 16).
+    CompensationCalibration,
     /// Anything else, described by the record's text.
     Other,
 }
@@ -33,6 +36,7 @@ impl RecordKind {
             RecordKind::HandEyeCalibration => "hand-eye calibration",
             RecordKind::StereoCalibration => "stereo camera calibration",
             RecordKind::LaserCrossScreenCalibration => "laser-cross screen calibration",
+            RecordKind::CompensationCalibration => "error-compensation calibration",
             RecordKind::Other => "other",
         }
     }
@@ -202,11 +206,49 @@ pub struct HandEyeResult {
     pub rms_deg: f64,
 }
 
+/// One line of a compensation calibration's ± table (seed 000, "System
+/// Calibration"): the largest |error| over the range before and after
+/// compensation, on the calibration runs and on held-out runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompensationLine {
+    /// The axis (`x` … `c`).
+    pub axis: String,
+    /// The unit of the range ("mm", "deg").
+    pub unit: String,
+    /// The calibrated range relative to home [min, max].
+    pub range: [f64; 2],
+    /// Largest |measured − reference| before compensation (mm or deg).
+    pub before_max_abs: f64,
+    /// Largest |error| after compensation on the calibration runs.
+    pub after_max_abs: f64,
+    /// Largest |error| after compensation on the held-out runs, where
+    /// there were any.
+    pub held_out_max_abs: Option<f64>,
+    /// RMS on the held-out runs.
+    pub held_out_rms: Option<f64>,
+}
+
+/// The typed result of an error-compensation calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompensationResult {
+    /// The fitted model of each axis (as in MODEL.ron).
+    pub models: Vec<crate::pipeline::compensation::AxisModel>,
+    /// The ± table, one line per axis.
+    pub lines: Vec<CompensationLine>,
+    /// Serial numbers of the reference instruments used, as listed in
+    /// `project.certificate.reference_instruments` (matched by `serial`).
+    pub instrument_serials: Vec<String>,
+    /// Laser-cross frames averaged per stop (mean over the session).
+    pub frames_per_stop: f64,
+}
+
 /// A calibration's typed result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum CalibrationResult {
     /// Hand-eye X and Y.
     HandEye(HandEyeResult),
+    /// Error compensation against a reference instrument.
+    Compensation(CompensationResult),
 }
 
 /// One calibration done in the project.

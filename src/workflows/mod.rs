@@ -27,6 +27,7 @@
 //! - [`cross_measurement`]: the laser cross in one image;
 //! - [`target_measurement`]: circular targets in one image.
 
+pub mod calibration_session;
 pub mod cross_measurement;
 pub mod handeye_capture;
 pub mod job;

@@ -33,14 +33,23 @@ fn table() -> String {
     let mut s = String::from("run,axis,step,direction,reference,measured\n");
     for run in 1..=3u32 {
         let mut step = 0;
-        for (k, forward) in (0..15).map(|k| (k, true)).chain((0..15).rev().map(|k| (k, false))) {
+        for (k, forward) in (0..15)
+            .map(|k| (k, true))
+            .chain((0..15).rev().map(|k| (k, false)))
+        {
             step += 1;
             let x = -35.0 + 5.0 * k as f64;
             let wiggle = 1e-4 * (((run * 7 + step) % 5) as f64 - 2.0) / 2.0;
             let dir = if forward { "forward" } else { "backward" };
-            s.push_str(&format!("{run},x,{step},{dir},{x},{}\n", x + error_mm(x, forward) + wiggle));
+            s.push_str(&format!(
+                "{run},x,{step},{dir},{x},{}\n",
+                x + error_mm(x, forward) + wiggle
+            ));
             let a = x / 7.0;
-            s.push_str(&format!("{run},a,{step},{dir},{a},{}\n", a + 0.01 * (a / 5.0).powi(3) + wiggle / 10.0));
+            s.push_str(&format!(
+                "{run},a,{step},{dir},{a},{}\n",
+                a + 0.01 * (a / 5.0).powi(3) + wiggle / 10.0
+            ));
         }
     }
     s
@@ -51,17 +60,32 @@ fn fit_writes_a_model_that_apply_uses_between_the_calibration_steps() {
     let dir = tempfile::tempdir().unwrap();
     let t = write(&dir, "t.csv", &table());
     let model = dir.path().join("model.ron").display().to_string();
-    let (status, stdout, stderr) =
-        poselab(&["compensation", "fit", &t, "--out", &model, "--model", "csf", "--seed", "3"]);
+    let (status, stdout, stderr) = poselab(&[
+        "compensation",
+        "fit",
+        &t,
+        "--out",
+        &model,
+        "--model",
+        "csf",
+        "--seed",
+        "3",
+    ]);
     assert_eq!(status, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["format"], 1);
     assert_eq!(v["model"], "csf");
     let x = &v["axes"][0];
-    assert_eq!((x["axis"].as_str(), x["unit"].as_str(), x["n"].as_u64()), (Some("x"), Some("mm"), Some(90)));
+    assert_eq!(
+        (x["axis"].as_str(), x["unit"].as_str(), x["n"].as_u64()),
+        (Some("x"), Some("mm"), Some(90))
+    );
     assert!(x["esn"].is_null());
     // 0.06 + 0.01 sin(35/12) + 1e-3 at the ends, plus the wiggle.
-    assert!((x["raw_max_abs"].as_f64().unwrap() - 0.0633).abs() < 0.2e-3, "{x}");
+    assert!(
+        (x["raw_max_abs"].as_f64().unwrap() - 0.0633).abs() < 0.2e-3,
+        "{x}"
+    );
     assert!(x["cv_rms"].as_f64().unwrap() < 0.3e-3, "{x}");
     assert!(v["elapsed_ms"].as_f64().unwrap() >= 0.0);
     // Between the steps, backward then forward (directions from the order).
@@ -84,29 +108,57 @@ fn fit_writes_a_model_that_apply_uses_between_the_calibration_steps() {
     }
     let (status, stdout, _) = poselab(&["compensation", "apply", &model, &m, "--format", "csv"]);
     assert_eq!(status, 0);
-    assert!(stdout.starts_with("axis,run,step,measured,compensated\nx,1,1,"), "{stdout}");
+    assert!(
+        stdout.starts_with("axis,run,step,measured,compensated\nx,1,1,"),
+        "{stdout}"
+    );
 }
 
 #[test]
 fn bad_input_is_exit_2_with_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("model.ron").display().to_string();
-    let one_run = write(&dir, "one.csv", "axis,run,step,reference,measured\nx,1,1,0,0\nx,1,2,1,1\n");
+    let one_run = write(
+        &dir,
+        "one.csv",
+        "axis,run,step,reference,measured\nx,1,1,0,0\nx,1,2,1,1\n",
+    );
     let (status, _, stderr) = poselab(&["compensation", "fit", &one_run, "--out", &model]);
     assert_eq!(status, 2);
-    assert!(stderr.contains("one.csv:2: run: axis x: only run 1"), "{stderr}");
-    let few = write(&dir, "few.csv", "axis,run,step,reference,measured\nx,1,1,0,0\nx,1,2,1,1\nx,2,1,0,0\nx,2,2,1,1\n");
+    assert!(
+        stderr.contains("one.csv:2: run: axis x: only run 1"),
+        "{stderr}"
+    );
+    let few = write(
+        &dir,
+        "few.csv",
+        "axis,run,step,reference,measured\nx,1,1,0,0\nx,1,2,1,1\nx,2,1,0,0\nx,2,2,1,1\n",
+    );
     let (status, _, stderr) = poselab(&["compensation", "fit", &few, "--out", &model]);
     assert_eq!(status, 2);
-    assert!(stderr.contains("few.csv:2: measured: axis x: 4 rows at 2 distinct positions"), "{stderr}");
+    assert!(
+        stderr.contains("few.csv:2: measured: axis x: 4 rows at 2 distinct positions"),
+        "{stderr}"
+    );
     // Fit a good model, then apply it outside its range and to a missing axis.
     let t = write(&dir, "t.csv", &table());
-    let (status, _, stderr) = poselab(&["compensation", "fit", &t, "--out", &model, "--model", "polynomial"]);
+    let (status, _, stderr) = poselab(&[
+        "compensation",
+        "fit",
+        &t,
+        "--out",
+        &model,
+        "--model",
+        "polynomial",
+    ]);
     assert_eq!(status, 0, "{stderr}");
     let m = write(&dir, "m.csv", "axis,run,step,measured\nx,1,1,0\nx,1,2,36\n");
     let (status, _, stderr) = poselab(&["compensation", "apply", &model, &m]);
     assert_eq!(status, 2);
-    assert!(stderr.contains("m.csv:3: measured: axis x: measured 36 is outside the fitted range"), "{stderr}");
+    assert!(
+        stderr.contains("m.csv:3: measured: axis x: measured 36 is outside the fitted range"),
+        "{stderr}"
+    );
     let m = write(&dir, "m2.csv", "axis,run,step,measured\nz,1,1,0\n");
     let (status, _, stderr) = poselab(&["compensation", "apply", &model, &m]);
     assert_eq!(status, 2);

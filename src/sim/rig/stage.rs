@@ -83,7 +83,11 @@ impl VirtualStage {
             StageKind::TranslationMm => StageErrorModel::translation(axis),
             StageKind::RotationDeg => StageErrorModel::rotation(axis),
         };
-        Box::new(super::stage_errors::LaserCrossStageReader::new(self.clone(), model, seed))
+        Box::new(super::stage_errors::LaserCrossStageReader::new(
+            self.clone(),
+            model,
+            seed,
+        ))
     }
 
     /// The reference instrument that reads this stage: a laser
@@ -209,22 +213,25 @@ impl ReferenceInstrument for StageReader {
 }
 
 impl VirtualRig {
-    /// The seed's translation stage: 0–70 mm, at home (0).
+    /// The seed's translation stage: its 70 mm (±35 mm around the home at
+    /// 40 mm) with 5 mm beyond each end to approach them: travel 0–80 mm,
+    /// starting at 0.
     pub fn translation_stage(&self) -> VirtualStage {
         self.stage(
-            "virtual translation stage 0–70 mm",
+            "virtual translation stage 0–80 mm",
             StageKind::TranslationMm,
-            (0.0, 70.0),
+            (0.0, 80.0),
             TRANSLATION_REPEATABILITY_MM,
         )
     }
 
-    /// The seed's rotary stage: ±5°, at home (0).
+    /// The seed's rotary stage: its ±5° with 1° beyond each end, ±6°, at
+    /// home (0).
     pub fn rotary_stage(&self) -> VirtualStage {
         self.stage(
-            "virtual rotary stage ±5°",
+            "virtual rotary stage ±6°",
             StageKind::RotationDeg,
-            (-5.0, 5.0),
+            (-6.0, 6.0),
             ROTARY_REPEATABILITY_DEG,
         )
     }
@@ -265,7 +272,10 @@ mod tests {
     /// session does.
     fn corrected(ifm: &mut Box<dyn ReferenceInstrument>) -> f64 {
         let raw = displacement(ifm.read().unwrap());
-        let env = ifm.environment().unwrap().expect("an interferometer has a weather station");
+        let env = ifm
+            .environment()
+            .unwrap()
+            .expect("an interferometer has a weather station");
         corrected_displacement_mm(raw, env.vacuum_wavelength_um, &env.environment)
     }
 
@@ -337,7 +347,7 @@ mod tests {
         let rig = VirtualRig::new(1);
         let mut stage = rig.rotary_stage();
         assert!(matches!(
-            stage.move_to(5.5),
+            stage.move_to(6.5),
             Err(StageError::OutOfTravel { unit: "deg", .. })
         ));
         assert!(matches!(
@@ -349,7 +359,7 @@ mod tests {
         let mut linear = rig.translation_stage();
         assert!(matches!(
             linear.move_to(-0.1),
-            Err(StageError::OutOfTravel { min, max, .. }) if min == 0.0 && max == 70.0
+            Err(StageError::OutOfTravel { min, max, .. }) if min == 0.0 && max == 80.0
         ));
     }
 }

@@ -44,7 +44,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::stage::VirtualStage;
-use crate::devices::{InstrumentError, InstrumentInfo, InstrumentKind, Reading, ReferenceInstrument};
+use crate::devices::{
+    InstrumentError, InstrumentInfo, InstrumentKind, Reading, ReferenceInstrument,
+};
 use crate::pipeline::compensation::air_refraction::Environment;
 
 /// One axis' error model (units of the stage: mm or deg).
@@ -108,7 +110,8 @@ impl StageErrorModel {
         let u = r / self.half_range;
         let (a_s, phi_s) = self.sine;
         let (a_p, lambda_p, phi_p) = self.periodic;
-        self.cubic * u.powi(3) + a_s * ((2.5 * u + phi_s).sin() - phi_s.sin())
+        self.cubic * u.powi(3)
+            + a_s * ((2.5 * u + phi_s).sin() - phi_s.sin())
             + a_p * ((std::f64::consts::TAU * r / lambda_p + phi_p).sin() - phi_p.sin())
     }
 
@@ -161,7 +164,10 @@ impl ReferenceInstrument for LaserCrossStageReader {
         // Ornstein–Uhlenbeck drift, one step per move since the last frame.
         let rho = (-1.0 / DRIFT_MOVES).exp();
         let step = Normal::new(0.0, m.drift_sigma * (1.0 - rho * rho).sqrt()).map_err(|e| {
-            InstrumentError::NoReading { instrument: self.info().name, message: e.to_string() }
+            InstrumentError::NoReading {
+                instrument: self.info().name,
+                message: e.to_string(),
+            }
         })?;
         while self.moves_seen < moves {
             self.drift = rho * self.drift + step.sample(&mut self.rng);
@@ -173,9 +179,15 @@ impl ReferenceInstrument for LaserCrossStageReader {
         let r = attained - self.stage.home();
         let value = r + m.position_error(r) + m.settling_error(last_move) + self.drift + noise;
         Ok(if m.angle {
-            Reading::AngleDeg { value_deg: value, sigma_deg: m.frame_sigma }
+            Reading::AngleDeg {
+                value_deg: value,
+                sigma_deg: m.frame_sigma,
+            }
         } else {
-            Reading::DisplacementMm { value_mm: value, sigma_mm: m.frame_sigma }
+            Reading::DisplacementMm {
+                value_mm: value,
+                sigma_mm: m.frame_sigma,
+            }
         })
     }
 }
@@ -192,14 +204,18 @@ impl Laboratory {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let u = rand_distr::Uniform::new(0.0, std::f64::consts::TAU).ok();
         let mut draw = || u.map_or(0.0, |u| u.sample(&mut rng));
-        Self { phase: [draw(), draw(), draw()] }
+        Self {
+            phase: [draw(), draw(), draw()],
+        }
     }
 
     /// The true environment after `moves` moves.
     pub fn at(&self, moves: u64) -> Environment {
         let k = moves as f64;
         Environment {
-            air_temperature_c: 20.4 + 0.3 * (1.0 - (-k / 400.0).exp()) + 0.05 * (k / 90.0 + self.phase[0]).sin(),
+            air_temperature_c: 20.4
+                + 0.3 * (1.0 - (-k / 400.0).exp())
+                + 0.05 * (k / 90.0 + self.phase[0]).sin(),
             pressure_pa: 100_900.0 + 40.0 * (k / 500.0 + self.phase[1]).sin(),
             humidity_percent: 42.0 + 2.0 * (k / 300.0 + self.phase[2]).sin(),
             material_temperature_c: 20.8 + 0.2 * (1.0 - (-k / 600.0).exp()),
@@ -236,11 +252,16 @@ mod tests {
     fn the_error_has_the_seeds_size_and_its_structure() {
         for axis in 0..3 {
             let t = StageErrorModel::translation(axis);
-            let worst = (0..=700).map(|k| t.position_error(-35.0 + 0.1 * k as f64).abs()).fold(0.0, f64::max);
+            let worst = (0..=700)
+                .map(|k| t.position_error(-35.0 + 0.1 * k as f64).abs())
+                .fold(0.0, f64::max);
             assert!((0.065..=0.090).contains(&worst), "axis {axis}: ±{worst} mm");
             assert_eq!(t.position_error(0.0), 0.0);
             let r = StageErrorModel::rotation(axis);
-            let worst = (0..=100).map(|k| r.position_error(-5.0 + 0.1 * k as f64).abs()).fold(0.0, f64::max) * 3600.0;
+            let worst = (0..=100)
+                .map(|k| r.position_error(-5.0 + 0.1 * k as f64).abs())
+                .fold(0.0, f64::max)
+                * 3600.0;
             assert!((33.0..=45.0).contains(&worst), "axis {axis}: ±{worst}″");
         }
         let t = StageErrorModel::translation(0);
@@ -263,9 +284,10 @@ mod tests {
         let off = stage.lock().attained - 50.0;
         let sd = (frames.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
         assert!((sd / 0.85e-3 - 1.0).abs() < 0.05, "{sd}");
-        // At +15 mm from home: the systematic error, settling and drift.
+        // At +10 mm from the home (40 mm): the systematic error, settling
+        // and drift.
         let m = StageErrorModel::translation(0);
-        let expected = 15.0 + off + m.position_error(15.0) + m.settling_error(50.0);
+        let expected = 10.0 + off + m.position_error(10.0) + m.settling_error(50.0);
         assert!((mean - expected).abs() < 1.5e-3, "{mean} vs {expected}");
         // Drift over 30 moves: the change of the mean at one position stays
         // well under 0.5 µm (σ 0.14 µm).
