@@ -32,6 +32,7 @@
 //! - [`target_measurement`]: circular targets in one image;
 //! - [`certificate_export`]: a record's signed certificate (PDF, CSV).
 
+pub mod calibration_session;
 pub mod certificate_export;
 pub mod correction_run;
 pub mod cross_measurement;

@@ -284,9 +284,10 @@ mod tests {
         let off = stage.lock().attained - 50.0;
         let sd = (frames.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
         assert!((sd / 0.85e-3 - 1.0).abs() < 0.05, "{sd}");
-        // At +15 mm from home: the systematic error, settling and drift.
+        // At +10 mm from the home (40 mm): the systematic error, settling
+        // and drift.
         let m = StageErrorModel::translation(0);
-        let expected = 15.0 + off + m.position_error(15.0) + m.settling_error(50.0);
+        let expected = 10.0 + off + m.position_error(10.0) + m.settling_error(50.0);
         assert!((mean - expected).abs() < 1.5e-3, "{mean} vs {expected}");
         // Drift over 30 moves: the change of the mean at one position stays
         // well under 0.5 µm (σ 0.14 µm).
