@@ -126,10 +126,7 @@ fn a_certificate_holds_every_csv_value_and_its_id_on_every_page() {
         let out = Command::new("pdfinfo").arg(&pdf).output().unwrap();
         let info = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "pdfinfo: {info}");
-        assert!(
-            info.contains("Page size:      595.276 x 841.89 pts (A4)"),
-            "{info}"
-        );
+        assert!(info.contains("595.276 x 841.89 pts (A4)"), "{info}");
     }
     if !tool("pdftotext") {
         return;
