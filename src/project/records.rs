@@ -295,6 +295,9 @@ pub struct CompensationResult {
 
 /// A calibration's typed result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+// A record is stored and read once per project load, never in bulk: the
+// size difference of the variants costs nothing worth a Box.
+#[allow(clippy::large_enum_variant)]
 pub enum CalibrationResult {
     /// Hand-eye X and Y.
     HandEye(HandEyeResult),

@@ -137,7 +137,7 @@ pub fn build_certificate(
             format!("{}, {}", meta.customer, meta.customer_address),
         ),
     ];
-    header.extend(content.item.drain(..));
+    header.append(&mut content.item);
     header.extend([
         Field::new("Item condition", meta.item_condition.clone()),
         Field::new("Record", format!("{id} ({})", record_kind(record).label())),

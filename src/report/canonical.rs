@@ -113,7 +113,10 @@ fn contains_null_number(record: RecordRef<'_>) -> bool {
                     .chain([h.e_m, h.rms_mm, h.rms_deg])
                     .all(f64::is_finite)
             }
-            None => false,
+            // Compensation records are not certified yet (build refuses
+            // their kind before anything is hashed), so there is nothing
+            // to encode for them here.
+            Some(crate::project::CalibrationResult::Compensation(_)) | None => false,
         },
     }
 }

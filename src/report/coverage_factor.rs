@@ -41,7 +41,7 @@ pub fn coverage_factor(effective_dof: Option<f64>) -> Result<f64, ReportError> {
     let Some(nu) = effective_dof else {
         return Ok(2.0);
     };
-    if !(nu >= 1.0) {
+    if nu < 1.0 || nu.is_nan() {
         return Err(ReportError::Budget(format!(
             "effective degrees of freedom {nu}: at least 1 is needed for a coverage factor"
         )));

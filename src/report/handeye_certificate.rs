@@ -68,7 +68,7 @@ pub(super) fn build(
     let mm_inputs = instrument_inputs(instruments, "mm")?;
     let deg_inputs = instrument_inputs(instruments, "deg")?;
     let dof = 6.0 * h.stations as f64 - 12.0;
-    if !(dof >= 1.0) {
+    if dof < 1.0 || dof.is_nan() {
         return Err(ReportError::Record(format!(
             "record {}: {} stations leave no degrees of freedom for the twelve unknowns of X and Y",
             cal.id, h.stations

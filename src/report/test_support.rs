@@ -1,6 +1,8 @@
 //! A synthetic project for the report tests: a 5 × 30 ISO 9283 run with
 //! known offsets and scatter, a hand-eye record with σ, complete metadata.
 
+use std::f64::consts::FRAC_1_SQRT_2;
+
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -180,7 +182,7 @@ pub fn results_of(run: &MeasurementRun) -> Iso9283Results {
 pub fn handeye_record() -> CalibrationRecord {
     let pose = |t: [f64; 3]| PoseResult {
         translation_mm: t,
-        quaternion_wxyz: [0.7071067811865476, 0.0, 0.0, 0.7071067811865476],
+        quaternion_wxyz: [FRAC_1_SQRT_2, 0.0, 0.0, FRAC_1_SQRT_2],
         sigma_mm: Some([0.004, 0.005, 0.006]),
         sigma_deg: Some([0.001, 0.0012, 0.0014]),
     };

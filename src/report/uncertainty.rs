@@ -140,12 +140,14 @@ pub fn combine(
     let mut contributions = Vec::with_capacity(inputs.len());
     for input in inputs {
         let divisor = input.distribution.divisor();
-        let bad_dof = input.dof.is_some_and(|d| !(d > 0.0));
-        if !(input.quoted.is_finite() && input.quoted >= 0.0)
-            || !(divisor.is_finite() && divisor > 0.0)
-            || !input.sensitivity.is_finite()
-            || bad_dof
-        {
+        let bad_dof = input.dof.is_some_and(|d| d <= 0.0 || d.is_nan());
+        let valid = input.quoted.is_finite()
+            && input.quoted >= 0.0
+            && divisor.is_finite()
+            && divisor > 0.0
+            && input.sensitivity.is_finite()
+            && !bad_dof;
+        if !valid {
             return Err(ReportError::Budget(format!(
                 "{quantity}: input \"{}\" has a quoted value {}, divisor {divisor}, sensitivity {} and dof {:?}: each must be finite, the value ≥ 0, the divisor and dof > 0",
                 input.source, input.quoted, input.sensitivity, input.dof

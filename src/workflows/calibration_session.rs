@@ -263,7 +263,10 @@ pub fn run_session(
 ) -> Result<SessionResult, JobError> {
     let info = devices.stage.info();
     let home = 0.5 * (info.min + info.max);
-    if plan.half_range > 0.5 * (info.max - info.min) + 1e-9 || !(plan.step > 0.0) {
+    if plan.half_range > 0.5 * (info.max - info.min) + 1e-9
+        || plan.step <= 0.0
+        || plan.step.is_nan()
+    {
         return Err(JobError::Failed(format!(
             "the plan's ±{} {} does not fit the stage's travel [{}, {}] (or its step is not positive)",
             plan.half_range,
@@ -482,6 +485,7 @@ pub fn compensation_record(
             frames_per_stop: frames,
         })),
         summary,
+        notes: String::new(),
     }
 }
 

@@ -113,10 +113,10 @@ impl DirectionalSpline {
     pub fn error_with(&self, basis: &CubicBasis, x: f64, d: Direction) -> f64 {
         let (first, b) = basis.values(x);
         let mut e = 0.0;
-        for k in 0..4 {
-            e += self.mean[first + k] * b[k];
+        for (k, bk) in b.iter().enumerate() {
+            e += self.mean[first + k] * bk;
             if !self.diff.is_empty() {
-                e += d.half_sign() * self.diff[first + k] * b[k];
+                e += d.half_sign() * self.diff[first + k] * bk;
             }
         }
         e
@@ -189,8 +189,8 @@ pub fn fit_weighted(
     let mut gram = DMatrix::<f64>::zeros(p, p);
     let mut rhs = DVector::<f64>::zeros(p);
     let mut used = 0usize;
-    for i in 0..rows.x.len() {
-        if mask.is_some_and(|m| !m(i)) || weights[i] <= 0.0 {
+    for (i, &weight) in weights.iter().enumerate().take(rows.x.len()) {
+        if mask.is_some_and(|m| !m(i)) || weight <= 0.0 {
             continue;
         }
         used += 1;
@@ -198,9 +198,9 @@ pub fn fit_weighted(
         let mut idx = [0usize; 8];
         let mut val = [0.0; 8];
         let mut len = 0;
-        for k in 0..4 {
+        for (k, &bk) in b.iter().enumerate() {
             idx[len] = first + k;
-            val[len] = b[k];
+            val[len] = bk;
             len += 1;
             if blocks == 2 {
                 idx[len] = n + first + k;

@@ -384,9 +384,9 @@ mod tests {
         let (mut e, mut raw, mut n) = (0.0, 0.0, 0.0);
         for r in runs {
             let y = esn.predict(&r.x, &r.direction);
-            for k in 0..r.x.len() {
-                e += (r.target[k] - y[k]).powi(2);
-                raw += r.target[k].powi(2);
+            for (t, yk) in r.target.iter().zip(&y).take(r.x.len()) {
+                e += (t - yk).powi(2);
+                raw += t.powi(2);
                 n += 1.0;
             }
         }

@@ -60,7 +60,7 @@ impl Polynomial {
     /// Checks the parts.
     pub fn check(&self) -> Result<(), CompensationError> {
         if self.coefficients.is_empty()
-            || !(self.half_span > 0.0)
+            || (self.half_span <= 0.0 || self.half_span.is_nan())
             || !self.center.is_finite()
             || self.coefficients.iter().any(|c| !c.is_finite())
         {

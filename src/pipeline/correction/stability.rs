@@ -142,7 +142,7 @@ mod tests {
             let s = closed_loop_spectral_radius(&integrator(), &AxisGains::new(kp, 0.0, 0.0), 0.1)
                 .unwrap();
             // A double pole at 0 (K_p = 1) comes out at √ε.
-            assert_relative_eq!(s.spectral_radius, (1.0 - kp as f64).abs(), epsilon = 1e-7);
+            assert_relative_eq!(s.spectral_radius, (1.0 - kp).abs(), epsilon = 1e-7);
             assert_eq!(s.stable, kp < 2.0);
         }
     }
