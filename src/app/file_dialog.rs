@@ -301,7 +301,7 @@ impl FileDialog {
                     self.refresh();
                 }
             }
-            let shown = crate::app::workbench::shown_path(&self.dir);
+            let shown = shown_path(&self.dir);
             ui.label(egui::RichText::new(shown).monospace());
         });
         ui.separator();
@@ -412,6 +412,17 @@ impl FileDialog {
         });
         outcome
     }
+}
+
+/// A path as shown to the user: relative to the working folder when it is
+/// inside it (short, and the same on every machine for the shipped files).
+pub fn shown_path(path: &Path) -> String {
+    std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(&cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf())
+        .display()
+        .to_string()
 }
 
 fn has_extension(name: &str, extensions: &[&str]) -> bool {

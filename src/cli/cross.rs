@@ -408,8 +408,8 @@ mod tests {
     #[test]
     fn a_camera_gives_the_undistorted_cross_beside_the_raw_one() {
         use crate::pipeline::lasercross::image_from_screen::LensDistortion;
+        use crate::sim::lens_stripe_render::render_cross_through_lens;
         use crate::sim::lens_stripe_render::RenderLens;
-        use crate::sim::stripe_render::render_cross_through_lens;
         // The ideal cross off-centre, through a lens with k1 = −0.08 on a
         // normalising length of 800 px: the stripes are visibly curved.
         let mut scene = CrossScene::typical(4);

@@ -37,10 +37,9 @@ use rand_distr::{Distribution, Normal};
 use thiserror::Error;
 
 use super::lasercross_rig::VirtualLaserCrossRig;
+use super::lens_stripe_render::render_cross_through_lens;
 use super::lens_stripe_render::RenderLens;
-use super::stripe_render::{
-    render_cross, render_cross_through_lens, CrossScene, SensorLook, StripeRenderError,
-};
+use super::stripe_render::{render_cross, CrossScene, SensorLook, StripeRenderError};
 use crate::pipeline::geometry::pose::pose_from_xyz_abc;
 use crate::pipeline::image::{BitDepth, GrayImage};
 use crate::pipeline::lasercross::image_from_screen::ImageCross;

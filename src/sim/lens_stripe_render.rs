@@ -30,7 +30,11 @@
 //! curve's largest departure from that tangent inside the image are
 //! skipped without the foot-point search.
 
-use super::stripe_render::{box_profile, LaserStripe, StripeRenderError};
+use super::stripe_render::{
+    box_profile, render_profiles, validate, CrossScene, LaserStripe, StripeGeometry,
+    StripeRenderError,
+};
+use crate::pipeline::image::GrayImage;
 use crate::pipeline::lasercross::image_from_screen::{ImageFromScreen, LensDistortion};
 use nalgebra::Vector2;
 
@@ -207,6 +211,28 @@ impl CurvedStripe {
         };
         box_profile(d, a, b, self.sigma, self.peak)
     }
+}
+
+/// Renders the laser cross as a lens images it: `scene`'s centre and
+/// angles describe the two straight lines in the *ideal* (distortion-free)
+/// image, and each stripe is drawn along the exact image of its line
+/// through `lens`, a curve .
+pub fn render_cross_through_lens(
+    scene: &CrossScene,
+    lens: &RenderLens,
+) -> Result<GrayImage, StripeRenderError> {
+    let stripes = scene.stripes();
+    validate(&stripes, &scene.sensor)?;
+    lens.validate()?;
+    let (w, h) = (scene.sensor.width as f64, scene.sensor.height as f64);
+    let curves: Vec<CurvedStripe> = stripes
+        .iter()
+        .map(|s| {
+            let straight = StripeGeometry::new(s);
+            CurvedStripe::new(s, lens, (w, h), straight.reach)
+        })
+        .collect::<Result<_, _>>()?;
+    render_profiles(&curves, &scene.sensor, |c, x, y| c.pixel_average(x, y))
 }
 
 #[cfg(test)]

@@ -53,6 +53,7 @@ mod handeye;
 mod image_sources;
 mod stage;
 mod stage_errors;
+mod stage_reader;
 pub mod stereo;
 
 pub use drilling::{DrillingDevices, VirtualDrillingCell};

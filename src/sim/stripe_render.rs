@@ -66,7 +66,6 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use thiserror::Error;
 
-use super::lens_stripe_render::{CurvedStripe, RenderLens};
 use crate::pipeline::image::{BitDepth, GrayImage};
 
 /// Errors of the stripe renderer.
@@ -239,28 +238,6 @@ pub fn render_cross(scene: &CrossScene) -> Result<GrayImage, StripeRenderError> 
     render_stripes(&scene.stripes(), &scene.sensor)
 }
 
-/// Renders the laser cross as a lens images it: `scene`'s centre and
-/// angles describe the two straight lines in the *ideal* (distortion-free)
-/// image, and each stripe is drawn along the exact image of its line
-/// through `lens`, a curve (see [`super::lens_stripe_render`]).
-pub fn render_cross_through_lens(
-    scene: &CrossScene,
-    lens: &RenderLens,
-) -> Result<GrayImage, StripeRenderError> {
-    let stripes = scene.stripes();
-    validate(&stripes, &scene.sensor)?;
-    lens.validate()?;
-    let (w, h) = (scene.sensor.width as f64, scene.sensor.height as f64);
-    let curves: Vec<CurvedStripe> = stripes
-        .iter()
-        .map(|s| {
-            let straight = StripeGeometry::new(s);
-            CurvedStripe::new(s, lens, (w, h), straight.reach)
-        })
-        .collect::<Result<_, _>>()?;
-    render_profiles(&curves, &scene.sensor, |c, x, y| c.pixel_average(x, y))
-}
-
 /// Renders any number of stripes (parallel ones, a single one, none) on the
 /// same sensor model; [`render_cross`] is the two-stripe case.
 pub fn render_stripes(
@@ -274,7 +251,7 @@ pub fn render_stripes(
 
 /// The sensor model over any stripe light: `light(stripe, x, y)` is one
 /// stripe's pixel average at the pixel centre (x, y).
-fn render_profiles<G>(
+pub(super) fn render_profiles<G>(
     geo: &[G],
     sensor: &SensorLook,
     light_of: impl Fn(&G, f64, f64) -> f64,
@@ -393,7 +370,7 @@ pub(super) fn validate(
 }
 
 /// A stripe prepared for per-pixel evaluation.
-struct StripeGeometry {
+pub(super) struct StripeGeometry {
     nx: f64,
     ny: f64,
     offset: f64,
@@ -402,11 +379,11 @@ struct StripeGeometry {
     a: f64,
     b: f64,
     /// Beyond this normal distance the stripe contributes nothing visible.
-    reach: f64,
+    pub(super) reach: f64,
 }
 
 impl StripeGeometry {
-    fn new(s: &LaserStripe) -> Self {
+    pub(super) fn new(s: &LaserStripe) -> Self {
         let phi = s.direction_deg.to_radians();
         let (nx, ny) = (-phi.sin(), phi.cos());
         let (a, b) = if nx.abs() >= ny.abs() {

@@ -215,7 +215,7 @@ pub fn run_capture(
             Outcome::Captured(row) => {
                 rows.push(row.clone());
                 let n = rows.len();
-                (n >= 3 && n % every == 0).then(|| solve(&rows))
+                (n >= 3 && n.is_multiple_of(every)).then(|| solve(&rows))
             }
             Outcome::Skipped(s) => {
                 skipped.push(s.clone());

@@ -409,16 +409,7 @@ impl Workbench {
     }
 }
 
-/// A path as shown to the user: relative to the working folder when it is
-/// inside it (short, and the same on every machine for the shipped files).
-pub fn shown_path(path: &Path) -> String {
-    std::env::current_dir()
-        .ok()
-        .and_then(|cwd| path.strip_prefix(&cwd).ok().map(Path::to_path_buf))
-        .unwrap_or_else(|| path.to_path_buf())
-        .display()
-        .to_string()
-}
+pub use super::file_dialog::shown_path;
 
 fn is_project_file(path: &Path) -> bool {
     path.extension()

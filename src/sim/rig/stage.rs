@@ -28,7 +28,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use super::stage_errors::{Laboratory, StageErrorModel};
+use super::stage_errors::Laboratory;
 use super::*;
 use crate::devices::{EnvironmentReading, Stage, StageError, StageInfo, StageKind};
 use crate::pipeline::compensation::air_refraction::{raw_reading_mm, HENE_VACUUM_WAVELENGTH_UM};
@@ -70,24 +70,6 @@ impl VirtualStage {
     /// (the seed's 0–70 mm as −35…+35 mm around it, ±5°).
     pub fn home(&self) -> f64 {
         0.5 * (self.info.min + self.info.max)
-    }
-
-    /// The laser-cross fixture's reading of this stage along (translation)
-    /// or about (rotation) fixture axis `axis` (0, 1, 2 = X, Y, Z), relative
-    /// to the home: the attained position plus the measuring system's error
-    /// (smooth systematic ±80 µm / ±40″, a small periodic term, a
-    /// direction-dependent settling term, slow drift, frame noise
-    /// 0.85 µm / 0.6″), one frame per reading. Seeded apart from the stage.
-    pub fn laser_cross(&self, axis: usize, seed: u64) -> Box<dyn ReferenceInstrument> {
-        let model = match self.info.kind {
-            StageKind::TranslationMm => StageErrorModel::translation(axis),
-            StageKind::RotationDeg => StageErrorModel::rotation(axis),
-        };
-        Box::new(super::stage_errors::LaserCrossStageReader::new(
-            self.clone(),
-            model,
-            seed,
-        ))
     }
 
     /// The reference instrument that reads this stage: a laser

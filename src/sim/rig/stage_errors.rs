@@ -41,12 +41,10 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::Distribution;
 
-use super::stage::VirtualStage;
-use crate::devices::{
-    InstrumentError, InstrumentInfo, InstrumentKind, Reading, ReferenceInstrument,
-};
+#[cfg(test)]
+use crate::devices::Reading;
 use crate::pipeline::compensation::air_refraction::Environment;
 
 /// One axis' error model (units of the stage: mm or deg).
@@ -71,7 +69,7 @@ pub struct StageErrorModel {
 }
 
 /// Drift correlation time (moves).
-const DRIFT_MOVES: f64 = 30.0;
+pub(super) const DRIFT_MOVES: f64 = 30.0;
 
 impl StageErrorModel {
     /// The translation stage read along fixture axis 0, 1, 2 (mm).
@@ -122,73 +120,6 @@ impl StageErrorModel {
             return 0.0;
         }
         last_move.signum() * a_h * (1.0 - (-last_move.abs() / tau).exp())
-    }
-}
-
-/// The laser-cross fixture reading a virtual stage, one frame per reading.
-pub struct LaserCrossStageReader {
-    stage: VirtualStage,
-    model: StageErrorModel,
-    rng: ChaCha8Rng,
-    drift: f64,
-    moves_seen: u64,
-}
-
-impl LaserCrossStageReader {
-    /// The reader of `stage` with `model`, seeded.
-    pub fn new(stage: VirtualStage, model: StageErrorModel, seed: u64) -> Self {
-        Self {
-            stage,
-            model,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            drift: 0.0,
-            moves_seen: 0,
-        }
-    }
-}
-
-impl ReferenceInstrument for LaserCrossStageReader {
-    fn info(&self) -> InstrumentInfo {
-        InstrumentInfo {
-            kind: InstrumentKind::LaserCrossFixture,
-            name: "virtual laser-cross fixture (stage reading, one frame)".into(),
-        }
-    }
-
-    fn read(&mut self) -> Result<Reading, InstrumentError> {
-        let (attained, last_move, moves) = {
-            let s = self.stage.lock();
-            (s.attained, s.last_move, s.moves)
-        };
-        let m = self.model;
-        // Ornstein–Uhlenbeck drift, one step per move since the last frame.
-        let rho = (-1.0 / DRIFT_MOVES).exp();
-        let step = Normal::new(0.0, m.drift_sigma * (1.0 - rho * rho).sqrt()).map_err(|e| {
-            InstrumentError::NoReading {
-                instrument: self.info().name,
-                message: e.to_string(),
-            }
-        })?;
-        while self.moves_seen < moves {
-            self.drift = rho * self.drift + step.sample(&mut self.rng);
-            self.moves_seen += 1;
-        }
-        let noise = Normal::new(0.0, m.frame_sigma)
-            .map(|n| n.sample(&mut self.rng))
-            .unwrap_or(0.0);
-        let r = attained - self.stage.home();
-        let value = r + m.position_error(r) + m.settling_error(last_move) + self.drift + noise;
-        Ok(if m.angle {
-            Reading::AngleDeg {
-                value_deg: value,
-                sigma_deg: m.frame_sigma,
-            }
-        } else {
-            Reading::DisplacementMm {
-                value_mm: value,
-                sigma_mm: m.frame_sigma,
-            }
-        })
     }
 }
 
