@@ -137,6 +137,29 @@ pub struct Iso9283PointResult {
     pub ap_mm: Option<f64>,
 }
 
+/// Groups samples by point ("P1".."Pk", in point order) for the ISO 9283
+/// statistics (`pipeline::iso9283`).
+pub fn samples_by_point(samples: &[PoseSample]) -> Vec<crate::pipeline::iso9283::PointSamples> {
+    let mut numbers: Vec<u32> = samples.iter().map(|s| s.point).collect();
+    numbers.sort_unstable();
+    numbers.dedup();
+    numbers
+        .into_iter()
+        .map(|n| crate::pipeline::iso9283::PointSamples {
+            point: format!("P{n}"),
+            samples: samples
+                .iter()
+                .filter(|s| s.point == n)
+                .map(|s| crate::pipeline::iso9283::Attained {
+                    cycle: s.cycle,
+                    position_mm: nalgebra::Vector3::new(s.x_mm, s.y_mm, s.z_mm),
+                    abc_deg: nalgebra::Vector3::new(s.a_deg, s.b_deg, s.c_deg),
+                })
+                .collect(),
+        })
+        .collect()
+}
+
 /// The ISO 9283 results of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Iso9283Results {

@@ -34,9 +34,7 @@
 
 use nalgebra::Vector3;
 
-use crate::pipeline::iso9283::{
-    point_accuracy, point_drift, repeatability, Attained, PointSamples,
-};
+use crate::pipeline::iso9283::{point_accuracy, point_drift, repeatability};
 use crate::project::{CertificateMeta, MeasurementRun, SpecifiedQuantity};
 
 use super::charts::{Bar, BarChart, Chart, ScatterChart, ScatterPanel};
@@ -72,28 +70,6 @@ pub fn missing_in_run(run: &MeasurementRun) -> Vec<String> {
         missing.push(format!("{path}.commanded"));
     }
     missing
-}
-
-fn samples_by_point(run: &MeasurementRun) -> Vec<PointSamples> {
-    let mut numbers: Vec<u32> = run.samples.iter().map(|s| s.point).collect();
-    numbers.sort_unstable();
-    numbers.dedup();
-    numbers
-        .into_iter()
-        .map(|n| PointSamples {
-            point: format!("P{n}"),
-            samples: run
-                .samples
-                .iter()
-                .filter(|s| s.point == n)
-                .map(|s| Attained {
-                    cycle: s.cycle,
-                    position_mm: Vector3::new(s.x_mm, s.y_mm, s.z_mm),
-                    abc_deg: Vector3::new(s.a_deg, s.b_deg, s.c_deg),
-                })
-                .collect(),
-        })
-        .collect()
 }
 
 fn row(
@@ -147,7 +123,7 @@ pub(super) fn build(
         .conditions
         .as_ref()
         .ok_or_else(|| ReportError::Metadata(vec![format!("runs[{id}].conditions")]))?;
-    let points = samples_by_point(run);
+    let points = crate::project::records::samples_by_point(&run.samples);
     let report =
         repeatability(&points).map_err(|e| ReportError::Record(format!("record {id}: {e}")))?;
     let mm_inputs = instrument_inputs(instruments, "mm")?;

@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::pipeline::iso9283::{point_accuracy, repeatability, Attained, PointSamples};
+use crate::pipeline::iso9283::{point_accuracy, repeatability};
 use crate::project::{
     CalibrationRecord, CalibrationResult, CertificateMeta, CommandedPose, DecisionRule,
     Environment, HandEyeResult, Iso9283Conditions, Iso9283PointResult, Iso9283Results, Laboratory,
@@ -135,21 +135,7 @@ pub fn iso_run(cycles: u32) -> MeasurementRun {
 
 /// The ISO results of a run, as the session stores them.
 pub fn results_of(run: &MeasurementRun) -> Iso9283Results {
-    let points: Vec<PointSamples> = (1..=5u32)
-        .map(|n| PointSamples {
-            point: format!("P{n}"),
-            samples: run
-                .samples
-                .iter()
-                .filter(|s| s.point == n)
-                .map(|s| Attained {
-                    cycle: s.cycle,
-                    position_mm: Vector3::new(s.x_mm, s.y_mm, s.z_mm),
-                    abc_deg: Vector3::new(s.a_deg, s.b_deg, s.c_deg),
-                })
-                .collect(),
-        })
-        .collect();
+    let points = crate::project::records::samples_by_point(&run.samples);
     let report = repeatability(&points).unwrap();
     Iso9283Results {
         points: report

@@ -34,9 +34,8 @@ use thiserror::Error;
 use crate::devices::{InstrumentError, Reading, ReferenceInstrument, Robot, RobotError};
 use crate::pipeline::geometry::pose::euler_deg_from_rotation;
 use crate::pipeline::iso9283::{
-    plan_test, point_accuracy, point_drift, repeatability, Attained, CubeSize, Iso9283Error,
-    PlanError, PointAccuracy, PointDrift, PointSamples, ReachCheck, RepeatabilityReport, TestPlan,
-    TestPlanRequest,
+    plan_test, point_accuracy, point_drift, repeatability, CubeSize, Iso9283Error, PlanError,
+    PointAccuracy, PointDrift, ReachCheck, RepeatabilityReport, TestPlan, TestPlanRequest,
 };
 use crate::project::{
     CommandedPose, Iso9283Conditions, Iso9283PointResult, Iso9283Results, MeasurementRun,
@@ -275,27 +274,8 @@ pub fn run_iso9283(
     evaluate_run(plan, &samples, DRIFT_WINDOW_CYCLES).map_err(|e| JobError::Failed(e.to_string()))
 }
 
-/// Groups samples by point ("P1".."Pk", in point order) for the statistics.
-pub fn samples_by_point(samples: &[PoseSample]) -> Vec<PointSamples> {
-    let mut numbers: Vec<u32> = samples.iter().map(|s| s.point).collect();
-    numbers.sort_unstable();
-    numbers.dedup();
-    numbers
-        .into_iter()
-        .map(|n| PointSamples {
-            point: format!("P{n}"),
-            samples: samples
-                .iter()
-                .filter(|s| s.point == n)
-                .map(|s| Attained {
-                    cycle: s.cycle,
-                    position_mm: Vector3::new(s.x_mm, s.y_mm, s.z_mm),
-                    abc_deg: Vector3::new(s.a_deg, s.b_deg, s.c_deg),
-                })
-                .collect(),
-        })
-        .collect()
-}
+/// Groups samples by point (the project record's own grouping).
+pub use crate::project::records::samples_by_point;
 
 /// The ISO 9283 results of a run.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,7 +3,7 @@
 
 use super::*;
 use crate::devices::{InstrumentInfo, InstrumentKind};
-use crate::pipeline::iso9283::{plan_test, point_repeatability, TestPlanRequest};
+use crate::pipeline::iso9283::{plan_test, point_repeatability, Attained, TestPlanRequest};
 use crate::project::{MeasurementRun, Project};
 use crate::sim::pose_meter::VirtualPoseMeter;
 use crate::sim::rig::{VirtualArm, VirtualRig};
